@@ -1,0 +1,225 @@
+"""The reference CPU engine: batches of swipes on MuJoCo C, on every core.
+
+Each control interval is one call of ``mujoco.rollout`` over all worlds of a batch (its
+thread pool steps ``substeps`` physics steps per world, in C, without the GIL); between
+calls the shared controller (controller.py), vmapped and jitted, reads the tactile sensors
+and sets the next commands. Worlds with different objects run in one batch: rollout takes
+one MjModel per world.
+
+A world whose state becomes non-finite, or that MuJoCo resets after a bad acceleration
+(its clock jumps back), is flagged ``diverged``; its rows after that moment are NaN and it
+never stops the batch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Callable, Sequence
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from devjax.controller import ControllerConfig, controller_step, initial_state
+from devjax.objects import ObjectSpec
+from devjax.swipe import SwipeParams, check_swipe_params
+from devjax.world import WorldConfig, WorldIndex, build_model
+
+_STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+@dataclasses.dataclass(frozen=True)
+class Rollouts:
+    """What a batch of N swipes produced (numpy arrays, T = control steps).
+
+    Attributes:
+      tactile: (N, T, 2) bool palm / finger contact in each control interval.
+      obj_traj: (N, T, 7) float32 object position and quaternion after each interval.
+      hand_traj: (N, T, 3) float32 reference-point position after each interval.
+      obj_final: (N, 7) float32 object pose after the settling time that follows the swipe.
+      close: (N,) float32 trajectory fraction at which the hand closed, or -1.
+      diverged: (N,) bool.
+    """
+
+    tactile: np.ndarray
+    obj_traj: np.ndarray
+    hand_traj: np.ndarray
+    obj_final: np.ndarray
+    close: np.ndarray
+    diverged: np.ndarray
+
+
+def controller_config(cfg: WorldConfig) -> ControllerConfig:
+    return ControllerConfig(
+        n_control=cfg.n_control,
+        control_dt=cfg.control_dt,
+        flex_time=cfg.hand.flex_time,
+        z_min=cfg.table_top + cfg.min_reference_height,
+    )
+
+
+@jax.jit(static_argnums=0)
+def _control_batch(ccfg, state, palm, finger, params, origin):
+    return jax.vmap(controller_step, in_axes=(None, 0, 0, 0, 0, 0))(
+        ccfg, state, palm, finger, params, origin)
+
+
+def _state_offsets(model: mujoco.MjModel) -> tuple[int, int, int]:
+    """Offsets of time, qpos and qvel inside a full-physics state vector."""
+    t = 0
+    q = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_TIME)
+    v = q + model.nq
+    return t, q, v
+
+
+class CpuEngine:
+    """Runs batches of swipes on MuJoCo C. Build once per world config; reuse for many calls.
+
+    Args:
+      cfg: the world.
+      objects: the object table; ``run`` refers to it by index.
+      nthread: worker threads (default: every core).
+    """
+
+    def __init__(self, cfg: WorldConfig, objects: Sequence[ObjectSpec], nthread: int | None = None):
+        if not objects:
+            raise ValueError("the CPU engine needs at least one object")
+        self.cfg = cfg
+        self.objects = tuple(objects)
+        self.nthread = int(nthread or os.cpu_count() or 1)
+        if self.nthread < 1:
+            raise ValueError(f"nthread must be >= 1, got {nthread}")
+        self.models = [build_model(cfg, o) for o in self.objects]
+        self.index = WorldIndex.of(self.models[0], cfg)
+        self._datas = {i: [mujoco.MjData(m) for _ in range(self.nthread)]
+                       for i, m in enumerate(self.models)}
+        self._pool = mj_rollout.Rollout(nthread=self.nthread)
+        self._ccfg = controller_config(cfg)
+
+    def close(self) -> None:
+        self._pool.close()
+
+    def __enter__(self) -> CpuEngine:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def initial_states(self, object_index: np.ndarray, params: SwipeParams,
+                       origin: np.ndarray) -> np.ndarray:
+        """(N, nstate) full-physics states: hand at init, open; object at rest at origin."""
+        idx = self.index
+        out = []
+        for n, oi in enumerate(object_index):
+            m = self.models[oi]
+            d = self._datas[oi][0]
+            mujoco.mj_resetData(m, d)
+            d.qpos[idx.mount_qpos] = origin[n] + params.init[n]
+            d.qpos[m.actuator_trnid[idx.flex_ctrl, 0]] = idx.flex_open
+            d.qpos[idx.object_qpos:idx.object_qpos + 3] = origin[n]
+            d.qpos[idx.object_qpos + 3:idx.object_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
+            state = np.empty(mujoco.mj_stateSize(m, _STATE_SPEC))
+            mujoco.mj_getState(m, d, state, _STATE_SPEC)
+            out.append(state)
+        return np.stack(out)
+
+    def run(self, object_index: np.ndarray, params: SwipeParams, origin: np.ndarray, *,
+            settle_steps: int = 25, initial_state_hook: Callable | None = None,
+            on_step: Callable[[int], None] | None = None) -> Rollouts:
+        """Run N swipes at once.
+
+        Args:
+          object_index: (N,) int index into the object table.
+          params: batched swipes (N).
+          origin: (N, 3) object centre (world) at the start; objects rest on the table there.
+          settle_steps: control intervals after the swipe, hand held still, before
+            ``obj_final`` is read (the scene comes to rest).
+          initial_state_hook: test hook ``f(states) -> states`` applied to the (N, nstate)
+            initial states.
+          on_step: called with the number of control intervals done (for progress bars).
+        """
+        object_index = np.asarray(object_index, np.int64)
+        origin = np.asarray(origin, np.float64)
+        check_swipe_params(params)
+        n = len(object_index)
+        if origin.shape != (n, 3) or len(params.init) != n:
+            raise ValueError(f"object_index, params and origin disagree on N: {n}, "
+                             f"{len(params.init)}, {origin.shape}")
+        if n and (object_index.min() < 0 or object_index.max() >= len(self.objects)):
+            raise ValueError("object_index out of range of the object table")
+        cfg, idx = self.cfg, self.index
+        T, S = cfg.n_control, cfg.substeps
+        m0 = self.models[0]
+        t_off, q_off, v_off = _state_offsets(m0)
+        models = [self.models[i] for i in object_index]
+        # rollout takes one MjData per thread; worlds of different objects share a thread's
+        # data, which is valid because every object's model has the same size signature.
+        datas = self._datas[0]
+
+        state = self.initial_states(object_index, params, origin)
+        if initial_state_hook is not None:
+            state = initial_state_hook(state)
+        nstate = state.shape[1]
+        ctrl = np.zeros((n, S, m0.nu))
+        step_state = np.empty((n, S, nstate))
+        step_sensor = np.empty((n, S, m0.nsensordata))
+
+        jparams = SwipeParams(*(jnp.asarray(f, jnp.float32) for f in params))
+        jorigin = jnp.asarray(origin, jnp.float32)
+        cstate = jax.vmap(lambda _: initial_state())(jnp.arange(n))
+        palm = np.zeros(n, bool)
+        finger = np.zeros(n, bool)
+
+        tactile = np.zeros((n, T, 2), bool)
+        obj_traj = np.zeros((n, T, 7), np.float32)
+        hand_traj = np.zeros((n, T, 3), np.float32)
+        diverged = np.zeros(n, bool)
+        flex_span = idx.flex_closed - idx.flex_open
+        obj_q = slice(q_off + idx.object_qpos, q_off + idx.object_qpos + 7)
+        mount_q = q_off + idx.mount_qpos
+        thr = cfg.tactile_threshold
+
+        for k in range(T + settle_steps):
+            if k < T:
+                cmd, cstate = _control_batch(self._ccfg, cstate, jnp.asarray(palm),
+                                             jnp.asarray(finger), jparams, jorigin)
+                # Zero-order hold: the same command for every substep of the interval.
+                ctrl[:, :, idx.mount_ctrl] = np.asarray(cmd.mount)[:, None]
+                ctrl[:, :, idx.flex_ctrl] = (idx.flex_open
+                                             + np.asarray(cmd.flex)[:, None, None] * flex_span)
+            self._pool.rollout(models, datas, state, ctrl, nstep=S, state=step_state,
+                               sensordata=step_sensor, skip_checks=True)
+            state = step_state[:, -1].copy()
+            expected_t = (k + 1) * cfg.control_dt
+            bad = ~np.isfinite(state).all(axis=1) | (np.abs(state[:, t_off] - expected_t) > 1e-6)
+            bad |= np.abs(state[:, v_off:v_off + m0.nv]).max(axis=1) > 1e3
+            newly = bad & ~diverged
+            diverged |= bad
+            if newly.any():
+                # Restart the world from its last good pose with its clock in step, so that it
+                # keeps the batch's timing; its outputs from here on are NaN.
+                state[newly] = np.nan_to_num(state[newly], nan=0.0, posinf=0.0, neginf=0.0)
+                state[newly, t_off] = expected_t
+                state[newly, v_off:v_off + m0.nv] = 0.0
+            if k < T:
+                force_palm = step_sensor[:, :, idx.palm_sensor].max(axis=1)
+                force_finger = step_sensor[:, :, idx.finger_sensors].max(axis=(1, 2))
+                palm = force_palm > thr
+                finger = force_finger > thr
+                tactile[:, k, 0] = palm
+                tactile[:, k, 1] = finger
+                obj_traj[:, k] = state[:, obj_q]
+                hand_traj[:, k] = state[:, mount_q]
+            if on_step is not None:
+                on_step(k + 1)
+
+        obj_final = state[:, obj_q].astype(np.float32)
+        obj_traj[diverged] = np.nan
+        hand_traj[diverged] = np.nan
+        obj_final[diverged] = np.nan
+        return Rollouts(tactile=tactile, obj_traj=obj_traj, hand_traj=hand_traj,
+                        obj_final=obj_final, close=np.asarray(cstate.close_frac, np.float32),
+                        diverged=diverged)

@@ -1,0 +1,156 @@
+"""The explore job: Stage I swipes on one object, re-runs of every grasp, the dataset.
+
+This is the one place that batches exploration: it samples N swipes (sampler.py), runs them
+on an engine in batches of ``batch`` worlds, then re-runs every execution whose hand closed,
+with the hand opening midway between target and end (``open`` = 0.75: the path reaches the
+target at 0.5 and the end at 1.0), as the paper's footnote 3 does.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from importlib import metadata
+
+import jax
+import numpy as np
+
+from devjax import dataset
+from devjax.engine_cpu import CpuEngine, Rollouts
+from devjax.objects import ObjectSpec, get_object
+from devjax.sampler import Stage1Sampler, sample_stage1
+from devjax.swipe import SwipeParams, stack_params, take_params
+from devjax.tactile import Pattern, compact_batch, contact_pattern
+from devjax.world import WorldConfig
+
+RELEASE_OPEN = 0.75
+BACKENDS = ("cpu",)
+
+
+@dataclasses.dataclass(frozen=True)
+class ExploreConfig:
+    """Everything that decides an exploration dataset."""
+
+    n: int = 64
+    seed: int = 0
+    object: str = "box5"
+    backend: str = "cpu"
+    batch: int = 1024
+    settle_steps: int = 25
+    world: WorldConfig = dataclasses.field(default_factory=WorldConfig)
+    sampler: Stage1Sampler = dataclasses.field(default_factory=Stage1Sampler)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n <= 0:
+            raise ValueError(f"n must be a positive integer, got {self.n!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ValueError(f"seed must be an integer, got {self.seed!r}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
+        if self.batch <= 0:
+            raise ValueError(f"batch must be > 0, got {self.batch}")
+        if self.settle_steps < 0:
+            raise ValueError("settle_steps must be >= 0")
+        get_object(self.object)  # unknown names fail here, before any work
+
+
+def _versions() -> dict[str, str]:
+    out = {}
+    for pkg in ("devjax", "mujoco", "mujoco-mjx", "jax", "numpy"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def run_batched(engine: CpuEngine, object_index: np.ndarray, params: SwipeParams,
+                origin: np.ndarray, batch: int, settle_steps: int, progress=None) -> Rollouts:
+    """Run any number of swipes through ``engine`` in batches of at most ``batch`` worlds."""
+    parts = []
+    for start in range(0, len(object_index), batch):
+        rows = slice(start, start + batch)
+        parts.append(engine.run(object_index[rows], take_params(params, rows), origin[rows],
+                                settle_steps=settle_steps))
+        if progress is not None:
+            progress(len(object_index[rows]))
+    return Rollouts(*(np.concatenate(f) for f in zip(*(dataclasses.astuple(p) for p in parts),
+                                                     strict=True)))
+
+
+def explore(cfg: ExploreConfig, *, nthread: int | None = None, progress: bool = False
+            ) -> tuple[dict[str, np.ndarray], dict]:
+    """Run the exploration described by ``cfg``; returns (arrays, sidecar) of the dataset."""
+    obj: ObjectSpec = get_object(cfg.object)
+    key = jax.random.key(cfg.seed)
+    params, placement = sample_stage1(key, cfg.n, cfg.sampler, cfg.world.placement_area)
+    origin = np.c_[placement, np.full(cfg.n, cfg.world.table_top + obj.half_height)]
+    origin = origin.astype(np.float32)
+    objects = np.zeros(cfg.n, np.int32)
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=cfg.n, unit="swipe", desc="explore", leave=False)
+    t0 = time.perf_counter()
+    with CpuEngine(cfg.world, [obj], nthread=nthread) as engine:
+        first = run_batched(engine, objects, params, origin, cfg.batch, cfg.settle_steps,
+                            bar.update if bar else None)
+        closed = np.flatnonzero((first.close >= 0) & ~first.diverged)
+        rerun_params = take_params(params, closed)._replace(
+            open=np.full(len(closed), RELEASE_OPEN, np.float32))
+        if bar is not None:
+            bar.total += len(closed)
+            bar.refresh()
+        second = run_batched(engine, objects[closed], rerun_params, origin[closed], cfg.batch,
+                             cfg.settle_steps, bar.update if bar else None)
+    elapsed = time.perf_counter() - t0
+    if bar is not None:
+        bar.close()
+
+    all_params = stack_params(params._replace(close=first.close),
+                              rerun_params._replace(close=second.close))
+    rolls = Rollouts(*(np.concatenate([a, b]) for a, b in
+                       zip(dataclasses.astuple(first), dataclasses.astuple(second), strict=True)))
+    arrays = {
+        "init": all_params.init, "target": all_params.target, "end": all_params.end,
+        "close": all_params.close, "open": all_params.open,
+        "tactile": rolls.tactile,
+        "tactile_compact": np.asarray(compact_batch(rolls.tactile, 4), np.int32),
+        "obj_traj": rolls.obj_traj, "hand_traj": rolls.hand_traj, "obj_final": rolls.obj_final,
+        "origin": np.concatenate([origin, origin[closed]]),
+        "object": np.concatenate([objects, objects[closed]]),
+        "rerun_of": np.concatenate([np.full(cfg.n, -1, np.int32), closed.astype(np.int32)]),
+        "pattern": contact_pattern(rolls.tactile),
+        "diverged": rolls.diverged,
+    }
+    meta = {
+        "config": dataclasses.asdict(cfg),
+        "seed": cfg.seed,
+        "backend": cfg.backend,
+        "versions": _versions(),
+        "objects": [obj.to_json()],
+        "n_executions": int(len(rolls.diverged)),
+        "elapsed_s": elapsed,
+        "swipes_per_s": len(rolls.diverged) / elapsed,
+    }
+    return arrays, meta
+
+
+def summary(arrays: dict[str, np.ndarray]) -> dict:
+    """Counts of each contact pattern among executions that did not diverge."""
+    ok = ~arrays["diverged"]
+    pats = arrays["pattern"][ok]
+    counts = {p.name.lower(): int((pats == p).sum()) for p in Pattern}
+    return {"executions": int(ok.sum()), "diverged": int((~ok).sum()), "patterns": counts}
+
+
+def write(cfg: ExploreConfig, out_dir, *, nthread: int | None = None, progress: bool = False
+          ) -> tuple[dict, dict]:
+    """Explore and save the dataset into ``out_dir`` (checked writable before any work)."""
+    dataset.ensure_writable_dir(out_dir)
+    arrays, meta = explore(cfg, nthread=nthread, progress=progress)
+    meta["summary"] = summary(arrays)
+    dataset.save(out_dir, arrays, meta)
+    return arrays, meta

@@ -1,0 +1,340 @@
+"""The swipe world, built in code: a finite table, a tactile hand on a Cartesian mount, one object.
+
+Frames. World z is up and the table top is at z = ``table_top``. The robot stands at -x and
+reaches along +x (the paper's shoulder-to-wrist direction), so "back" is -x and "right" is
+-y: the swipe's ``init`` offset (-0.10, -0.10, +0.05) is back-right of the object and above.
+
+The hand frame: x points along the fingers (+x world, fixed), z is the palm normal, tilted
+``tilt_deg`` below the horizontal towards +y (the side the object is approached from), and
+its origin is the hand's reference point (the centre of the palm surface, or a point
+``reference_offset`` out along the palm normal from it), at which the
+swipe's offsets are measured and which the mount's x, y, z slides carry directly (the slide
+coordinates are the reference point's world position).
+
+Collision groups, set with contype/conaffinity bits, decide which pairs exist at all (the
+same filtering serves MJX, which evaluates every pair it is given): the hand never touches
+itself, objects touch everything, the hand touches the table only if ``hand_table_contact``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+
+from devjax.objects import ObjectSpec
+
+_WORLD_BIT, _OBJECT_BIT, _HAND_BIT = 1, 2, 4
+
+
+@dataclasses.dataclass(frozen=True)
+class HandConfig:
+    """Geometry, actuation and sensing of the hand. Lengths in metres, angles in radians."""
+
+    palm_half: tuple[float, float, float] = (0.045, 0.040, 0.012)
+    # The reference point (where swipe offsets are measured) sits this far out along the
+    # palm normal from the palm surface's centre: 0 is the palm centre itself.
+    reference_offset: float = 0.03
+    tilt_deg: float = 30.0
+    finger_offsets: tuple[float, ...] = (-0.030, -0.010, 0.010, 0.030)
+    finger_lengths: tuple[float, ...] = (0.040, 0.030, 0.025)
+    finger_radius: float = 0.009
+    thumb_lengths: tuple[float, ...] = (0.035, 0.030)
+    thumb_radius: float = 0.010
+    # Finger joint targets at full flexion (per phalanx) and the thumb's when open / closed.
+    finger_closed: tuple[float, ...] = (1.2, 1.2, 0.9)
+    thumb_open: tuple[float, ...] = (0.9, 0.0)
+    thumb_closed: tuple[float, ...] = (1.8, 0.8)
+    finger_kp: float = 0.5  # N m / rad, one actuator per joint, one shared command
+    finger_damping: float = 0.02
+    finger_armature: float = 0.001
+    forearm_length: float = 0.25
+    forearm_radius: float = 0.035
+    mount_kp: float = 3000.0  # N / m
+    mount_kv: float = 120.0  # N s / m, about critical for the hand's 1 kg
+    palm_mass: float = 0.3
+    phalanx_mass: float = 0.02
+    forearm_mass: float = 0.5
+    friction: float = 1.5
+    # Seconds for the flexion command to travel from open to closed (or back).
+    flex_time: float = 0.25
+
+    def __post_init__(self) -> None:
+        if len(self.finger_closed) != len(self.finger_lengths):
+            raise ValueError("hand.finger_closed needs one angle per finger phalanx")
+        if len(self.thumb_open) != len(self.thumb_lengths) or len(self.thumb_closed) != len(
+            self.thumb_lengths
+        ):
+            raise ValueError("hand.thumb_open/thumb_closed need one angle per thumb phalanx")
+        if not 0.0 <= self.tilt_deg <= 90.0:
+            raise ValueError(f"hand.tilt_deg must be in [0, 90], got {self.tilt_deg}")
+        if self.flex_time <= 0:
+            raise ValueError("hand.flex_time must be > 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class WorldConfig:
+    """The scene and the physics options. Every default of the world lives here."""
+
+    hand: HandConfig = dataclasses.field(default_factory=HandConfig)
+    table_half: tuple[float, float] = (0.35, 0.30)
+    table_thickness: float = 0.04
+    table_top: float = 0.0
+    floor_depth: float = 0.75  # the floor is this far below the table top
+    table_friction: float = 0.6
+    # Objects are placed uniformly at random in this area (x, y) centred on the table.
+    placement_area: tuple[float, float] = (0.20, 0.10)
+    hand_table_contact: bool = True
+    # The commanded reference point is kept this high above the table top (the robot knows
+    # where the table is): it stops the mount from driving the palm into the table.
+    min_reference_height: float = 0.035
+    # Tactile: a zone reads 1 when its largest contact normal force with an object exceeds
+    # this threshold (N), sampled once per control step.
+    tactile_threshold: float = 0.05
+    timestep: float = 0.002
+    control_dt: float = 0.02  # 50 Hz
+    duration: float = 4.0
+    integrator: str = "implicitfast"
+    solver: str = "Newton"
+    iterations: int = 50
+    ls_iterations: int = 50
+    cone: str = "elliptic"
+    impratio: float = 10.0
+    prism_sides: int = 16  # cylinders are convex prisms of this many sides
+
+    def __post_init__(self) -> None:
+        ratio = self.control_dt / self.timestep
+        if abs(ratio - round(ratio)) > 1e-6 or ratio < 1:
+            raise ValueError("world.control_dt must be a whole multiple of world.timestep")
+        steps = self.duration / self.control_dt
+        if abs(steps - round(steps)) > 1e-6:
+            raise ValueError("world.duration must be a whole multiple of world.control_dt")
+        if self.tactile_threshold < 0:
+            raise ValueError("world.tactile_threshold must be >= 0")
+        if self.prism_sides < 6:
+            raise ValueError("world.prism_sides must be >= 6")
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control step."""
+        return int(round(self.control_dt / self.timestep))
+
+    @property
+    def n_control(self) -> int:
+        """Control steps (and tactile samples) per swipe: T."""
+        return int(round(self.duration / self.control_dt))
+
+
+def hand_rotation(tilt_deg: float) -> np.ndarray:
+    """Rotation matrix hand -> world: columns are the hand's x (pointing), y, z (palm normal)."""
+    t = math.radians(tilt_deg)
+    x = np.array([1.0, 0.0, 0.0])
+    z = np.array([0.0, math.cos(t), -math.sin(t)])
+    y = np.cross(z, x)
+    return np.stack([x, y, z], axis=1)
+
+
+def _quat(rot: np.ndarray) -> str:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, rot.reshape(-1))
+    return " ".join(f"{v:.9g}" for v in q)
+
+
+def _v(*xs: float) -> str:
+    return " ".join(f"{x:.9g}" for x in xs)
+
+
+def _finger_xml(name: str, base: tuple[float, float, float], direction: float,
+                lengths: tuple[float, ...], radius: float, mass: float, axis: str,
+                limits: tuple[float, ...]) -> str:
+    """A serial chain of capsule phalanges along hand x (direction +1) or -x (-1)."""
+    xml, close = "", ""
+    pos = base
+    for i, (length, hi) in enumerate(zip(lengths, limits, strict=True)):
+        body = f"{name}_{i + 1}"
+        xml += (
+            f'<body name="{body}" pos="{_v(*pos)}" gravcomp="1">'
+            f'<joint name="{body}" axis="{axis}" range="{_v(-0.2, hi + 0.3)}" class="finger"/>'
+            f'<geom name="{body}" type="capsule" fromto="0 0 0 {_v(direction * length, 0, 0)}" '
+            f'size="{radius:.9g}" mass="{mass:.9g}" class="hand"/>'
+        )
+        close += "</body>"
+        pos = (direction * length, 0.0, 0.0)
+    return xml + close
+
+
+def _object_xml(obj: ObjectSpec, cfg: WorldConfig) -> tuple[str, str]:
+    """(asset xml, body xml) of the object, its centre at the origin before placement."""
+    common = (f'mass="{obj.mass:.9g}" friction="{_v(obj.friction, 0.005, 0.0001)}" '
+              f'contype="{_OBJECT_BIT}" conaffinity="{_WORLD_BIT | _OBJECT_BIT | _HAND_BIT}" '
+              f'condim="4" rgba="0.85 0.45 0.15 1"')
+    asset = ""
+    if obj.shape == "box":
+        geom = f'<geom name="object" type="box" size="{_v(*(0.5 * s for s in obj.size))}" {common}/>'
+    elif obj.shape == "sphere":
+        geom = f'<geom name="object" type="sphere" size="{0.5 * obj.size[0]:.9g}" {common}/>'
+    else:
+        r, h = 0.5 * obj.size[0], 0.5 * obj.size[1]
+        k = np.arange(cfg.prism_sides)
+        ang = 2 * np.pi * k / cfg.prism_sides
+        # Circumscribe the circle so the prism's flats touch the cylinder's radius mid-way.
+        rc = r / math.cos(math.pi / cfg.prism_sides) ** 0.5
+        ring = np.stack([rc * np.cos(ang), rc * np.sin(ang)], axis=1)
+        verts = np.concatenate([np.c_[ring, np.full(len(k), -h)], np.c_[ring, np.full(len(k), h)]])
+        asset = f'<mesh name="object_mesh" vertex="{_v(*verts.reshape(-1))}"/>'
+        quat = ' quat="0.70710678 0.70710678 0 0"' if obj.pose == "lying" else ""
+        geom = f'<geom name="object" type="mesh" mesh="object_mesh"{quat} {common}/>'
+    body = f'<body name="object" pos="0 0 {cfg.table_top + obj.half_height:.9g}"><freejoint name="object"/>{geom}</body>'
+    return asset, body
+
+
+def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
+    """MJCF of the swipe world with one object."""
+    h = cfg.hand
+    px, py, pz = h.palm_half
+    zb = -pz - h.reference_offset  # hand-frame z of the palm's mid-plane
+    hand_aff = _OBJECT_BIT | (_WORLD_BIT if cfg.hand_table_contact else 0)
+    table_aff = _OBJECT_BIT | (_HAND_BIT if cfg.hand_table_contact else 0)
+    rot = hand_rotation(h.tilt_deg)
+    fingers = "".join(
+        _finger_xml(f"finger{i}", (px, y, zb), +1.0, h.finger_lengths, h.finger_radius,
+                    h.phalanx_mass, "0 -1 0", h.finger_closed)
+        for i, y in enumerate(h.finger_offsets)
+    )
+    # The thumb sits at the back edge of the palm and points backwards; flexing it swings it
+    # through the palm normal towards the fingers, so an object is held between fingers and
+    # thumb. Its open pose is already part-flexed so it clears the forearm.
+    thumb = _finger_xml("thumb", (-px + 0.012, 0.0, zb), -1.0, h.thumb_lengths, h.thumb_radius,
+                        h.phalanx_mass, "0 1 0", h.thumb_closed)
+    asset, obj_body = _object_xml(obj, cfg)
+    fa = h.forearm_radius
+    forearm_from = (-px, 0.0, zb - 0.6 * fa)
+    forearm_to = (-px - h.forearm_length, 0.0, zb - 0.6 * fa)
+    actuators = "".join(
+        f'<position name="mount_{a}" joint="mount_{a}" kp="{h.mount_kp:.9g}" kv="{h.mount_kv:.9g}" '
+        f'ctrlrange="-2 2"/>'
+        for a in "xyz"
+    )
+    flex_joints = [f"finger{i}_{j + 1}" for i in range(len(h.finger_offsets))
+                   for j in range(len(h.finger_lengths))]
+    flex_joints += [f"thumb_{j + 1}" for j in range(len(h.thumb_lengths))]
+    actuators += "".join(
+        f'<position name="{j}" joint="{j}" kp="{h.finger_kp:.9g}" ctrlrange="-0.5 3"/>'
+        for j in flex_joints
+    )
+    tactile = f'<contact name="touch_palm" body1="palm" body2="object" {_SENSE}/>'
+    tactile += "".join(
+        f'<contact name="touch_finger{i}" subtree1="finger{i}_1" body2="object" {_SENSE}/>'
+        for i in range(len(h.finger_offsets))
+    )
+    tactile += f'<contact name="touch_thumb" subtree1="thumb_1" body2="object" {_SENSE}/>'
+    tx, ty = cfg.table_half
+    return f"""<mujoco model="devjax_swipe">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{cfg.timestep:.9g}" integrator="{cfg.integrator}" solver="{cfg.solver}"
+          iterations="{cfg.iterations}" ls_iterations="{cfg.ls_iterations}" cone="{cfg.cone}"
+          impratio="{cfg.impratio:.9g}"/>
+  <default>
+    <default class="hand">
+      <geom contype="{_HAND_BIT}" conaffinity="{hand_aff}" condim="4"
+            friction="{_v(h.friction, 0.005, 0.0001)}" rgba="0.75 0.75 0.8 1"/>
+    </default>
+    <default class="finger">
+      <joint damping="{h.finger_damping:.9g}" armature="{h.finger_armature:.9g}"/>
+    </default>
+  </default>
+  <asset>{asset}</asset>
+  <worldbody>
+    <light pos="0 0 2" dir="0 0 -1" directional="true"/>
+    <geom name="floor" type="plane" size="3 3 0.1" pos="0 0 {cfg.table_top - cfg.floor_depth:.9g}"
+          contype="{_WORLD_BIT}" conaffinity="{_OBJECT_BIT}" rgba="0.3 0.3 0.3 1"/>
+    <geom name="table" type="box" size="{_v(tx, ty, 0.5 * cfg.table_thickness)}"
+          pos="0 0 {cfg.table_top - 0.5 * cfg.table_thickness:.9g}" friction="{_v(cfg.table_friction, 0.005, 0.0001)}"
+          contype="{_WORLD_BIT}" conaffinity="{table_aff}" rgba="0.55 0.4 0.3 1"/>
+    <body name="mount" pos="0 0 0" gravcomp="1">
+      <inertial pos="0 0 0" mass="0.1" diaginertia="1e-4 1e-4 1e-4"/>
+      <joint name="mount_x" type="slide" axis="1 0 0" range="-2 2"/>
+      <joint name="mount_y" type="slide" axis="0 1 0" range="-2 2"/>
+      <joint name="mount_z" type="slide" axis="0 0 1" range="-2 2"/>
+      <body name="palm" quat="{_quat(rot)}" gravcomp="1">
+        <site name="reference" pos="0 0 0" size="0.005"/>
+        <geom name="palm" type="box" size="{_v(px, py, pz)}" pos="0 0 {zb:.9g}" mass="{h.palm_mass:.9g}" class="hand"/>
+        <geom name="forearm" type="capsule" fromto="{_v(*forearm_from, *forearm_to)}" size="{fa:.9g}"
+              mass="{h.forearm_mass:.9g}" class="hand"/>
+        {fingers}
+        {thumb}
+      </body>
+    </body>
+    {obj_body}
+  </worldbody>
+  <actuator>{actuators}</actuator>
+  <sensor>{tactile}</sensor>
+</mujoco>"""
+
+
+# Each tactile sensor reports the largest contact force (normal component first) between
+# its part of the hand and the object.
+_SENSE = 'data="force" reduce="maxforce" num="1"'
+
+
+def build_model(cfg: WorldConfig, obj: ObjectSpec) -> mujoco.MjModel:
+    """Compile the world with ``obj`` into an MjModel. Every hand body is gravity-compensated:
+    the mount carries the hand's weight, as the robot arm does."""
+    return mujoco.MjModel.from_xml_string(world_xml(cfg, obj))
+
+
+@dataclasses.dataclass(frozen=True)
+class WorldIndex:
+    """Addresses into qpos/qvel/ctrl/sensordata that the engines need (same for every object).
+
+    Attributes:
+      mount_qpos: qpos address of mount x, y, z (3,): the reference point's world position.
+      object_qpos: qpos address of the object's free joint (7: position, quaternion).
+      object_qvel: qvel address of the object's free joint (6).
+      mount_ctrl: ctrl indices of the mount actuators (3,).
+      flex_ctrl: ctrl indices of the finger/thumb actuators (F,).
+      flex_open, flex_closed: actuator targets for the open and the closed hand (F,).
+      palm_sensor: sensordata address of the palm's normal force.
+      finger_sensors: sensordata addresses of the fingers' and thumb's normal forces (5,).
+    """
+
+    mount_qpos: np.ndarray
+    object_qpos: int
+    object_qvel: int
+    mount_ctrl: np.ndarray
+    flex_ctrl: np.ndarray
+    flex_open: np.ndarray
+    flex_closed: np.ndarray
+    palm_sensor: int
+    finger_sensors: np.ndarray
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, cfg: WorldConfig) -> WorldIndex:
+        h = cfg.hand
+        mount_qpos = np.array([model.joint(f"mount_{a}").qposadr[0] for a in "xyz"])
+        mount_ctrl = np.array([model.actuator(f"mount_{a}").id for a in "xyz"])
+        flex, open_, closed = [], [], []
+        for i in range(len(h.finger_offsets)):
+            for j in range(len(h.finger_lengths)):
+                flex.append(model.actuator(f"finger{i}_{j + 1}").id)
+                open_.append(0.0)
+                closed.append(h.finger_closed[j])
+        for j in range(len(h.thumb_lengths)):
+            flex.append(model.actuator(f"thumb_{j + 1}").id)
+            open_.append(h.thumb_open[j])
+            closed.append(h.thumb_closed[j])
+        fingers = [f"touch_finger{i}" for i in range(len(h.finger_offsets))] + ["touch_thumb"]
+        obj_joint = model.joint("object")
+        return cls(
+            mount_qpos=mount_qpos,
+            object_qpos=int(obj_joint.qposadr[0]),
+            object_qvel=int(obj_joint.dofadr[0]),
+            mount_ctrl=mount_ctrl,
+            flex_ctrl=np.array(flex),
+            flex_open=np.array(open_),
+            flex_closed=np.array(closed),
+            palm_sensor=int(model.sensor("touch_palm").adr[0]),
+            finger_sensors=np.array([model.sensor(n).adr[0] for n in fingers]),
+        )
