@@ -224,12 +224,11 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
         f'<position name="{j}" joint="{j}" kp="{h.finger_kp:.9g}" ctrlrange="-0.5 3"/>'
         for j in flex_joints
     )
-    tactile = f'<contact name="touch_palm" body1="palm" body2="object" {_SENSE}/>'
+    # Geom-matched contact sensors (MJX supports geom matching, not body or subtree).
+    tactile = f'<contact name="touch_palm" geom1="palm" geom2="object" {_SENSE}/>'
     tactile += "".join(
-        f'<contact name="touch_finger{i}" subtree1="finger{i}_1" body2="object" {_SENSE}/>'
-        for i in range(len(h.finger_offsets))
+        f'<contact name="touch_{j}" geom1="{j}" geom2="object" {_SENSE}/>' for j in flex_joints
     )
-    tactile += f'<contact name="touch_thumb" subtree1="thumb_1" body2="object" {_SENSE}/>'
     tx, ty = cfg.table_half
     return f"""<mujoco model="devjax_swipe">
   <compiler angle="radian" autolimits="true"/>
@@ -297,7 +296,7 @@ class WorldIndex:
       flex_ctrl: ctrl indices of the finger/thumb actuators (F,).
       flex_open, flex_closed: actuator targets for the open and the closed hand (F,).
       palm_sensor: sensordata address of the palm's normal force.
-      finger_sensors: sensordata addresses of the fingers' and thumb's normal forces (5,).
+      finger_sensors: sensordata addresses of the phalanges' normal forces (F,), thumb included.
     """
 
     mount_qpos: np.ndarray
@@ -325,7 +324,7 @@ class WorldIndex:
             flex.append(model.actuator(f"thumb_{j + 1}").id)
             open_.append(h.thumb_open[j])
             closed.append(h.thumb_closed[j])
-        fingers = [f"touch_finger{i}" for i in range(len(h.finger_offsets))] + ["touch_thumb"]
+        fingers = [f"touch_{model.actuator(a).name}" for a in flex]
         obj_joint = model.joint("object")
         return cls(
             mount_qpos=mount_qpos,

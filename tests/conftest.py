@@ -1,0 +1,31 @@
+"""Test settings: CPU JAX with a persistent compilation cache, shared engines per module."""
+
+import os
+from pathlib import Path
+
+import jax
+import pytest
+
+jax.config.update("jax_platforms", "cpu")
+jax.config.update(
+    "jax_compilation_cache_dir",
+    os.environ.get("DEVJAX_JAX_CACHE", str(Path(__file__).resolve().parents[1] / ".jax_cache")),
+)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+
+
+@pytest.fixture(scope="session")
+def world_cfg():
+    from devjax.world import WorldConfig
+
+    return WorldConfig()
+
+
+@pytest.fixture(scope="session")
+def box_engine(world_cfg):
+    """One CPU engine on the graspable box, shared by every test of the session."""
+    from devjax.engine_cpu import CpuEngine
+    from devjax.objects import get_object
+
+    with CpuEngine(world_cfg, [get_object("box5")], nthread=os.cpu_count()) as engine:
+        yield engine

@@ -1,0 +1,125 @@
+"""The CPU engine reproduces the paper's four tactile patterns, deterministically, and flags
+diverged worlds without stopping the batch."""
+
+import numpy as np
+import pytest
+
+from devjax.swipe import as_swipe_params
+from devjax.tactile import Pattern, contact_pattern
+
+INIT = (-0.10, -0.10, 0.05)
+MIRROR = (0.10, -0.10, 0.05)
+BOX_HALF = 0.025
+ORIGIN = (0.0, 0.0, BOX_HALF)
+
+# Four hand-chosen swipes on the 5 cm box: (target, end, open).
+CANONICAL = {
+    Pattern.NO_TOUCH: ((-0.06, -0.06, 0.06), INIT, -1.0),  # passes behind and above
+    Pattern.PUSH: ((0.06, 0.02, -0.02), MIRROR, -1.0),  # fingertips lead into the box
+    Pattern.GRASP: ((0.02, 0.02, -0.02), INIT, -1.0),  # palm meets the box: reflex grasp
+    Pattern.RELEASE: ((0.02, 0.02, -0.02), INIT, 0.75),  # the same, opening on the way back
+}
+
+
+@pytest.fixture(scope="module")
+def canonical(box_engine):
+    pats = list(CANONICAL)
+    target = np.array([CANONICAL[p][0] for p in pats])
+    end = np.array([CANONICAL[p][1] for p in pats])
+    opn = np.array([CANONICAL[p][2] for p in pats])
+    n = len(pats)
+    params = as_swipe_params(np.tile(INIT, (n, 1)), target, end, -np.ones(n), opn)
+    out = box_engine.run(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)))
+    return {p: i for i, p in enumerate(pats)}, out
+
+
+def test_four_patterns(canonical):
+    rows, out = canonical
+    got = contact_pattern(out.tactile)
+    assert {p: Pattern(got[i]) for p, i in rows.items()} == {p: p for p in rows}
+    assert not out.diverged.any()
+
+
+def test_no_touch(canonical):
+    rows, out = canonical
+    i = rows[Pattern.NO_TOUCH]
+    assert not out.tactile[i].any()
+    np.testing.assert_allclose(out.obj_final[i, :3], ORIGIN, atol=1e-3)
+
+
+def test_push_moves_the_object_without_carrying_it(canonical):
+    rows, out = canonical
+    i = rows[Pattern.PUSH]
+    assert out.tactile[i, :, 1].any() and not out.tactile[i, :, 0].any()
+    assert out.close[i] == -1.0  # no palm contact, no reflex
+    moved = np.linalg.norm(out.obj_final[i, :2] - ORIGIN[:2])
+    assert moved >= 0.01
+    assert np.linalg.norm(out.obj_final[i, :3] - out.hand_traj[i, -1]) > 0.05  # left behind
+    assert out.obj_final[i, 2] == pytest.approx(BOX_HALF, abs=2e-3)  # still on the table
+
+
+def test_grasp_holds_and_carries_the_object(canonical):
+    rows, out = canonical
+    i = rows[Pattern.GRASP]
+    t = out.tactile[i]
+    k = int(round(out.close[i] * 200))  # the reflex: first palm contact closes the hand
+    assert out.close[i] > 0 and t[k - 1, 0] and not t[: k - 1, 0].any()
+    assert (t[k:, 0] & t[k:, 1]).mean() > 0.9  # palm and fingers from the reflex to the end
+    assert t[-5:].all()
+    hand_end = out.hand_traj[i, -1]
+    assert np.linalg.norm(out.obj_final[i, :3] - hand_end) < 0.03
+    assert np.linalg.norm(out.obj_final[i, :2] - ORIGIN[:2]) > 0.10  # carried back to init
+    assert out.obj_final[i, 2] - BOX_HALF > 0.01  # off the table: the end is above it
+
+
+def test_release_lets_go_and_the_object_comes_to_rest(canonical):
+    rows, out = canonical
+    i, g = rows[Pattern.RELEASE], rows[Pattern.GRASP]
+    t = out.tactile[i]
+    assert out.close[i] == out.close[g]  # same grasp up to the opening
+    opened = int(0.75 * 200)
+    assert t[:opened, 0].any() and not t[opened + 10:].any()  # contact ends after opening
+    assert np.linalg.norm(out.obj_final[i, :3] - out.hand_traj[i, -1]) > 0.05
+    assert out.obj_final[i, 2] == pytest.approx(BOX_HALF, abs=3e-3)  # back on the table
+    assert np.abs(out.obj_traj[i, -1, :3] - out.obj_final[i, :3]).max() < 5e-3  # at rest
+
+
+def test_same_inputs_same_outputs(box_engine, canonical):
+    rows, out = canonical
+    pats = list(CANONICAL)
+    n = len(pats)
+    params = as_swipe_params(np.tile(INIT, (n, 1)), [CANONICAL[p][0] for p in pats],
+                             [CANONICAL[p][1] for p in pats], -np.ones(n),
+                             [CANONICAL[p][2] for p in pats])
+    again = box_engine.run(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)))
+    for a, b in zip(again.__dict__.values(), out.__dict__.values(), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_diverged_world_is_flagged_and_the_batch_goes_on(box_engine, canonical):
+    rows, out = canonical
+    n = 3
+    target = CANONICAL[Pattern.GRASP][0]
+    params = as_swipe_params(np.tile(INIT, (n, 1)), np.tile(target, (n, 1)),
+                             np.tile(INIT, (n, 1)), -np.ones(n), -np.ones(n))
+
+    def poison(states):
+        states = states.copy()
+        states[1, 1 + box_engine.index.object_qpos + 2] = np.nan  # object z, world 1 (after time)
+        return states
+
+    got = box_engine.run(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)),
+                         initial_state_hook=poison)
+    assert got.diverged.tolist() == [False, True, False]
+    assert np.isnan(got.obj_final[1]).all()
+    g = rows[Pattern.GRASP]
+    for i in (0, 2):
+        np.testing.assert_array_equal(got.tactile[i], out.tactile[g])
+
+
+def test_bad_engine_inputs(box_engine):
+    params = as_swipe_params([INIT], [(0, 0, 0)], [INIT], [-1], [-1])
+    with pytest.raises(ValueError, match="object_index out of range"):
+        box_engine.run(np.array([3]), params, np.array([ORIGIN]))
+    with pytest.raises(ValueError, match="disagree on N"):
+        box_engine.run(np.array([0, 0]), params, np.array([ORIGIN]))

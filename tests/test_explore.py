@@ -1,0 +1,105 @@
+"""The explore job: pattern coverage, determinism, the dataset contract, the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+from devjax import dataset
+from devjax.cli import main
+from devjax.explore import RELEASE_OPEN, ExploreConfig, explore, summary
+from devjax.tactile import Pattern
+
+
+@pytest.fixture(scope="module")
+def stage1_512():
+    return explore(ExploreConfig(n=512, seed=0, object="box5"))
+
+
+def test_stage1_exploration_has_every_pattern(stage1_512):
+    arrays, meta = stage1_512
+    s = summary(arrays)
+    total = s["executions"]
+    assert total >= 512
+    for name, count in s["patterns"].items():
+        assert count / total >= 0.05, (name, s)
+
+
+def test_every_closing_swipe_is_rerun_opening_midway(stage1_512):
+    arrays, _ = stage1_512
+    n = 512
+    first = slice(0, n)
+    closed = np.flatnonzero((arrays["close"][first] >= 0) & ~arrays["diverged"][first])
+    reruns = arrays["rerun_of"][n:]
+    np.testing.assert_array_equal(reruns, closed)
+    assert (arrays["open"][n:] == RELEASE_OPEN).all() and (arrays["open"][first] == -1).all()
+    np.testing.assert_array_equal(arrays["target"][n:], arrays["target"][closed])
+    # a re-run that grasped can no longer hold to the end
+    assert not (arrays["pattern"][n:] == Pattern.GRASP).any()
+
+
+def test_dataset_layout(stage1_512):
+    arrays, meta = stage1_512
+    N = len(arrays["diverged"])
+    shapes = {"init": (N, 3), "target": (N, 3), "end": (N, 3), "close": (N,), "open": (N,),
+              "tactile": (N, 200, 2), "tactile_compact": (N, 16), "obj_traj": (N, 200, 7),
+              "hand_traj": (N, 200, 3), "object": (N,), "diverged": (N,)}
+    dtypes = {"init": np.float32, "close": np.float32, "tactile": np.bool_,
+              "obj_traj": np.float32, "hand_traj": np.float32, "object": np.int32,
+              "diverged": np.bool_}
+    for k, shape in shapes.items():
+        assert arrays[k].shape == shape, k
+    for k, dt in dtypes.items():
+        assert arrays[k].dtype == dt, k
+    assert (arrays["tactile_compact"].reshape(N, 2, 8).sum(-1) == 200).all()
+    assert meta["backend"] == "cpu" and meta["seed"] == 0 and "mujoco" in meta["versions"]
+
+
+def test_same_seed_same_dataset_other_seed_different():
+    a, _ = explore(ExploreConfig(n=24, seed=7))
+    b, _ = explore(ExploreConfig(n=24, seed=7))
+    c, _ = explore(ExploreConfig(n=24, seed=8))
+    assert a.keys() == b.keys()
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    assert not np.array_equal(a["target"][:24], c["target"][:24])
+    assert not np.array_equal(a["obj_traj"][:24], c["obj_traj"][:24])
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(n=0), "n must be a positive integer"),
+    (dict(n=-5), "n must be a positive integer"),
+    (dict(object="teapot"), "unknown object 'teapot'"),
+    (dict(backend="gpu"), "backend must be one of"),
+])
+def test_bad_explore_config(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ExploreConfig(**kwargs)
+
+
+def test_cli_writes_dataset_and_prints_summary(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["explore", "--n", "8", "--seed", "1", "--backend", "cpu", "--object", "box5",
+                 "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    for name in ("no_touch", "push", "grasp", "release", "swipes/s", "diverged"):
+        assert name in printed
+    arrays, meta = dataset.load(out)
+    assert len(arrays["diverged"]) >= 8
+    assert json.loads((out / "explore.json").read_text())["summary"] == meta["summary"]
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--n", "0"], "n must be a positive integer"),
+    (["--object", "teapot"], "unknown object"),
+])
+def test_cli_bad_input_is_a_clear_error(tmp_path, capsys, args, match):
+    assert main(["explore", "--out", str(tmp_path / "x"), "--quiet", *args]) == 2
+    assert match in capsys.readouterr().err
+
+
+def test_cli_unwritable_output_folder(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    assert main(["explore", "--n", "4", "--out", str(blocker / "sub"), "--quiet"]) == 2
+    assert "not writable" in capsys.readouterr().err
