@@ -28,23 +28,28 @@ def _explore(args: argparse.Namespace) -> int:
     from devjax.objects import LIBRARY
 
     try:
-        cfg = ex.ExploreConfig(n=args.n, seed=args.seed, object=args.object,
-                               backend=args.backend, batch=args.batch)
+        cfg = ex.ExploreConfig(
+            n=args.n, seed=args.seed, object=args.object, backend=args.backend, batch=args.batch
+        )
         arrays, meta = ex.write(cfg, args.out, nthread=args.threads, progress=not args.quiet)
     except ValueError as e:
         print(f"devjax explore: error: {e}", file=sys.stderr)
         return 2
     s = meta["summary"]
     obj = LIBRARY[args.object]
-    print(f"explored {s['executions'] + s['diverged']} executions ({args.n} swipes + "
-          f"{s['executions'] + s['diverged'] - args.n} re-runs opening the hand) of "
-          f"{obj.name} ({obj.shape}, {obj.pose}) on backend {args.backend}")
+    print(
+        f"explored {s['executions'] + s['diverged']} executions ({args.n} swipes + "
+        f"{s['executions'] + s['diverged'] - args.n} re-runs opening the hand) of "
+        f"{obj.name} ({obj.shape}, {obj.pose}) on backend {args.backend}"
+    )
     for name, count in s["patterns"].items():
         share = count / max(s["executions"], 1)
         print(f"  {name:<9} {count:6d}  {share:6.1%}")
     print(f"  diverged  {s['diverged']:6d}  (flagged, excluded above)")
-    print(f"{meta['swipes_per_s']:.1f} swipes/s ({meta['elapsed_s']:.1f} s); "
-          f"dataset: {Path(args.out) / 'explore.npz'}")
+    print(
+        f"{meta['swipes_per_s']:.1f} swipes/s ({meta['elapsed_s']:.1f} s); "
+        f"dataset: {Path(args.out) / 'explore.npz'}"
+    )
     return 0
 
 

@@ -71,8 +71,14 @@ def initial_state() -> ControllerState:
     )
 
 
-def controller_step(cfg: ControllerConfig, state: ControllerState, palm: Array, finger: Array,
-                    params: SwipeParams, origin: Array) -> tuple[Command, ControllerState]:
+def controller_step(
+    cfg: ControllerConfig,
+    state: ControllerState,
+    palm: Array,
+    finger: Array,
+    params: SwipeParams,
+    origin: Array,
+) -> tuple[Command, ControllerState]:
     """Commands for control step ``state.step`` and the new state.
 
     Args:
@@ -102,6 +108,7 @@ def controller_step(cfg: ControllerConfig, state: ControllerState, palm: Array, 
 
     target = swipe_point(params, origin, u_next)
     target = target.at[2].set(jnp.maximum(target[2], cfg.z_min))
-    new_state = ControllerState(k + 1, closed, opened, close_frac.astype(jnp.float32),
-                                flex.astype(jnp.float32))
+    new_state = ControllerState(
+        k + 1, closed, opened, close_frac.astype(jnp.float32), flex.astype(jnp.float32)
+    )
     return Command(target.astype(jnp.float32), flex.astype(jnp.float32)), new_state

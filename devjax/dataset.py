@@ -22,8 +22,23 @@ import numpy as np
 ARRAY_NAME = "explore.npz"
 SIDECAR_NAME = "explore.json"
 
-REQUIRED = ("init", "target", "end", "close", "open", "tactile", "tactile_compact", "obj_traj",
-            "hand_traj", "obj_final", "origin", "object", "rerun_of", "pattern", "diverged")
+REQUIRED = (
+    "init",
+    "target",
+    "end",
+    "close",
+    "open",
+    "tactile",
+    "tactile_compact",
+    "obj_traj",
+    "hand_traj",
+    "obj_final",
+    "origin",
+    "object",
+    "rerun_of",
+    "pattern",
+    "diverged",
+)
 
 
 def ensure_writable_dir(path: str | os.PathLike) -> Path:
@@ -61,8 +76,10 @@ def save(out_dir: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict) 
             np.savez_compressed(f, **arrays)
 
     _atomic_write(npz, write_npz)
-    _atomic_write(out / SIDECAR_NAME,
-                  lambda tmp: tmp.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n"))
+    _atomic_write(
+        out / SIDECAR_NAME,
+        lambda tmp: tmp.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n"),
+    )
     return npz
 
 

@@ -64,7 +64,8 @@ def controller_config(cfg: WorldConfig) -> ControllerConfig:
 @jax.jit(static_argnums=0)
 def _control_batch(ccfg, state, palm, finger, params, origin):
     return jax.vmap(controller_step, in_axes=(None, 0, 0, 0, 0, 0))(
-        ccfg, state, palm, finger, params, origin)
+        ccfg, state, palm, finger, params, origin
+    )
 
 
 def _state_offsets(model: mujoco.MjModel) -> tuple[int, int, int]:
@@ -94,8 +95,9 @@ class CpuEngine:
             raise ValueError(f"nthread must be >= 1, got {nthread}")
         self.models = [build_model(cfg, o) for o in self.objects]
         self.index = WorldIndex.of(self.models[0], cfg)
-        self._datas = {i: [mujoco.MjData(m) for _ in range(self.nthread)]
-                       for i, m in enumerate(self.models)}
+        self._datas = {
+            i: [mujoco.MjData(m) for _ in range(self.nthread)] for i, m in enumerate(self.models)
+        }
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
         self._ccfg = controller_config(cfg)
 
@@ -108,8 +110,9 @@ class CpuEngine:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def initial_states(self, object_index: np.ndarray, params: SwipeParams,
-                       origin: np.ndarray) -> np.ndarray:
+    def initial_states(
+        self, object_index: np.ndarray, params: SwipeParams, origin: np.ndarray
+    ) -> np.ndarray:
         """(N, nstate) full-physics states: hand at init, open; object at rest at origin."""
         idx = self.index
         out = []
@@ -119,16 +122,23 @@ class CpuEngine:
             mujoco.mj_resetData(m, d)
             d.qpos[idx.mount_qpos] = origin[n] + params.init[n]
             d.qpos[m.actuator_trnid[idx.flex_ctrl, 0]] = idx.flex_open
-            d.qpos[idx.object_qpos:idx.object_qpos + 3] = origin[n]
-            d.qpos[idx.object_qpos + 3:idx.object_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
+            d.qpos[idx.object_qpos : idx.object_qpos + 3] = origin[n]
+            d.qpos[idx.object_qpos + 3 : idx.object_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
             state = np.empty(mujoco.mj_stateSize(m, _STATE_SPEC))
             mujoco.mj_getState(m, d, state, _STATE_SPEC)
             out.append(state)
         return np.stack(out)
 
-    def run(self, object_index: np.ndarray, params: SwipeParams, origin: np.ndarray, *,
-            settle_steps: int = 25, initial_state_hook: Callable | None = None,
-            on_step: Callable[[int], None] | None = None) -> Rollouts:
+    def run(
+        self,
+        object_index: np.ndarray,
+        params: SwipeParams,
+        origin: np.ndarray,
+        *,
+        settle_steps: int = 25,
+        initial_state_hook: Callable | None = None,
+        on_step: Callable[[int], None] | None = None,
+    ) -> Rollouts:
         """Run N swipes at once.
 
         Args:
@@ -146,8 +156,10 @@ class CpuEngine:
         check_swipe_params(params)
         n = len(object_index)
         if origin.shape != (n, 3) or len(params.init) != n:
-            raise ValueError(f"object_index, params and origin disagree on N: {n}, "
-                             f"{len(params.init)}, {origin.shape}")
+            raise ValueError(
+                f"object_index, params and origin disagree on N: {n}, "
+                f"{len(params.init)}, {origin.shape}"
+            )
         if n and (object_index.min() < 0 or object_index.max() >= len(self.objects)):
             raise ValueError("object_index out of range of the object table")
         cfg, idx = self.cfg, self.index
@@ -184,18 +196,28 @@ class CpuEngine:
 
         for k in range(T + settle_steps):
             if k < T:
-                cmd, cstate = _control_batch(self._ccfg, cstate, jnp.asarray(palm),
-                                             jnp.asarray(finger), jparams, jorigin)
+                cmd, cstate = _control_batch(
+                    self._ccfg, cstate, jnp.asarray(palm), jnp.asarray(finger), jparams, jorigin
+                )
                 # Zero-order hold: the same command for every substep of the interval.
                 ctrl[:, :, idx.mount_ctrl] = np.asarray(cmd.mount)[:, None]
-                ctrl[:, :, idx.flex_ctrl] = (idx.flex_open
-                                             + np.asarray(cmd.flex)[:, None, None] * flex_span)
-            self._pool.rollout(models, datas, state, ctrl, nstep=S, state=step_state,
-                               sensordata=step_sensor, skip_checks=True)
+                ctrl[:, :, idx.flex_ctrl] = (
+                    idx.flex_open + np.asarray(cmd.flex)[:, None, None] * flex_span
+                )
+            self._pool.rollout(
+                models,
+                datas,
+                state,
+                ctrl,
+                nstep=S,
+                state=step_state,
+                sensordata=step_sensor,
+                skip_checks=True,
+            )
             state = step_state[:, -1].copy()
             expected_t = (k + 1) * cfg.control_dt
             bad = ~np.isfinite(state).all(axis=1) | (np.abs(state[:, t_off] - expected_t) > 1e-6)
-            bad |= np.abs(state[:, v_off:v_off + m0.nv]).max(axis=1) > 1e3
+            bad |= np.abs(state[:, v_off : v_off + m0.nv]).max(axis=1) > 1e3
             newly = bad & ~diverged
             diverged |= bad
             if newly.any():
@@ -203,7 +225,7 @@ class CpuEngine:
                 # keeps the batch's timing; its outputs from here on are NaN.
                 state[newly] = np.nan_to_num(state[newly], nan=0.0, posinf=0.0, neginf=0.0)
                 state[newly, t_off] = expected_t
-                state[newly, v_off:v_off + m0.nv] = 0.0
+                state[newly, v_off : v_off + m0.nv] = 0.0
             if k < T:
                 force_palm = step_sensor[:, :, idx.palm_sensor].max(axis=1)
                 force_finger = step_sensor[:, :, idx.finger_sensors].max(axis=(1, 2))
@@ -220,6 +242,11 @@ class CpuEngine:
         obj_traj[diverged] = np.nan
         hand_traj[diverged] = np.nan
         obj_final[diverged] = np.nan
-        return Rollouts(tactile=tactile, obj_traj=obj_traj, hand_traj=hand_traj,
-                        obj_final=obj_final, close=np.asarray(cstate.close_frac, np.float32),
-                        diverged=diverged)
+        return Rollouts(
+            tactile=tactile,
+            obj_traj=obj_traj,
+            hand_traj=hand_traj,
+            obj_final=obj_final,
+            close=np.asarray(cstate.close_frac, np.float32),
+            diverged=diverged,
+        )

@@ -64,22 +64,37 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def run_batched(engine: CpuEngine, object_index: np.ndarray, params: SwipeParams,
-                origin: np.ndarray, batch: int, settle_steps: int, progress=None) -> Rollouts:
+def run_batched(
+    engine: CpuEngine,
+    object_index: np.ndarray,
+    params: SwipeParams,
+    origin: np.ndarray,
+    batch: int,
+    settle_steps: int,
+    progress=None,
+) -> Rollouts:
     """Run any number of swipes through ``engine`` in batches of at most ``batch`` worlds."""
     parts = []
     for start in range(0, len(object_index), batch):
         rows = slice(start, start + batch)
-        parts.append(engine.run(object_index[rows], take_params(params, rows), origin[rows],
-                                settle_steps=settle_steps))
+        parts.append(
+            engine.run(
+                object_index[rows],
+                take_params(params, rows),
+                origin[rows],
+                settle_steps=settle_steps,
+            )
+        )
         if progress is not None:
             progress(len(object_index[rows]))
-    return Rollouts(*(np.concatenate(f) for f in zip(*(dataclasses.astuple(p) for p in parts),
-                                                     strict=True)))
+    return Rollouts(
+        *(np.concatenate(f) for f in zip(*(dataclasses.astuple(p) for p in parts), strict=True))
+    )
 
 
-def explore(cfg: ExploreConfig, *, nthread: int | None = None, progress: bool = False
-            ) -> tuple[dict[str, np.ndarray], dict]:
+def explore(
+    cfg: ExploreConfig, *, nthread: int | None = None, progress: bool = False
+) -> tuple[dict[str, np.ndarray], dict]:
     """Run the exploration described by ``cfg``; returns (arrays, sidecar) of the dataset."""
     obj: ObjectSpec = get_object(cfg.object)
     key = jax.random.key(cfg.seed)
@@ -95,30 +110,55 @@ def explore(cfg: ExploreConfig, *, nthread: int | None = None, progress: bool = 
         bar = tqdm(total=cfg.n, unit="swipe", desc="explore", leave=False)
     t0 = time.perf_counter()
     with CpuEngine(cfg.world, [obj], nthread=nthread) as engine:
-        first = run_batched(engine, objects, params, origin, cfg.batch, cfg.settle_steps,
-                            bar.update if bar else None)
+        first = run_batched(
+            engine,
+            objects,
+            params,
+            origin,
+            cfg.batch,
+            cfg.settle_steps,
+            bar.update if bar else None,
+        )
         closed = np.flatnonzero((first.close >= 0) & ~first.diverged)
         rerun_params = take_params(params, closed)._replace(
-            open=np.full(len(closed), RELEASE_OPEN, np.float32))
+            open=np.full(len(closed), RELEASE_OPEN, np.float32)
+        )
         if bar is not None:
             bar.total += len(closed)
             bar.refresh()
-        second = run_batched(engine, objects[closed], rerun_params, origin[closed], cfg.batch,
-                             cfg.settle_steps, bar.update if bar else None)
+        second = run_batched(
+            engine,
+            objects[closed],
+            rerun_params,
+            origin[closed],
+            cfg.batch,
+            cfg.settle_steps,
+            bar.update if bar else None,
+        )
     elapsed = time.perf_counter() - t0
     if bar is not None:
         bar.close()
 
-    all_params = stack_params(params._replace(close=first.close),
-                              rerun_params._replace(close=second.close))
-    rolls = Rollouts(*(np.concatenate([a, b]) for a, b in
-                       zip(dataclasses.astuple(first), dataclasses.astuple(second), strict=True)))
+    all_params = stack_params(
+        params._replace(close=first.close), rerun_params._replace(close=second.close)
+    )
+    rolls = Rollouts(
+        *(
+            np.concatenate([a, b])
+            for a, b in zip(dataclasses.astuple(first), dataclasses.astuple(second), strict=True)
+        )
+    )
     arrays = {
-        "init": all_params.init, "target": all_params.target, "end": all_params.end,
-        "close": all_params.close, "open": all_params.open,
+        "init": all_params.init,
+        "target": all_params.target,
+        "end": all_params.end,
+        "close": all_params.close,
+        "open": all_params.open,
         "tactile": rolls.tactile,
         "tactile_compact": np.asarray(compact_batch(rolls.tactile, 4), np.int32),
-        "obj_traj": rolls.obj_traj, "hand_traj": rolls.hand_traj, "obj_final": rolls.obj_final,
+        "obj_traj": rolls.obj_traj,
+        "hand_traj": rolls.hand_traj,
+        "obj_final": rolls.obj_final,
         "origin": np.concatenate([origin, origin[closed]]),
         "object": np.concatenate([objects, objects[closed]]),
         "rerun_of": np.concatenate([np.full(cfg.n, -1, np.int32), closed.astype(np.int32)]),
@@ -146,8 +186,9 @@ def summary(arrays: dict[str, np.ndarray]) -> dict:
     return {"executions": int(ok.sum()), "diverged": int((~ok).sum()), "patterns": counts}
 
 
-def write(cfg: ExploreConfig, out_dir, *, nthread: int | None = None, progress: bool = False
-          ) -> tuple[dict, dict]:
+def write(
+    cfg: ExploreConfig, out_dir, *, nthread: int | None = None, progress: bool = False
+) -> tuple[dict, dict]:
     """Explore and save the dataset into ``out_dir`` (checked writable before any work)."""
     dataset.ensure_writable_dir(out_dir)
     arrays, meta = explore(cfg, nthread=nthread, progress=progress)

@@ -40,14 +40,16 @@ class ObjectSpec:
     def __post_init__(self) -> None:
         wanted = {"box": 3, "sphere": 1, "cylinder": 2}
         if self.shape not in wanted:
-            raise ValueError(f"object {self.name!r}: shape must be one of {sorted(wanted)}, "
-                             f"got {self.shape!r}")
+            raise ValueError(
+                f"object {self.name!r}: shape must be one of {sorted(wanted)}, got {self.shape!r}"
+            )
         if len(self.size) != wanted[self.shape]:
-            raise ValueError(f"object {self.name!r}: a {self.shape} takes "
-                             f"{wanted[self.shape]} size values, got {len(self.size)}")
+            raise ValueError(
+                f"object {self.name!r}: a {self.shape} takes "
+                f"{wanted[self.shape]} size values, got {len(self.size)}"
+            )
         if not all(math.isfinite(s) and s > 0 for s in self.size):
-            raise ValueError(f"object {self.name!r}: sizes must be finite and > 0, "
-                             f"got {self.size}")
+            raise ValueError(f"object {self.name!r}: sizes must be finite and > 0, got {self.size}")
         if self.pose not in ("upright", "lying"):
             raise ValueError(f"object {self.name!r}: pose must be 'upright' or 'lying'")
         if self.pose == "lying" and self.shape != "cylinder":
@@ -103,5 +105,6 @@ def get_object(name: str) -> ObjectSpec:
     try:
         return LIBRARY[name]
     except KeyError:
-        raise ValueError(f"unknown object {name!r}; the library has: "
-                         f"{', '.join(sorted(LIBRARY))}") from None
+        raise ValueError(
+            f"unknown object {name!r}; the library has: {', '.join(sorted(LIBRARY))}"
+        ) from None

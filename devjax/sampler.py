@@ -51,9 +51,12 @@ def _cell_corners(s: Stage1Sampler) -> jnp.ndarray:
     return jnp.stack([gx.ravel(), gy.ravel(), gz.ravel()], axis=1)
 
 
-def sample_stage1(key: jax.Array, n: int, sampler: Stage1Sampler = Stage1Sampler(),
-                  placement_area: tuple[float, float] = (0.20, 0.10)
-                  ) -> tuple[SwipeParams, np.ndarray]:
+def sample_stage1(
+    key: jax.Array,
+    n: int,
+    sampler: Stage1Sampler = Stage1Sampler(),
+    placement_area: tuple[float, float] = (0.20, 0.10),
+) -> tuple[SwipeParams, np.ndarray]:
     """n Stage I swipes and object placements.
 
     Returns:
@@ -66,9 +69,14 @@ def sample_stage1(key: jax.Array, n: int, sampler: Stage1Sampler = Stage1Sampler
     corners = _cell_corners(sampler)
     passes = -(-n // sampler.n_cells)
     order = jax.vmap(lambda k: jax.random.permutation(k, sampler.n_cells))(
-        jax.random.split(k_perm, passes)).reshape(-1)[:n]
-    target = corners[order] + sampler.cell * 0.5 - sampler.jitter * 0.5 \
+        jax.random.split(k_perm, passes)
+    ).reshape(-1)[:n]
+    target = (
+        corners[order]
+        + sampler.cell * 0.5
+        - sampler.jitter * 0.5
         + jax.random.uniform(k_jit, (n, 3), maxval=sampler.jitter)
+    )
     init = jnp.broadcast_to(jnp.asarray(sampler.init, jnp.float32), (n, 3))
     mirrored = jax.random.bernoulli(k_end, 0.5, (n,))
     end = jnp.where(mirrored[:, None], mirror_x(init), init)

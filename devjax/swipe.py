@@ -80,12 +80,15 @@ def check_swipe_params(params: SwipeParams) -> None:
             raise ValueError(f"swipe.{name} has {a.shape[0]} rows, expected {n}")
         bad = ~np.isfinite(a).all(axis=1)
         if bad.any():
-            raise ValueError(f"swipe.{name}[{int(np.argmax(bad))}] is not finite: "
-                             f"{a[np.argmax(bad)].tolist()}")
+            raise ValueError(
+                f"swipe.{name}[{int(np.argmax(bad))}] is not finite: {a[np.argmax(bad)].tolist()}"
+            )
         bad = (np.abs(a) > MAX_OFFSET).any(axis=1)
         if bad.any():
-            raise ValueError(f"swipe.{name}[{int(np.argmax(bad))}] = {a[np.argmax(bad)].tolist()} "
-                             f"is out of range: each offset must be within +-{MAX_OFFSET} m")
+            raise ValueError(
+                f"swipe.{name}[{int(np.argmax(bad))}] = {a[np.argmax(bad)].tolist()} "
+                f"is out of range: each offset must be within +-{MAX_OFFSET} m"
+            )
     for name in ("close", "open"):
         a = np.asarray(getattr(params, name))
         if a.shape != (n,):
@@ -93,8 +96,10 @@ def check_swipe_params(params: SwipeParams) -> None:
         ok = np.isfinite(a) & ((a == -1.0) | ((a >= 0.0) & (a <= 1.0)))
         if not ok.all():
             i = int(np.argmax(~ok))
-            raise ValueError(f"swipe.{name}[{i}] = {float(a[i])} is out of range: "
-                             f"it must be -1 (never) or in [0, 1]")
+            raise ValueError(
+                f"swipe.{name}[{i}] = {float(a[i])} is out of range: "
+                f"it must be -1 (never) or in [0, 1]"
+            )
     if n == 0:
         raise ValueError("a swipe batch needs at least one swipe")
 

@@ -57,8 +57,9 @@ def compact(tactile: Array, pairs: int = DEFAULT_PAIRS) -> Array:
     Returns:
       (4 * pairs,) int32: the palm's run-lengths, then the fingers'.
     """
-    return jnp.concatenate([run_lengths(tactile[:, PALM], pairs),
-                            run_lengths(tactile[:, FINGER], pairs)])
+    return jnp.concatenate(
+        [run_lengths(tactile[:, PALM], pairs), run_lengths(tactile[:, FINGER], pairs)]
+    )
 
 
 compact_batch = jax.jit(jax.vmap(compact, in_axes=(0, None)), static_argnums=1)
@@ -82,6 +83,9 @@ def contact_pattern(tactile: np.ndarray, tail: int = 5) -> np.ndarray:
     palm_any = t[..., PALM].any(axis=-1)
     finger_any = t[..., FINGER].any(axis=-1)
     held = t[..., -tail:, PALM].any(axis=-1) & t[..., -tail:, FINGER].any(axis=-1)
-    out = np.where(palm_any, np.where(held, Pattern.GRASP, Pattern.RELEASE),
-                   np.where(finger_any, Pattern.PUSH, Pattern.NO_TOUCH))
+    out = np.where(
+        palm_any,
+        np.where(held, Pattern.GRASP, Pattern.RELEASE),
+        np.where(finger_any, Pattern.PUSH, Pattern.NO_TOUCH),
+    )
     return out.astype(np.int32)

@@ -146,9 +146,16 @@ def _v(*xs: float) -> str:
     return " ".join(f"{x:.9g}" for x in xs)
 
 
-def _finger_xml(name: str, base: tuple[float, float, float], direction: float,
-                lengths: tuple[float, ...], radius: float, mass: float, axis: str,
-                limits: tuple[float, ...]) -> str:
+def _finger_xml(
+    name: str,
+    base: tuple[float, float, float],
+    direction: float,
+    lengths: tuple[float, ...],
+    radius: float,
+    mass: float,
+    axis: str,
+    limits: tuple[float, ...],
+) -> str:
     """A serial chain of capsule phalanges along hand x (direction +1) or -x (-1)."""
     xml, close = "", ""
     pos = base
@@ -167,12 +174,16 @@ def _finger_xml(name: str, base: tuple[float, float, float], direction: float,
 
 def _object_xml(obj: ObjectSpec, cfg: WorldConfig) -> tuple[str, str]:
     """(asset xml, body xml) of the object, its centre at the origin before placement."""
-    common = (f'mass="{obj.mass:.9g}" friction="{_v(obj.friction, 0.005, 0.0001)}" '
-              f'contype="{_OBJECT_BIT}" conaffinity="{_WORLD_BIT | _OBJECT_BIT | _HAND_BIT}" '
-              f'condim="4" rgba="0.85 0.45 0.15 1"')
+    common = (
+        f'mass="{obj.mass:.9g}" friction="{_v(obj.friction, 0.005, 0.0001)}" '
+        f'contype="{_OBJECT_BIT}" conaffinity="{_WORLD_BIT | _OBJECT_BIT | _HAND_BIT}" '
+        f'condim="4" rgba="0.85 0.45 0.15 1"'
+    )
     asset = ""
     if obj.shape == "box":
-        geom = f'<geom name="object" type="box" size="{_v(*(0.5 * s for s in obj.size))}" {common}/>'
+        geom = (
+            f'<geom name="object" type="box" size="{_v(*(0.5 * s for s in obj.size))}" {common}/>'
+        )
     elif obj.shape == "sphere":
         geom = f'<geom name="object" type="sphere" size="{0.5 * obj.size[0]:.9g}" {common}/>'
     else:
@@ -186,7 +197,8 @@ def _object_xml(obj: ObjectSpec, cfg: WorldConfig) -> tuple[str, str]:
         asset = f'<mesh name="object_mesh" vertex="{_v(*verts.reshape(-1))}"/>'
         quat = ' quat="0.70710678 0.70710678 0 0"' if obj.pose == "lying" else ""
         geom = f'<geom name="object" type="mesh" mesh="object_mesh"{quat} {common}/>'
-    body = f'<body name="object" pos="0 0 {cfg.table_top + obj.half_height:.9g}"><freejoint name="object"/>{geom}</body>'
+    z = cfg.table_top + obj.half_height
+    body = f'<body name="object" pos="0 0 {z:.9g}"><freejoint name="object"/>{geom}</body>'
     return asset, body
 
 
@@ -199,15 +211,31 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
     table_aff = _OBJECT_BIT | (_HAND_BIT if cfg.hand_table_contact else 0)
     rot = hand_rotation(h.tilt_deg)
     fingers = "".join(
-        _finger_xml(f"finger{i}", (px, y, zb), +1.0, h.finger_lengths, h.finger_radius,
-                    h.phalanx_mass, "0 -1 0", h.finger_closed)
+        _finger_xml(
+            f"finger{i}",
+            (px, y, zb),
+            +1.0,
+            h.finger_lengths,
+            h.finger_radius,
+            h.phalanx_mass,
+            "0 -1 0",
+            h.finger_closed,
+        )
         for i, y in enumerate(h.finger_offsets)
     )
     # The thumb sits at the back edge of the palm and points backwards; flexing it swings it
     # through the palm normal towards the fingers, so an object is held between fingers and
     # thumb. Its open pose is already part-flexed so it clears the forearm.
-    thumb = _finger_xml("thumb", (-px + 0.012, 0.0, zb), -1.0, h.thumb_lengths, h.thumb_radius,
-                        h.phalanx_mass, "0 1 0", h.thumb_closed)
+    thumb = _finger_xml(
+        "thumb",
+        (-px + 0.012, 0.0, zb),
+        -1.0,
+        h.thumb_lengths,
+        h.thumb_radius,
+        h.phalanx_mass,
+        "0 1 0",
+        h.thumb_closed,
+    )
     asset, obj_body = _object_xml(obj, cfg)
     fa = h.forearm_radius
     forearm_from = (-px, 0.0, zb - 0.6 * fa)
@@ -217,8 +245,11 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
         f'ctrlrange="-2 2"/>'
         for a in "xyz"
     )
-    flex_joints = [f"finger{i}_{j + 1}" for i in range(len(h.finger_offsets))
-                   for j in range(len(h.finger_lengths))]
+    flex_joints = [
+        f"finger{i}_{j + 1}"
+        for i in range(len(h.finger_offsets))
+        for j in range(len(h.finger_lengths))
+    ]
     flex_joints += [f"thumb_{j + 1}" for j in range(len(h.thumb_lengths))]
     actuators += "".join(
         f'<position name="{j}" joint="{j}" kp="{h.finger_kp:.9g}" ctrlrange="-0.5 3"/>'
@@ -250,7 +281,8 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
     <geom name="floor" type="plane" size="3 3 0.1" pos="0 0 {cfg.table_top - cfg.floor_depth:.9g}"
           contype="{_WORLD_BIT}" conaffinity="{_OBJECT_BIT}" rgba="0.3 0.3 0.3 1"/>
     <geom name="table" type="box" size="{_v(tx, ty, 0.5 * cfg.table_thickness)}"
-          pos="0 0 {cfg.table_top - 0.5 * cfg.table_thickness:.9g}" friction="{_v(cfg.table_friction, 0.005, 0.0001)}"
+          pos="0 0 {cfg.table_top - 0.5 * cfg.table_thickness:.9g}"
+          friction="{_v(cfg.table_friction, 0.005, 0.0001)}"
           contype="{_WORLD_BIT}" conaffinity="{table_aff}" rgba="0.55 0.4 0.3 1"/>
     <body name="mount" pos="0 0 0" gravcomp="1">
       <inertial pos="0 0 0" mass="0.1" diaginertia="1e-4 1e-4 1e-4"/>
@@ -259,9 +291,10 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
       <joint name="mount_z" type="slide" axis="0 0 1" range="-2 2"/>
       <body name="palm" quat="{_quat(rot)}" gravcomp="1">
         <site name="reference" pos="0 0 0" size="0.005"/>
-        <geom name="palm" type="box" size="{_v(px, py, pz)}" pos="0 0 {zb:.9g}" mass="{h.palm_mass:.9g}" class="hand"/>
-        <geom name="forearm" type="capsule" fromto="{_v(*forearm_from, *forearm_to)}" size="{fa:.9g}"
-              mass="{h.forearm_mass:.9g}" class="hand"/>
+        <geom name="palm" type="box" size="{_v(px, py, pz)}" pos="0 0 {zb:.9g}"
+              mass="{h.palm_mass:.9g}" class="hand"/>
+        <geom name="forearm" type="capsule" fromto="{_v(*forearm_from, *forearm_to)}"
+              size="{fa:.9g}" mass="{h.forearm_mass:.9g}" class="hand"/>
         {fingers}
         {thumb}
       </body>

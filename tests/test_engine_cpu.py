@@ -78,7 +78,7 @@ def test_release_lets_go_and_the_object_comes_to_rest(canonical):
     t = out.tactile[i]
     assert out.close[i] == out.close[g]  # same grasp up to the opening
     opened = int(0.75 * 200)
-    assert t[:opened, 0].any() and not t[opened + 10:].any()  # contact ends after opening
+    assert t[:opened, 0].any() and not t[opened + 10 :].any()  # contact ends after opening
     assert np.linalg.norm(out.obj_final[i, :3] - out.hand_traj[i, -1]) > 0.05
     assert out.obj_final[i, 2] == pytest.approx(BOX_HALF, abs=3e-3)  # back on the table
     assert np.abs(out.obj_traj[i, -1, :3] - out.obj_final[i, :3]).max() < 5e-3  # at rest
@@ -88,9 +88,13 @@ def test_same_inputs_same_outputs(box_engine, canonical):
     rows, out = canonical
     pats = list(CANONICAL)
     n = len(pats)
-    params = as_swipe_params(np.tile(INIT, (n, 1)), [CANONICAL[p][0] for p in pats],
-                             [CANONICAL[p][1] for p in pats], -np.ones(n),
-                             [CANONICAL[p][2] for p in pats])
+    params = as_swipe_params(
+        np.tile(INIT, (n, 1)),
+        [CANONICAL[p][0] for p in pats],
+        [CANONICAL[p][1] for p in pats],
+        -np.ones(n),
+        [CANONICAL[p][2] for p in pats],
+    )
     again = box_engine.run(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)))
     for a, b in zip(again.__dict__.values(), out.__dict__.values(), strict=True):
         np.testing.assert_array_equal(a, b)
@@ -100,16 +104,22 @@ def test_diverged_world_is_flagged_and_the_batch_goes_on(box_engine, canonical):
     rows, out = canonical
     n = 3
     target = CANONICAL[Pattern.GRASP][0]
-    params = as_swipe_params(np.tile(INIT, (n, 1)), np.tile(target, (n, 1)),
-                             np.tile(INIT, (n, 1)), -np.ones(n), -np.ones(n))
+    params = as_swipe_params(
+        np.tile(INIT, (n, 1)),
+        np.tile(target, (n, 1)),
+        np.tile(INIT, (n, 1)),
+        -np.ones(n),
+        -np.ones(n),
+    )
 
     def poison(states):
         states = states.copy()
         states[1, 1 + box_engine.index.object_qpos + 2] = np.nan  # object z, world 1 (after time)
         return states
 
-    got = box_engine.run(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)),
-                         initial_state_hook=poison)
+    got = box_engine.run(
+        np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)), initial_state_hook=poison
+    )
     assert got.diverged.tolist() == [False, True, False]
     assert np.isnan(got.obj_final[1]).all()
     g = rows[Pattern.GRASP]

@@ -41,12 +41,28 @@ def test_every_closing_swipe_is_rerun_opening_midway(stage1_512):
 def test_dataset_layout(stage1_512):
     arrays, meta = stage1_512
     N = len(arrays["diverged"])
-    shapes = {"init": (N, 3), "target": (N, 3), "end": (N, 3), "close": (N,), "open": (N,),
-              "tactile": (N, 200, 2), "tactile_compact": (N, 16), "obj_traj": (N, 200, 7),
-              "hand_traj": (N, 200, 3), "object": (N,), "diverged": (N,)}
-    dtypes = {"init": np.float32, "close": np.float32, "tactile": np.bool_,
-              "obj_traj": np.float32, "hand_traj": np.float32, "object": np.int32,
-              "diverged": np.bool_}
+    shapes = {
+        "init": (N, 3),
+        "target": (N, 3),
+        "end": (N, 3),
+        "close": (N,),
+        "open": (N,),
+        "tactile": (N, 200, 2),
+        "tactile_compact": (N, 16),
+        "obj_traj": (N, 200, 7),
+        "hand_traj": (N, 200, 3),
+        "object": (N,),
+        "diverged": (N,),
+    }
+    dtypes = {
+        "init": np.float32,
+        "close": np.float32,
+        "tactile": np.bool_,
+        "obj_traj": np.float32,
+        "hand_traj": np.float32,
+        "object": np.int32,
+        "diverged": np.bool_,
+    }
     for k, shape in shapes.items():
         assert arrays[k].shape == shape, k
     for k, dt in dtypes.items():
@@ -66,12 +82,15 @@ def test_same_seed_same_dataset_other_seed_different():
     assert not np.array_equal(a["obj_traj"][:24], c["obj_traj"][:24])
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(n=0), "n must be a positive integer"),
-    (dict(n=-5), "n must be a positive integer"),
-    (dict(object="teapot"), "unknown object 'teapot'"),
-    (dict(backend="gpu"), "backend must be one of"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(n=0), "n must be a positive integer"),
+        (dict(n=-5), "n must be a positive integer"),
+        (dict(object="teapot"), "unknown object 'teapot'"),
+        (dict(backend="gpu"), "backend must be one of"),
+    ],
+)
 def test_bad_explore_config(kwargs, match):
     with pytest.raises(ValueError, match=match):
         ExploreConfig(**kwargs)
@@ -79,8 +98,25 @@ def test_bad_explore_config(kwargs, match):
 
 def test_cli_writes_dataset_and_prints_summary(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["explore", "--n", "8", "--seed", "1", "--backend", "cpu", "--object", "box5",
-                 "--out", str(out), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "explore",
+                "--n",
+                "8",
+                "--seed",
+                "1",
+                "--backend",
+                "cpu",
+                "--object",
+                "box5",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     for name in ("no_touch", "push", "grasp", "release", "swipes/s", "diverged"):
         assert name in printed
@@ -89,10 +125,13 @@ def test_cli_writes_dataset_and_prints_summary(tmp_path, capsys):
     assert json.loads((out / "explore.json").read_text())["summary"] == meta["summary"]
 
 
-@pytest.mark.parametrize("args, match", [
-    (["--n", "0"], "n must be a positive integer"),
-    (["--object", "teapot"], "unknown object"),
-])
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (["--n", "0"], "n must be a positive integer"),
+        (["--object", "teapot"], "unknown object"),
+    ],
+)
 def test_cli_bad_input_is_a_clear_error(tmp_path, capsys, args, match):
     assert main(["explore", "--out", str(tmp_path / "x"), "--quiet", *args]) == 2
     assert match in capsys.readouterr().err

@@ -25,12 +25,12 @@ def test_run_lengths_match_reference_and_sum_to_T(seed):
     bits = np.zeros(T, bool)
     for _ in range(rng.integers(0, 3)):
         a = rng.integers(0, T)
-        bits[a:a + rng.integers(1, 60)] = True
+        bits[a : a + rng.integers(1, 60)] = True
     got = np.asarray(run_lengths(bits, pairs))
     ref = _runs(bits)
     ref = ref + [0] * (2 * pairs - len(ref))
     assert got.sum() == T
-    np.testing.assert_array_equal(got, ref[:2 * pairs])
+    np.testing.assert_array_equal(got, ref[: 2 * pairs])
 
 
 def test_channel_starting_on_has_zero_first_off_run():

@@ -1,4 +1,4 @@
-"""The world compiles for every object, suits MJX's JAX implementation, and is shaped as specified."""
+"""The world compiles for every object, suits MJX's JAX implementation, is shaped as specified."""
 
 import mujoco
 import numpy as np
@@ -31,7 +31,7 @@ def test_hand_structure(world_cfg):
     assert model.geom("forearm").contype and model.body("palm").id == model.geom("forearm").bodyid
     idx = WorldIndex.of(model, world_cfg)
     assert len(idx.flex_ctrl) == 14 and len(idx.mount_ctrl) == 3
-    assert (model.body_gravcomp[model.geom("palm").bodyid] == 1.0)
+    assert model.body_gravcomp[model.geom("palm").bodyid] == 1.0
 
 
 def _pairs(model):
@@ -42,7 +42,8 @@ def _pairs(model):
             if model.geom_bodyid[a] == model.geom_bodyid[b]:
                 continue
             ok = (model.geom_contype[a] & model.geom_conaffinity[b]) or (
-                model.geom_contype[b] & model.geom_conaffinity[a])
+                model.geom_contype[b] & model.geom_conaffinity[a]
+            )
             if ok:
                 out.add((model.geom(a).name, model.geom(b).name))
     return out
@@ -51,8 +52,11 @@ def _pairs(model):
 def test_collision_filtering():
     cfg = WorldConfig()
     pairs = _pairs(build_model(cfg, get_object("box5")))
-    hand = {"palm", "forearm"} | {f"finger{i}_{j}" for i in range(4) for j in (1, 2, 3)} | {
-        "thumb_1", "thumb_2"}
+    hand = (
+        {"palm", "forearm"}
+        | {f"finger{i}_{j}" for i in range(4) for j in (1, 2, 3)}
+        | {"thumb_1", "thumb_2"}
+    )
     assert not any(a in hand and b in hand for a, b in pairs), "the hand must not touch itself"
     assert ("table", "object") in pairs and ("floor", "object") in pairs
     assert ("forearm", "object") in pairs or ("object", "forearm") in pairs
@@ -73,13 +77,16 @@ def test_tilt_sets_palm_normal():
         np.testing.assert_allclose(d.body("palm").xmat.reshape(3, 3)[:, 0], [1, 0, 0], atol=1e-9)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(name="x", shape="cone", size=(0.1,)), "shape must be one of"),
-    (dict(name="x", shape="box", size=(0.1, 0.1)), "takes 3 size values"),
-    (dict(name="x", shape="sphere", size=(float("nan"),)), "finite and > 0"),
-    (dict(name="x", shape="sphere", size=(0.05,), pose="lying"), "only cylinders"),
-    (dict(name="x", shape="box", size=(0.1, 0.1, 0.1), mass=0.0), "mass must be > 0"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(name="x", shape="cone", size=(0.1,)), "shape must be one of"),
+        (dict(name="x", shape="box", size=(0.1, 0.1)), "takes 3 size values"),
+        (dict(name="x", shape="sphere", size=(float("nan"),)), "finite and > 0"),
+        (dict(name="x", shape="sphere", size=(0.05,), pose="lying"), "only cylinders"),
+        (dict(name="x", shape="box", size=(0.1, 0.1, 0.1), mass=0.0), "mass must be > 0"),
+    ],
+)
 def test_bad_object_specs(kwargs, match):
     with pytest.raises(ValueError, match=match):
         ObjectSpec(**kwargs)
