@@ -13,8 +13,10 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 RESULTS_MD = HERE / "RESULTS.md"
 RESULTS_DIR = HERE / "results"
-HEADER = ("| figure | value | machine | card | batch | date | command |\n"
-          "| --- | --- | --- | --- | --- | --- | --- |\n")
+HEADER = (
+    "| figure | value | machine | card | batch | date | command |\n"
+    "| --- | --- | --- | --- | --- | --- | --- |\n"
+)
 
 
 def machine() -> str:
@@ -31,8 +33,12 @@ def machine() -> str:
 
 def card() -> str:
     try:
-        out = subprocess.run(["nvidia-smi", "--query-gpu=name", "--format=csv,noheader"],
-                             capture_output=True, text=True, timeout=10)
+        out = subprocess.run(
+            ["nvidia-smi", "--query-gpu=name", "--format=csv,noheader"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
         if out.returncode == 0 and out.stdout.strip():
             return out.stdout.strip().splitlines()[0]
     except (OSError, subprocess.TimeoutExpired):
@@ -48,15 +54,16 @@ def write(name: str, payload: dict, rows: list[tuple[str, str, str]]) -> Path:
     """Save ``payload`` as JSON and append ``rows`` of (figure, value, batch) to RESULTS.md."""
     today = _dt.date.today().isoformat()
     RESULTS_DIR.mkdir(exist_ok=True)
-    payload = {"machine": machine(), "card": card(), "date": today, "command": command(),
-               **payload}
+    payload = {"machine": machine(), "card": card(), "date": today, "command": command(), **payload}
     path = RESULTS_DIR / f"{name}-{today}-{platform.node() or 'host'}.json"
     path.write_text(json.dumps(payload, indent=2) + "\n")
     text = RESULTS_MD.read_text() if RESULTS_MD.exists() else "# Benchmark results\n\n" + HEADER
     if HEADER not in text:
         text += "\n" + HEADER
     for figure, value, batch in rows:
-        text += (f"| {figure} | {value} | {payload['machine']} | {payload['card']} | {batch} | "
-                 f"{today} | `{payload['command']}` |\n")
+        text += (
+            f"| {figure} | {value} | {payload['machine']} | {payload['card']} | {batch} | "
+            f"{today} | `{payload['command']}` |\n"
+        )
     RESULTS_MD.write_text(text)
     return path

@@ -11,20 +11,16 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+import jax
+import numpy as np
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-
-import _results  # noqa: E402
-from devjax.engine_cpu import CpuEngine  # noqa: E402
-from devjax.objects import get_object  # noqa: E402
-from devjax.sampler import sample_stage1  # noqa: E402
-from devjax.world import WorldConfig  # noqa: E402
+import _results  # benchmarks/ is on sys.path when a script in it runs
+from devjax.engine_cpu import CpuEngine
+from devjax.objects import get_object
+from devjax.sampler import sample_stage1
+from devjax.world import WorldConfig
 
 
 def bench_cpu(batches: list[int], threads: int, settle_steps: int, obj: str) -> dict:
@@ -40,15 +36,31 @@ def bench_cpu(batches: list[int], threads: int, settle_steps: int, obj: str) -> 
             out = engine.run(np.zeros(n, int), params, origin, settle_steps=settle_steps)
             wall = time.perf_counter() - t0
             steps = n * (cfg.n_control + settle_steps) * cfg.substeps
-            rows.append({
-                "batch": n, "wall_s": wall, "compile_s": compile_s, "swipes_per_s": n / wall,
-                "steps_per_s": steps / wall, "diverged": int(out.diverged.sum()),
-            })
-            print(f"cpu  batch {n:6d}  {n / wall:8.1f} swipes/s  {steps / wall / 1e3:8.1f} k steps/s"
-                  f"  compile {compile_s:.2f} s  ({threads} threads)", flush=True)
-    return {"backend": "cpu", "threads": threads, "object": obj, "settle_steps": settle_steps,
-            "timestep": cfg.timestep, "substeps": cfg.substeps, "n_control": cfg.n_control,
-            "runs": rows}
+            rows.append(
+                {
+                    "batch": n,
+                    "wall_s": wall,
+                    "compile_s": compile_s,
+                    "swipes_per_s": n / wall,
+                    "steps_per_s": steps / wall,
+                    "diverged": int(out.diverged.sum()),
+                }
+            )
+            print(
+                f"cpu  batch {n:6d}  {n / wall:8.1f} swipes/s  {steps / wall / 1e3:8.1f} k steps/s"
+                f"  compile {compile_s:.2f} s  ({threads} threads)",
+                flush=True,
+            )
+    return {
+        "backend": "cpu",
+        "threads": threads,
+        "object": obj,
+        "settle_steps": settle_steps,
+        "timestep": cfg.timestep,
+        "substeps": cfg.substeps,
+        "n_control": cfg.n_control,
+        "runs": rows,
+    }
 
 
 def main() -> None:
@@ -64,10 +76,20 @@ def main() -> None:
     if not args.no_write:
         rows = []
         for r in res["runs"]:
-            rows.append((f"CPU engine swipes/s ({res['threads']} threads, {args.object})",
-                         f"{r['swipes_per_s']:.1f}", str(r["batch"])))
-            rows.append((f"CPU engine physics steps/s ({res['threads']} threads)",
-                         f"{r['steps_per_s']:.3g}", str(r["batch"])))
+            rows.append(
+                (
+                    f"CPU engine swipes/s ({res['threads']} threads, {args.object})",
+                    f"{r['swipes_per_s']:.1f}",
+                    str(r["batch"]),
+                )
+            )
+            rows.append(
+                (
+                    f"CPU engine physics steps/s ({res['threads']} threads)",
+                    f"{r['steps_per_s']:.3g}",
+                    str(r["batch"]),
+                )
+            )
         path = _results.write(f"bench_rollout-{args.backend}", res, rows)
         print(f"wrote {path}")
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import time
 from collections.abc import Callable, Sequence
 
 import jax
@@ -109,6 +110,15 @@ class CpuEngine:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+    def warmup(self, n: int) -> float:
+        """Compile the batched controller for batches of n worlds; returns the seconds taken."""
+        t0 = time.perf_counter()
+        params = SwipeParams(*(jnp.zeros((n, 3)),) * 3, jnp.full(n, -1.0), jnp.full(n, -1.0))
+        cstate = jax.vmap(lambda _: initial_state())(jnp.arange(n))
+        no = jnp.zeros(n, bool)
+        jax.block_until_ready(_control_batch(self._ccfg, cstate, no, no, params, jnp.zeros((n, 3))))
+        return time.perf_counter() - t0
 
     def initial_states(
         self, object_index: np.ndarray, params: SwipeParams, origin: np.ndarray

@@ -133,3 +133,13 @@ def test_bad_engine_inputs(box_engine):
         box_engine.run(np.array([3]), params, np.array([ORIGIN]))
     with pytest.raises(ValueError, match="disagree on N"):
         box_engine.run(np.array([0, 0]), params, np.array([ORIGIN]))
+
+
+def test_table_is_finite_objects_off_it_fall_to_the_floor(box_engine, world_cfg):
+    # the box starts just past the table's +x edge: nothing holds it up
+    edge = world_cfg.table_half[0]
+    origin = np.array([[edge + 0.03, 0.0, BOX_HALF]])
+    params = as_swipe_params([INIT], [CANONICAL[Pattern.NO_TOUCH][0]], [INIT], [-1], [-1])
+    out = box_engine.run(np.zeros(1, int), params, origin)
+    floor = world_cfg.table_top - world_cfg.floor_depth
+    assert out.obj_final[0, 2] == pytest.approx(floor + BOX_HALF, abs=0.02)
