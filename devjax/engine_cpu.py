@@ -96,9 +96,11 @@ class CpuEngine:
             raise ValueError(f"nthread must be >= 1, got {nthread}")
         self.models = [build_model(cfg, o) for o in self.objects]
         self.index = WorldIndex.of(self.models[0], cfg)
-        self._datas = {
-            i: [mujoco.MjData(m) for _ in range(self.nthread)] for i, m in enumerate(self.models)
-        }
+        # One MjData per thread for each model signature (see ``run``).
+        self._datas = {}
+        for m in self.models:
+            if m.signature not in self._datas:
+                self._datas[m.signature] = [mujoco.MjData(m) for _ in range(self.nthread)]
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
         self._ccfg = controller_config(cfg)
 
@@ -128,8 +130,7 @@ class CpuEngine:
         out = []
         for n, oi in enumerate(object_index):
             m = self.models[oi]
-            d = self._datas[oi][0]
-            mujoco.mj_resetData(m, d)
+            d = mujoco.MjData(m)
             d.qpos[idx.mount_qpos] = origin[n] + params.init[n]
             d.qpos[m.actuator_trnid[idx.flex_ctrl, 0]] = idx.flex_open
             d.qpos[idx.object_qpos : idx.object_qpos + 3] = origin[n]
@@ -176,10 +177,13 @@ class CpuEngine:
         T, S = cfg.n_control, cfg.substeps
         m0 = self.models[0]
         t_off, q_off, v_off = _state_offsets(m0)
-        models = [self.models[i] for i in object_index]
-        # rollout takes one MjData per thread; worlds of different objects share a thread's
-        # data, which is valid because every object's model has the same size signature.
-        datas = self._datas[0]
+        # rollout takes one MjData per thread, which must suit every model it steps: worlds
+        # are grouped by model signature (a box and a sphere share one, a prism mesh does
+        # not), one rollout call per group and control interval.
+        groups = []
+        for sig in dict.fromkeys(self.models[i].signature for i in object_index):
+            rows = np.flatnonzero([self.models[i].signature == sig for i in object_index])
+            groups.append((rows, [self.models[i] for i in object_index[rows]], self._datas[sig]))
 
         state = self.initial_states(object_index, params, origin)
         if initial_state_hook is not None:
@@ -214,16 +218,26 @@ class CpuEngine:
                 ctrl[:, :, idx.flex_ctrl] = (
                     idx.flex_open + np.asarray(cmd.flex)[:, None, None] * flex_span
                 )
-            self._pool.rollout(
-                models,
-                datas,
-                state,
-                ctrl,
-                nstep=S,
-                state=step_state,
-                sensordata=step_sensor,
-                skip_checks=True,
-            )
+            for rows, models, datas in groups:
+                if len(groups) == 1:  # the common case: write straight into the buffers
+                    g_state, g_sensor, g_in, g_ctrl = step_state, step_sensor, state, ctrl
+                else:
+                    g_state = np.empty((len(rows), S, nstate))
+                    g_sensor = np.empty((len(rows), S, m0.nsensordata))
+                    g_in, g_ctrl = state[rows], ctrl[rows]
+                # skip_checks: shapes are fixed above; rollout then needs its output buffers.
+                self._pool.rollout(
+                    models,
+                    datas,
+                    g_in,
+                    g_ctrl,
+                    nstep=S,
+                    state=g_state,
+                    sensordata=g_sensor,
+                    skip_checks=True,
+                )
+                if len(groups) > 1:
+                    step_state[rows], step_sensor[rows] = g_state, g_sensor
             state = step_state[:, -1].copy()
             expected_t = (k + 1) * cfg.control_dt
             bad = ~np.isfinite(state).all(axis=1) | (np.abs(state[:, t_off] - expected_t) > 1e-6)

@@ -143,3 +143,31 @@ def test_table_is_finite_objects_off_it_fall_to_the_floor(box_engine, world_cfg)
     out = box_engine.run(np.zeros(1, int), params, origin)
     floor = world_cfg.table_top - world_cfg.floor_depth
     assert out.obj_final[0, 2] == pytest.approx(floor + BOX_HALF, abs=0.02)
+
+
+def test_mixed_objects_in_one_batch_match_single_object_batches(world_cfg):
+    """Worlds of different shapes (box, mesh prism, sphere) run in one batch exactly as alone."""
+    from devjax.engine_cpu import CpuEngine
+    from devjax.objects import get_object
+
+    objs = [get_object(n) for n in ("box5", "cyl5_up", "sphere5")]
+    target = CANONICAL[Pattern.GRASP][0]
+    origin = np.array([[0.0, 0.0, o.half_height] for o in objs])
+    params = as_swipe_params(
+        np.tile(INIT, (3, 1)),
+        np.tile(target, (3, 1)),
+        np.tile(INIT, (3, 1)),
+        -np.ones(3),
+        -np.ones(3),
+    )
+    with CpuEngine(world_cfg, objs, nthread=2) as engine:
+        mixed = engine.run(np.arange(3), params, origin, settle_steps=0)
+        for i in range(3):
+            alone = engine.run(
+                np.array([i]),
+                as_swipe_params(INIT, target, INIT, -1, -1),
+                origin[i : i + 1],
+                settle_steps=0,
+            )
+            np.testing.assert_array_equal(mixed.tactile[i], alone.tactile[0])
+            np.testing.assert_array_equal(mixed.obj_traj[i], alone.obj_traj[0])
