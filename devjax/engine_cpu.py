@@ -101,6 +101,7 @@ class CpuEngine:
         for m in self.models:
             if m.signature not in self._datas:
                 self._datas[m.signature] = [mujoco.MjData(m) for _ in range(self.nthread)]
+        self._scratch = [mujoco.MjData(m) for m in self.models]  # for building states
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
         self._ccfg = controller_config(cfg)
 
@@ -130,7 +131,8 @@ class CpuEngine:
         out = []
         for n, oi in enumerate(object_index):
             m = self.models[oi]
-            d = mujoco.MjData(m)
+            d = self._scratch[oi]
+            mujoco.mj_resetData(m, d)
             d.qpos[idx.mount_qpos] = origin[n] + params.init[n]
             d.qpos[m.actuator_trnid[idx.flex_ctrl, 0]] = idx.flex_open
             d.qpos[idx.object_qpos : idx.object_qpos + 3] = origin[n]
