@@ -24,6 +24,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from devjax.swipe import SwipeParams, swipe_point
+from devjax.world import WorldConfig
 
 
 class ControllerConfig(NamedTuple):
@@ -33,6 +34,16 @@ class ControllerConfig(NamedTuple):
     control_dt: float  # seconds
     flex_time: float  # seconds for a full open <-> closed travel
     z_min: float  # lowest commanded reference-point height, world z
+
+
+def controller_config(cfg: WorldConfig) -> ControllerConfig:
+    """The controller settings a world implies (shared by every engine)."""
+    return ControllerConfig(
+        n_control=cfg.n_control,
+        control_dt=cfg.control_dt,
+        flex_time=cfg.hand.flex_time,
+        z_min=cfg.table_top + cfg.min_reference_height,
+    )
 
 
 class ControllerState(NamedTuple):

@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from devjax.controller import ControllerConfig, controller_step, initial_state
+from devjax.controller import controller_config, controller_step, initial_state
 from devjax.objects import ObjectSpec
 from devjax.swipe import SwipeParams, check_swipe_params
 from devjax.world import WorldConfig, WorldIndex, build_model
@@ -51,15 +51,6 @@ class Rollouts:
     obj_final: np.ndarray
     close: np.ndarray
     diverged: np.ndarray
-
-
-def controller_config(cfg: WorldConfig) -> ControllerConfig:
-    return ControllerConfig(
-        n_control=cfg.n_control,
-        control_dt=cfg.control_dt,
-        flex_time=cfg.hand.flex_time,
-        z_min=cfg.table_top + cfg.min_reference_height,
-    )
 
 
 @jax.jit(static_argnums=0)

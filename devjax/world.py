@@ -127,6 +127,11 @@ class WorldConfig:
         return int(round(self.duration / self.control_dt))
 
 
+# Each tactile sensor reports the largest contact force (normal component first) between
+# its part of the hand and the object.
+_SENSE = 'data="force" reduce="maxforce" num="1"'
+
+
 def hand_rotation(tilt_deg: float) -> np.ndarray:
     """Rotation matrix hand -> world: columns are the hand's x (pointing), y, z (palm normal)."""
     t = math.radians(tilt_deg)
@@ -304,11 +309,6 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
   <actuator>{actuators}</actuator>
   <sensor>{tactile}</sensor>
 </mujoco>"""
-
-
-# Each tactile sensor reports the largest contact force (normal component first) between
-# its part of the hand and the object.
-_SENSE = 'data="force" reduce="maxforce" num="1"'
 
 
 def build_model(cfg: WorldConfig, obj: ObjectSpec) -> mujoco.MjModel:
