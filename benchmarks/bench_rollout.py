@@ -1,15 +1,22 @@
 """Swipes per second and physics steps per second of the rollout engines.
 
-  python benchmarks/bench_rollout.py --backend cpu [--batches 64 256 1024 4096] [--threads K]
+  python benchmarks/bench_rollout.py --backend mjx|cpu [--batches 1024 4096 16384 65536]
+      [--threads K] [--set iterations=6 --set max_contact_points=16 ...] [--tag NAME]
 
-Each batch size: the controller is compiled first (compile time reported on its own), then
-one timed run of the whole batch of Stage I swipes on the 5 cm box (4 s simulated per swipe,
-plus the settling time after it). Writes benchmarks/results/*.json and rows of RESULTS.md.
+Stage I swipes on the 5 cm box (4 s simulated per swipe plus the settling time after it).
+For each batch size: compile first (reported on its own: the MJX rollout's ahead-of-time
+build, or the CPU engine's jitted controller), one untimed warm-up run of the same shape,
+then one timed run ending in ``block_until_ready`` (the engines return numpy arrays, which
+waits for the device). ``--set`` overrides WorldConfig fields, for both engines alike.
+MJX also reports device memory: the executable's own estimate (arguments + outputs +
+temporaries) and, on GPU, the allocator's peak. Writes benchmarks/results/*.json and rows
+of RESULTS.md.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import time
 
@@ -17,45 +24,97 @@ import jax
 import numpy as np
 
 import _results  # benchmarks/ is on sys.path when a script in it runs
-from devjax.engine_cpu import CpuEngine
+from devjax.engine import make_engine
 from devjax.objects import get_object
 from devjax.sampler import sample_stage1
+from devjax.tactile import contact_pattern
 from devjax.world import WorldConfig
 
 
-def bench_cpu(batches: list[int], threads: int, settle_steps: int, obj: str) -> dict:
-    cfg = WorldConfig()
+def parse_settings(pairs: list[str]) -> dict:
+    """``key=value`` strings into WorldConfig overrides (ints, floats, None or strings)."""
+    fields = {f.name for f in dataclasses.fields(WorldConfig)}
+    out = {}
+    for pair in pairs:
+        key, sep, raw = pair.partition("=")
+        if not sep or key not in fields:
+            raise SystemExit(f"--set wants key=value with a WorldConfig field, got {pair!r}")
+        for cast in (int, float):
+            try:
+                out[key] = cast(raw)
+                break
+            except ValueError:
+                continue
+        else:
+            out[key] = None if raw == "None" else raw
+    return out
+
+
+def _memory(engine, n: int) -> dict:
+    """Device memory of the MJX executable for n worlds (bytes)."""
+    out = {}
+    exe = next(iter(engine._compiled.values())) if len(engine._compiled) == 1 else None
+    if exe is not None:
+        try:
+            ma = exe.memory_analysis()
+            out["executable_bytes"] = int(
+                ma.argument_size_in_bytes + ma.output_size_in_bytes + ma.temp_size_in_bytes
+            )
+        except Exception:  # noqa: BLE001 - not every backend implements it
+            pass
+    stats = jax.devices()[0].memory_stats() or {}
+    if "peak_bytes_in_use" in stats:
+        out["peak_bytes_in_use"] = int(stats["peak_bytes_in_use"])
+    if "executable_bytes" in out:
+        out["executable_bytes_per_1k_worlds"] = out["executable_bytes"] * 1000 / n
+    return out
+
+
+def bench(backend: str, batches: list[int], threads: int, settle: int, obj: str, over: dict):
+    cfg = WorldConfig(**over)
     spec = get_object(obj)
     rows = []
-    with CpuEngine(cfg, [spec], nthread=threads) as engine:
-        for n in batches:
-            params, placement = sample_stage1(jax.random.key(n), n)
-            origin = np.c_[placement, np.full(n, spec.half_height)]
-            compile_s = engine.warmup(n)
+    for n in batches:
+        params, placement = sample_stage1(jax.random.key(n), n)
+        origin = np.c_[placement, np.full(n, spec.half_height)]
+        objects = np.zeros(n, int)
+        with make_engine(backend, cfg, [spec], batch=n, nthread=threads) as engine:
+            if backend == "mjx":
+                compile_s = engine.compile(n, settle_steps=settle)
+            else:
+                compile_s = engine.warmup(n)
+            engine.run(objects, params, origin, settle_steps=settle)  # warm-up, same shape
             t0 = time.perf_counter()
-            out = engine.run(np.zeros(n, int), params, origin, settle_steps=settle_steps)
+            out = engine.run(objects, params, origin, settle_steps=settle)
             wall = time.perf_counter() - t0
-            steps = n * (cfg.n_control + settle_steps) * cfg.substeps
-            rows.append(
-                {
-                    "batch": n,
-                    "wall_s": wall,
-                    "compile_s": compile_s,
-                    "swipes_per_s": n / wall,
-                    "steps_per_s": steps / wall,
-                    "diverged": int(out.diverged.sum()),
-                }
-            )
-            print(
-                f"cpu  batch {n:6d}  {n / wall:8.1f} swipes/s  {steps / wall / 1e3:8.1f} k steps/s"
-                f"  compile {compile_s:.2f} s  ({threads} threads)",
-                flush=True,
-            )
+            mem = _memory(engine, n) if backend == "mjx" else {}
+        steps = n * (cfg.n_control + settle) * cfg.substeps
+        row = {
+            "batch": n,
+            "wall_s": wall,
+            "compile_s": compile_s,
+            "swipes_per_s": n / wall,
+            "steps_per_s": steps / wall,
+            "diverged": int(out.diverged.sum()),
+            "patterns": np.bincount(contact_pattern(out.tactile), minlength=4).tolist(),
+            **mem,
+        }
+        rows.append(row)
+        per_k = row.get("executable_bytes_per_1k_worlds")
+        print(
+            f"{backend:4s} batch {n:6d}  {n / wall:8.1f} swipes/s  {steps / wall / 1e3:9.1f} k "
+            f"steps/s  compile {compile_s:6.2f} s"
+            + (f"  {per_k / 2**20:.0f} MiB/1k worlds" if per_k else "")
+            + (f"  ({threads} threads)" if backend == "cpu" else ""),
+            flush=True,
+        )
     return {
-        "backend": "cpu",
-        "threads": threads,
+        "backend": backend,
+        "device": jax.devices()[0].device_kind if backend == "mjx" else "cpu",
+        "threads": threads if backend == "cpu" else None,
         "object": obj,
-        "settle_steps": settle_steps,
+        "settings": over,
+        "settle_steps": settle,
         "timestep": cfg.timestep,
         "substeps": cfg.substeps,
         "n_control": cfg.n_control,
@@ -65,33 +124,51 @@ def bench_cpu(batches: list[int], threads: int, settle_steps: int, obj: str) -> 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--backend", choices=["cpu"], default="cpu")
-    p.add_argument("--batches", type=int, nargs="+", default=[64, 256, 1024, 4096])
+    p.add_argument("--backend", choices=["cpu", "mjx"], default="cpu")
+    p.add_argument("--batches", type=int, nargs="+", default=[1024, 4096])
     p.add_argument("--threads", type=int, default=os.cpu_count())
     p.add_argument("--settle-steps", type=int, default=25)
     p.add_argument("--object", default="box5")
+    p.add_argument("--set", action="append", default=[], help="WorldConfig override key=value")
+    p.add_argument("--tag", default="", help="suffix for the results file name")
     p.add_argument("--no-write", action="store_true", help="print only")
     args = p.parse_args()
-    res = bench_cpu(args.batches, args.threads, args.settle_steps, args.object)
-    if not args.no_write:
-        rows = []
-        for r in res["runs"]:
+    over = parse_settings(args.set)
+    res = bench(args.backend, args.batches, args.threads, args.settle_steps, args.object, over)
+    if args.no_write:
+        return
+    label = ", ".join(f"{k}={v}" for k, v in over.items()) or "default settings"
+    who = f"{res['threads']} threads" if args.backend == "cpu" else res["device"]
+    rows = []
+    for r in res["runs"]:
+        rows.append(
+            (
+                f"{args.backend} swipes/s ({who}, {label})",
+                f"{r['swipes_per_s']:.1f}",
+                str(r["batch"]),
+            )
+        )
+        rows.append(
+            (
+                f"{args.backend} physics steps/s ({who}, {label})",
+                f"{r['steps_per_s']:.3g}",
+                str(r["batch"]),
+            )
+        )
+        rows.append(
+            (f"{args.backend} compile s ({label})", f"{r['compile_s']:.1f}", str(r["batch"]))
+        )
+        if "executable_bytes_per_1k_worlds" in r:
             rows.append(
                 (
-                    f"CPU engine swipes/s ({res['threads']} threads, {args.object})",
-                    f"{r['swipes_per_s']:.1f}",
+                    f"mjx device MiB per 1k worlds ({label})",
+                    f"{r['executable_bytes_per_1k_worlds'] / 2**20:.0f}",
                     str(r["batch"]),
                 )
             )
-            rows.append(
-                (
-                    f"CPU engine physics steps/s ({res['threads']} threads)",
-                    f"{r['steps_per_s']:.3g}",
-                    str(r["batch"]),
-                )
-            )
-        path = _results.write(f"bench_rollout-{args.backend}", res, rows)
-        print(f"wrote {path}")
+    name = f"bench_rollout-{args.backend}" + (f"-{args.tag}" if args.tag else "")
+    path = _results.write(name, res, rows)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":

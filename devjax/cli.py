@@ -1,6 +1,6 @@
 """The ``devjax`` command line.
 
-  devjax explore --n N --seed S --backend cpu --object NAME --out DIR [--threads K]
+  devjax explore --n N --seed S --backend auto|cpu|mjx --object NAME --out DIR [--threads K]
 
 Entry points own process-wide settings: the JAX persistent compilation cache is switched on
 here (``DEVJAX_JAX_CACHE`` or ~/.cache/devjax/jax), never at import.
@@ -12,6 +12,8 @@ import argparse
 import os
 import sys
 from pathlib import Path
+
+from devjax.engine import BACKENDS
 
 
 def _enable_compilation_cache() -> str:
@@ -40,7 +42,8 @@ def _explore(args: argparse.Namespace) -> int:
     print(
         f"explored {s['executions'] + s['diverged']} executions ({args.n} swipes + "
         f"{s['executions'] + s['diverged'] - args.n} re-runs opening the hand) of "
-        f"{obj.name} ({obj.shape}, {obj.pose}) on backend {args.backend}"
+        f"{obj.name} ({obj.shape}, {obj.pose}) on backend {meta['backend']} "
+        f"({meta['backend_reason']})"
     )
     for name, count in s["patterns"].items():
         share = count / max(s["executions"], 1)
@@ -59,11 +62,22 @@ def _parser() -> argparse.ArgumentParser:
     e = sub.add_parser("explore", help="run Stage I swipes on one object and save the dataset")
     e.add_argument("--n", type=int, default=64, help="swipes (re-runs of grasps come on top)")
     e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--backend", default="cpu", help="physics engine: cpu (MuJoCo C)")
+    e.add_argument(
+        "--backend",
+        default="auto",
+        choices=BACKENDS,
+        help="physics engine: mjx (MuJoCo MJX), cpu (MuJoCo C) or auto (mjx where JAX sees "
+        "an accelerator, else cpu)",
+    )
     e.add_argument("--object", default="box5", help="object name from the library")
     e.add_argument("--out", required=True, help="output folder for explore.npz/json")
     e.add_argument("--threads", type=int, default=None, help="CPU threads (default: all)")
-    e.add_argument("--batch", type=int, default=1024, help="worlds per engine batch")
+    e.add_argument(
+        "--batch",
+        type=int,
+        default=None,
+        help="worlds per engine call (default: cpu 1024, mjx 4096)",
+    )
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     e.set_defaults(func=_explore)
     return p

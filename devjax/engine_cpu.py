@@ -7,13 +7,13 @@ and sets the next commands. Worlds with different objects run in one batch: roll
 one MjModel per world.
 
 A world whose state becomes non-finite, or that MuJoCo resets after a bad acceleration
-(its clock jumps back), is flagged ``diverged``; its rows after that moment are NaN and it
-never stops the batch.
+(its clock jumps back), is flagged ``diverged``: it is restarted at rest so that it keeps
+the batch's timing, its trajectories and final pose come back NaN, and it never stops the
+batch.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -25,32 +25,12 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from devjax.controller import controller_config, controller_step, initial_state
+from devjax.engine import Rollouts, check_run_inputs, initial_qpos, run_in_chunks
 from devjax.objects import ObjectSpec
-from devjax.swipe import SwipeParams, check_swipe_params
+from devjax.swipe import SwipeParams
 from devjax.world import WorldConfig, WorldIndex, build_model
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
-
-
-@dataclasses.dataclass(frozen=True)
-class Rollouts:
-    """What a batch of N swipes produced (numpy arrays, T = control steps).
-
-    Attributes:
-      tactile: (N, T, 2) bool palm / finger contact in each control interval.
-      obj_traj: (N, T, 7) float32 object position and quaternion after each interval.
-      hand_traj: (N, T, 3) float32 reference-point position after each interval.
-      obj_final: (N, 7) float32 object pose after the settling time that follows the swipe.
-      close: (N,) float32 trajectory fraction at which the hand closed, or -1.
-      diverged: (N,) bool.
-    """
-
-    tactile: np.ndarray
-    obj_traj: np.ndarray
-    hand_traj: np.ndarray
-    obj_final: np.ndarray
-    close: np.ndarray
-    diverged: np.ndarray
 
 
 @jax.jit(static_argnums=0)
@@ -75,9 +55,18 @@ class CpuEngine:
       cfg: the world.
       objects: the object table; ``run`` refers to it by index.
       nthread: worker threads (default: every core).
+      batch: the most worlds stepped at once (larger runs go in chunks of this many).
     """
 
-    def __init__(self, cfg: WorldConfig, objects: Sequence[ObjectSpec], nthread: int | None = None):
+    name = "cpu"
+
+    def __init__(
+        self,
+        cfg: WorldConfig,
+        objects: Sequence[ObjectSpec],
+        nthread: int | None = None,
+        batch: int = 1024,
+    ):
         if not objects:
             raise ValueError("the CPU engine needs at least one object")
         self.cfg = cfg
@@ -85,6 +74,9 @@ class CpuEngine:
         self.nthread = int(nthread or os.cpu_count() or 1)
         if self.nthread < 1:
             raise ValueError(f"nthread must be >= 1, got {nthread}")
+        if batch < 1:
+            raise ValueError(f"batch must be >= 1, got {batch}")
+        self.batch = int(batch)
         self.models = [build_model(cfg, o) for o in self.objects]
         self.index = WorldIndex.of(self.models[0], cfg)
         # One MjData per thread for each model signature (see ``run``).
@@ -114,20 +106,14 @@ class CpuEngine:
         jax.block_until_ready(_control_batch(self._ccfg, cstate, no, no, params, jnp.zeros((n, 3))))
         return time.perf_counter() - t0
 
-    def initial_states(
-        self, object_index: np.ndarray, params: SwipeParams, origin: np.ndarray
-    ) -> np.ndarray:
-        """(N, nstate) full-physics states: hand at init, open; object at rest at origin."""
-        idx = self.index
+    def _initial_states(self, object_index: np.ndarray, qpos: np.ndarray) -> np.ndarray:
+        """(N, nstate) full-physics states at rest in the poses ``qpos`` (N, nq)."""
         out = []
         for n, oi in enumerate(object_index):
             m = self.models[oi]
             d = self._scratch[oi]
             mujoco.mj_resetData(m, d)
-            d.qpos[idx.mount_qpos] = origin[n] + params.init[n]
-            d.qpos[m.actuator_trnid[idx.flex_ctrl, 0]] = idx.flex_open
-            d.qpos[idx.object_qpos : idx.object_qpos + 3] = origin[n]
-            d.qpos[idx.object_qpos + 3 : idx.object_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
+            d.qpos[:] = qpos[n]
             state = np.empty(mujoco.mj_stateSize(m, _STATE_SPEC))
             mujoco.mj_getState(m, d, state, _STATE_SPEC)
             out.append(state)
@@ -140,10 +126,10 @@ class CpuEngine:
         origin: np.ndarray,
         *,
         settle_steps: int = 25,
-        initial_state_hook: Callable | None = None,
-        on_step: Callable[[int], None] | None = None,
+        initial_qpos_hook: Callable[[np.ndarray], np.ndarray] | None = None,
+        progress: Callable[[int], None] | None = None,
     ) -> Rollouts:
-        """Run N swipes at once.
+        """Run N swipes, ``batch`` worlds at a time.
 
         Args:
           object_index: (N,) int index into the object table.
@@ -151,21 +137,31 @@ class CpuEngine:
           origin: (N, 3) object centre (world) at the start; objects rest on the table there.
           settle_steps: control intervals after the swipe, hand held still, before
             ``obj_final`` is read (the scene comes to rest).
-          initial_state_hook: test hook ``f(states) -> states`` applied to the (N, nstate)
-            initial states.
-          on_step: called with the number of control intervals done (for progress bars).
+          initial_qpos_hook: test hook ``f(qpos) -> qpos`` applied to the (N, nq) start poses.
+          progress: called with the number of swipes each finished batch held.
         """
-        object_index = np.asarray(object_index, np.int64)
-        origin = np.asarray(origin, np.float64)
-        check_swipe_params(params)
+        object_index, origin = check_run_inputs(len(self.objects), object_index, params, origin)
+        if settle_steps < 0:
+            raise ValueError("settle_steps must be >= 0")
+        qpos = initial_qpos(self.models[0].qpos0, self.index, params, origin)
+        if initial_qpos_hook is not None:
+            qpos = initial_qpos_hook(qpos)
+
+        def chunk(oi, p, o, q):
+            return self._run_batch(oi, p, o, q, settle_steps)
+
+        return run_in_chunks(chunk, object_index, params, origin, qpos, self.batch, progress)
+
+    def _run_batch(
+        self,
+        object_index: np.ndarray,
+        params: SwipeParams,
+        origin: np.ndarray,
+        qpos: np.ndarray,
+        settle_steps: int,
+    ) -> Rollouts:
+        """One batch of n worlds, stepped together."""
         n = len(object_index)
-        if origin.shape != (n, 3) or len(params.init) != n:
-            raise ValueError(
-                f"object_index, params and origin disagree on N: {n}, "
-                f"{len(params.init)}, {origin.shape}"
-            )
-        if n and (object_index.min() < 0 or object_index.max() >= len(self.objects)):
-            raise ValueError("object_index out of range of the object table")
         cfg, idx = self.cfg, self.index
         T, S = cfg.n_control, cfg.substeps
         m0 = self.models[0]
@@ -178,9 +174,7 @@ class CpuEngine:
             rows = np.flatnonzero([self.models[i].signature == sig for i in object_index])
             groups.append((rows, [self.models[i] for i in object_index[rows]], self._datas[sig]))
 
-        state = self.initial_states(object_index, params, origin)
-        if initial_state_hook is not None:
-            state = initial_state_hook(state)
+        state = self._initial_states(object_index, qpos)
         nstate = state.shape[1]
         ctrl = np.zeros((n, S, m0.nu))
         step_state = np.empty((n, S, nstate))
@@ -252,18 +246,12 @@ class CpuEngine:
                 tactile[:, k, 1] = finger
                 obj_traj[:, k] = state[:, obj_q]
                 hand_traj[:, k] = state[:, mount_q]
-            if on_step is not None:
-                on_step(k + 1)
 
-        obj_final = state[:, obj_q].astype(np.float32)
-        obj_traj[diverged] = np.nan
-        hand_traj[diverged] = np.nan
-        obj_final[diverged] = np.nan
         return Rollouts(
             tactile=tactile,
             obj_traj=obj_traj,
             hand_traj=hand_traj,
-            obj_final=obj_final,
+            obj_final=state[:, obj_q].astype(np.float32),
             close=np.asarray(cstate.close_frac, np.float32),
             diverged=diverged,
-        )
+        ).quarantine()

@@ -1,9 +1,11 @@
 """The explore job: Stage I swipes on one object, re-runs of every grasp, the dataset.
 
-This is the one place that batches exploration: it samples N swipes (sampler.py), runs them
-on an engine in batches of ``batch`` worlds, then re-runs every execution whose hand closed,
-with the hand opening midway between target and end (``open`` = 0.75: the path reaches the
-target at 0.5 and the end at 1.0), as the paper's footnote 3 does.
+It samples N swipes (sampler.py), runs them on an engine (engine.py: ``cpu``, ``mjx`` or
+``auto``; the engine runs them in chunks of ``batch`` worlds), then re-runs every execution
+whose hand closed, with the hand opening midway between target and end (``open`` = 0.75:
+the path reaches the target at 0.5 and the end at 1.0), as the paper's footnote 3 does.
+The dataset's layout is the same whichever engine wrote it; its sidecar says which ran and
+why.
 """
 
 from __future__ import annotations
@@ -16,15 +18,14 @@ import jax
 import numpy as np
 
 from devjax import dataset
-from devjax.engine_cpu import CpuEngine, Rollouts
+from devjax.engine import BACKENDS, Rollouts, make_engine, resolve_backend
 from devjax.objects import ObjectSpec, get_object
 from devjax.sampler import Stage1Sampler, sample_stage1
-from devjax.swipe import SwipeParams, stack_params, take_params
+from devjax.swipe import stack_params, take_params
 from devjax.tactile import Pattern, compact_batch, contact_pattern
 from devjax.world import WorldConfig
 
 RELEASE_OPEN = 0.75
-BACKENDS = ("cpu",)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,8 +35,8 @@ class ExploreConfig:
     n: int = 64
     seed: int = 0
     object: str = "box5"
-    backend: str = "cpu"
-    batch: int = 1024
+    backend: str = "auto"
+    batch: int | None = None  # worlds per engine call; None: the engine's own default
     settle_steps: int = 25
     world: WorldConfig = dataclasses.field(default_factory=WorldConfig)
     sampler: Stage1Sampler = dataclasses.field(default_factory=Stage1Sampler)
@@ -47,7 +48,7 @@ class ExploreConfig:
             raise ValueError(f"seed must be an integer, got {self.seed!r}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
-        if self.batch <= 0:
+        if self.batch is not None and self.batch <= 0:
             raise ValueError(f"batch must be > 0, got {self.batch}")
         if self.settle_steps < 0:
             raise ValueError("settle_steps must be >= 0")
@@ -62,34 +63,6 @@ def _versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             out[pkg] = "not installed"
     return out
-
-
-def run_batched(
-    engine: CpuEngine,
-    object_index: np.ndarray,
-    params: SwipeParams,
-    origin: np.ndarray,
-    batch: int,
-    settle_steps: int,
-    progress=None,
-) -> Rollouts:
-    """Run any number of swipes through ``engine`` in batches of at most ``batch`` worlds."""
-    parts = []
-    for start in range(0, len(object_index), batch):
-        rows = slice(start, start + batch)
-        parts.append(
-            engine.run(
-                object_index[rows],
-                take_params(params, rows),
-                origin[rows],
-                settle_steps=settle_steps,
-            )
-        )
-        if progress is not None:
-            progress(len(object_index[rows]))
-    return Rollouts(
-        *(np.concatenate(f) for f in zip(*(dataclasses.astuple(p) for p in parts), strict=True))
-    )
 
 
 def explore(
@@ -108,16 +81,15 @@ def explore(
         from tqdm import tqdm
 
         bar = tqdm(total=cfg.n, unit="swipe", desc="explore", leave=False)
+    backend, why = resolve_backend(cfg.backend)
     t0 = time.perf_counter()
-    with CpuEngine(cfg.world, [obj], nthread=nthread) as engine:
-        first = run_batched(
-            engine,
+    with make_engine(backend, cfg.world, [obj], batch=cfg.batch, nthread=nthread) as engine:
+        first = engine.run(
             objects,
             params,
             origin,
-            cfg.batch,
-            cfg.settle_steps,
-            bar.update if bar else None,
+            settle_steps=cfg.settle_steps,
+            progress=bar.update if bar else None,
         )
         closed = np.flatnonzero((first.close >= 0) & ~first.diverged)
         rerun_params = take_params(params, closed)._replace(
@@ -126,28 +98,27 @@ def explore(
         if bar is not None:
             bar.total += len(closed)
             bar.refresh()
-        second = run_batched(
-            engine,
-            objects[closed],
-            rerun_params,
-            origin[closed],
-            cfg.batch,
-            cfg.settle_steps,
-            bar.update if bar else None,
+        second = (
+            engine.run(
+                objects[closed],
+                rerun_params,
+                origin[closed],
+                settle_steps=cfg.settle_steps,
+                progress=bar.update if bar else None,
+            )
+            if len(closed)
+            else None
         )
     elapsed = time.perf_counter() - t0
     if bar is not None:
         bar.close()
 
-    all_params = stack_params(
-        params._replace(close=first.close), rerun_params._replace(close=second.close)
-    )
-    rolls = Rollouts(
-        *(
-            np.concatenate([a, b])
-            for a, b in zip(dataclasses.astuple(first), dataclasses.astuple(second), strict=True)
-        )
-    )
+    first_params = params._replace(close=first.close)
+    if second is None:
+        all_params, rolls = first_params, first
+    else:
+        all_params = stack_params(first_params, rerun_params._replace(close=second.close))
+        rolls = Rollouts.concatenate([first, second])
     arrays = {
         "init": all_params.init,
         "target": all_params.target,
@@ -168,7 +139,8 @@ def explore(
     meta = {
         "config": dataclasses.asdict(cfg),
         "seed": cfg.seed,
-        "backend": cfg.backend,
+        "backend": backend,
+        "backend_reason": why,
         "versions": _versions(),
         "objects": [obj.to_json()],
         "n_executions": int(len(rolls.diverged)),

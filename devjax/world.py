@@ -13,7 +13,8 @@ coordinates are the reference point's world position).
 
 Collision groups, set with contype/conaffinity bits, decide which pairs exist at all (the
 same filtering serves MJX, which evaluates every pair it is given): the hand never touches
-itself, objects touch everything, the hand touches the table only if ``hand_table_contact``.
+itself, objects touch everything, the floor touches only objects, and the hand touches the
+table only if ``hand_table_contact``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,10 @@ import numpy as np
 
 from devjax.objects import ObjectSpec
 
-_WORLD_BIT, _OBJECT_BIT, _HAND_BIT = 1, 2, 4
+# The table is WORLD; the floor has a bit of its own so that only objects (which may fall off
+# the table) can touch it: the hand never reaches it, and MJX would otherwise evaluate 16
+# hand-floor pairs every step.
+_WORLD_BIT, _OBJECT_BIT, _HAND_BIT, _FLOOR_BIT = 1, 2, 4, 8
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,8 +104,16 @@ class WorldConfig:
     solver: str = "Newton"
     iterations: int = 50
     ls_iterations: int = 50
-    cone: str = "elliptic"
+    # Pyramidal, not elliptic: on the CPU engine both give the same pattern fractions (box5,
+    # 384 swipes: 43/13/11/33 % vs 43/12/11/33 %), and MJX's Newton solver builds the elliptic
+    # cone Hessian contact by contact, 10-30x slower per step (benchmarks/RESULTS.md).
+    cone: str = "pyramidal"
     impratio: float = 10.0
+    # MJX contact budget (MuJoCo C ignores both): keep at most this many contacts, the
+    # deepest, of all candidates each step / this many geom pairs per collision function,
+    # nearest first (None: all). Chosen by measurement: benchmarks/RESULTS.md.
+    max_contact_points: int | None = None
+    max_geom_pairs: int | None = None
     prism_sides: int = 16  # cylinders are convex prisms of this many sides
 
     def __post_init__(self) -> None:
@@ -115,6 +127,12 @@ class WorldConfig:
             raise ValueError("world.tactile_threshold must be >= 0")
         if self.prism_sides < 6:
             raise ValueError("world.prism_sides must be >= 6")
+        if self.cone not in ("pyramidal", "elliptic"):
+            raise ValueError(f"world.cone must be 'pyramidal' or 'elliptic', got {self.cone!r}")
+        for name in ("max_contact_points", "max_geom_pairs"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise ValueError(f"world.{name} must be None or a positive integer, got {v!r}")
 
     @property
     def substeps(self) -> int:
@@ -179,9 +197,10 @@ def _finger_xml(
 
 def _object_xml(obj: ObjectSpec, cfg: WorldConfig) -> tuple[str, str]:
     """(asset xml, body xml) of the object, its centre at the origin before placement."""
+    touches = _WORLD_BIT | _OBJECT_BIT | _HAND_BIT | _FLOOR_BIT
     common = (
         f'mass="{obj.mass:.9g}" friction="{_v(obj.friction, 0.005, 0.0001)}" '
-        f'contype="{_OBJECT_BIT}" conaffinity="{_WORLD_BIT | _OBJECT_BIT | _HAND_BIT}" '
+        f'contype="{_OBJECT_BIT}" conaffinity="{touches}" '
         f'condim="4" rgba="0.85 0.45 0.15 1"'
     )
     asset = ""
@@ -266,11 +285,21 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
         f'<contact name="touch_{j}" geom1="{j}" geom2="object" {_SENSE}/>' for j in flex_joints
     )
     tx, ty = cfg.table_half
+    budget = "".join(
+        f'<numeric name="{name}" data="{v}"/>'
+        for name, v in (
+            ("max_contact_points", cfg.max_contact_points),
+            ("max_geom_pairs", cfg.max_geom_pairs),
+        )
+        if v is not None
+    )
+    custom = f"<custom>{budget}</custom>" if budget else ""
     return f"""<mujoco model="devjax_swipe">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{cfg.timestep:.9g}" integrator="{cfg.integrator}" solver="{cfg.solver}"
           iterations="{cfg.iterations}" ls_iterations="{cfg.ls_iterations}" cone="{cfg.cone}"
           impratio="{cfg.impratio:.9g}"/>
+  {custom}
   <default>
     <default class="hand">
       <geom contype="{_HAND_BIT}" conaffinity="{hand_aff}" condim="4"
@@ -284,7 +313,7 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
   <worldbody>
     <light pos="0 0 2" dir="0 0 -1" directional="true"/>
     <geom name="floor" type="plane" size="3 3 0.1" pos="0 0 {cfg.table_top - cfg.floor_depth:.9g}"
-          contype="{_WORLD_BIT}" conaffinity="{_OBJECT_BIT}" rgba="0.3 0.3 0.3 1"/>
+          contype="{_FLOOR_BIT}" conaffinity="{_OBJECT_BIT}" rgba="0.3 0.3 0.3 1"/>
     <geom name="table" type="box" size="{_v(tx, ty, 0.5 * cfg.table_thickness)}"
           pos="0 0 {cfg.table_top - 0.5 * cfg.table_thickness:.9g}"
           friction="{_v(cfg.table_friction, 0.005, 0.0001)}"
@@ -327,6 +356,7 @@ class WorldIndex:
       object_qvel: qvel address of the object's free joint (6).
       mount_ctrl: ctrl indices of the mount actuators (3,).
       flex_ctrl: ctrl indices of the finger/thumb actuators (F,).
+      flex_qpos: qpos addresses of the joints those actuators drive (F,).
       flex_open, flex_closed: actuator targets for the open and the closed hand (F,).
       palm_sensor: sensordata address of the palm's normal force.
       finger_sensors: sensordata addresses of the phalanges' normal forces (F,), thumb included.
@@ -337,6 +367,7 @@ class WorldIndex:
     object_qvel: int
     mount_ctrl: np.ndarray
     flex_ctrl: np.ndarray
+    flex_qpos: np.ndarray
     flex_open: np.ndarray
     flex_closed: np.ndarray
     palm_sensor: int
@@ -365,6 +396,7 @@ class WorldIndex:
             object_qvel=int(obj_joint.dofadr[0]),
             mount_ctrl=mount_ctrl,
             flex_ctrl=np.array(flex),
+            flex_qpos=model.jnt_qposadr[model.actuator_trnid[np.array(flex), 0]],
             flex_open=np.array(open_),
             flex_closed=np.array(closed),
             palm_sensor=int(model.sensor("touch_palm").adr[0]),

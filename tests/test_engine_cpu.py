@@ -4,21 +4,9 @@ diverged worlds without stopping the batch."""
 import numpy as np
 import pytest
 
+from canonical import BOX_HALF, CANONICAL, INIT, ORIGIN
 from devjax.swipe import as_swipe_params
 from devjax.tactile import Pattern, contact_pattern
-
-INIT = (-0.10, -0.10, 0.05)
-MIRROR = (0.10, -0.10, 0.05)
-BOX_HALF = 0.025
-ORIGIN = (0.0, 0.0, BOX_HALF)
-
-# Four hand-chosen swipes on the 5 cm box: (target, end, open).
-CANONICAL = {
-    Pattern.NO_TOUCH: ((-0.06, -0.06, 0.06), INIT, -1.0),  # passes behind and above
-    Pattern.PUSH: ((0.06, 0.02, -0.02), MIRROR, -1.0),  # fingertips lead into the box
-    Pattern.GRASP: ((0.02, 0.02, -0.02), INIT, -1.0),  # palm meets the box: reflex grasp
-    Pattern.RELEASE: ((0.02, 0.02, -0.02), INIT, 0.75),  # the same, opening on the way back
-}
 
 
 @pytest.fixture(scope="module")
@@ -112,13 +100,13 @@ def test_diverged_world_is_flagged_and_the_batch_goes_on(box_engine, canonical):
         -np.ones(n),
     )
 
-    def poison(states):
-        states = states.copy()
-        states[1, 1 + box_engine.index.object_qpos + 2] = np.nan  # object z, world 1 (after time)
-        return states
+    def poison(qpos):
+        qpos = qpos.copy()
+        qpos[1, box_engine.index.object_qpos + 2] = np.nan  # object z of world 1
+        return qpos
 
     got = box_engine.run(
-        np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)), initial_state_hook=poison
+        np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)), initial_qpos_hook=poison
     )
     assert got.diverged.tolist() == [False, True, False]
     assert np.isnan(got.obj_final[1]).all()

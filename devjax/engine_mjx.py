@@ -1,0 +1,411 @@
+"""The batched MJX engine: thousands of swipes at once, one jitted call per chunk of worlds.
+
+One world's swipe is a pure function (``_swipe``): a ``lax.scan`` over the T control steps,
+each running the shared controller (controller.py) and then ``substeps`` physics steps of
+``mjx.step`` (another scan) under a zero-order hold, exactly as the CPU engine does with
+MuJoCo C. ``jax.vmap`` maps it over the worlds of a chunk; that is the only batching in
+this file (chunks come from engine.run_in_chunks).
+
+Objects of many kinds in one run. MJX fixes at trace time everything that decides which
+collision functions run (geom types, meshes) and keeps the rest as arrays. Objects are
+grouped by the structure of their ``mjx.Model`` (its pytree definition): within a group,
+the model arrays that differ between objects (sizes, masses, inertias, friction, bounding
+volumes, ...) are stacked along a leading object axis and each world gathers its object's
+row, so all boxes of the library (any size, mass, friction) share one compiled rollout,
+all spheres another, and each prism-mesh cylinder has its own (mesh vertices are static
+in MJX). A run with mixed objects makes one call per group present, its worlds padded to
+the chunk size.
+
+Shapes are fixed per chunk: a chunk of fewer than ``batch`` worlds is padded (with copies
+of its first world) to the next power of two, at least 8. The engine compiles ahead of
+time, once per (object group, padded size, settling time), and keeps the executables: a
+second call with a new batch of the same size never recompiles (``compile_count`` says how
+many it has built), and ``compile`` does it explicitly so that compile time is measured on
+its own.
+
+Divergence is handled as on the CPU engine: after every control interval a world whose
+state is non-finite or whose speed exceeds 1e3 is flagged ``diverged`` and held at rest
+in its last finite pose from then on (its physics can no longer produce NaNs that would
+keep the batch's solver iterating); its trajectories and final pose come back NaN.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import Array
+
+from devjax.controller import ControllerConfig, controller_config, controller_step, initial_state
+from devjax.engine import Rollouts, check_run_inputs, initial_qpos, run_in_chunks
+from devjax.objects import ObjectSpec
+from devjax.swipe import SwipeParams, take_params
+from devjax.world import WorldConfig, WorldIndex, build_model
+
+# Any joint speed above this (m/s or rad/s) means the world has blown up; the CPU engine
+# uses the same bound.
+MAX_SPEED = 1e3
+_MIN_CHUNK = 8
+
+
+@dataclasses.dataclass(frozen=True)
+class _Static:
+    """Everything the traced rollout treats as a constant (hashable: a jit static arg)."""
+
+    ccfg: ControllerConfig
+    substeps: int
+    settle_steps: int
+    threshold: float
+    mount_qpos: tuple[int, ...]
+    object_qpos: int
+    mount_ctrl: tuple[int, ...]
+    flex_ctrl: tuple[int, ...]
+    flex_open: tuple[float, ...]
+    flex_closed: tuple[float, ...]
+    palm_sensor: int
+    finger_sensors: tuple[int, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Group:
+    """Objects whose MJX models share one structure, and so one compiled rollout.
+
+    Attributes:
+      members: indices into the engine's object table, in stacking order.
+      treedef: the pytree definition shared by the members' models.
+      shared: leaves equal for every member (or their first member's, when unused).
+      varying: positions (into the leaf list) of the leaves that differ between members.
+      stacked: for each varying leaf, the members' values stacked (n_members, ...).
+      data: an mjx.Data of the structure, its state overwritten per world.
+    """
+
+    members: tuple[int, ...]
+    treedef: object
+    shared: list
+    varying: tuple[int, ...]
+    stacked: list
+    data: object
+
+
+def _group_key(model) -> object:
+    """The part of an mjx.Model that decides its compiled code, as a hashable key.
+
+    ``_impl.geom_rbound_hfield`` is static in MJX but read only for height fields (this
+    world has none), and it differs with every object's size: it is left out of the key."""
+    norm = model.tree_replace({"_impl.geom_rbound_hfield": np.zeros(model.ngeom)})
+    return jax.tree_util.tree_structure(norm)
+
+
+def _make_groups(mx_models: Sequence) -> list[_Group]:
+    from mujoco import mjx
+
+    by_key: dict[object, list[int]] = {}
+    for i, m in enumerate(mx_models):
+        by_key.setdefault(_group_key(m), []).append(i)
+    groups = []
+    for members in by_key.values():
+        first = mx_models[members[0]].tree_replace(
+            {"_impl.geom_rbound_hfield": np.zeros(mx_models[members[0]].ngeom)}
+        )
+        leaves, treedef = jax.tree_util.tree_flatten(first)
+        others = [jax.tree_util.tree_leaves(mx_models[j]) for j in members]
+        varying = tuple(
+            k
+            for k, leaf in enumerate(leaves)
+            if any(not np.array_equal(np.asarray(o[k]), np.asarray(leaf)) for o in others)
+        )
+        stacked = [jnp.stack([o[k] for o in others]) for k in varying]
+        groups.append(
+            _Group(
+                members=tuple(members),
+                treedef=treedef,
+                shared=leaves,
+                varying=varying,
+                stacked=stacked,
+                data=mjx.make_data(first),
+            )
+        )
+    return groups
+
+
+def _step_interval(st: _Static, m, d, diverged: Array):
+    """``substeps`` physics steps under the current ctrl; the largest palm and finger forces
+    sensed over them; the divergence check and, for a diverged world, the restart at rest.
+
+    Shapes (one world): diverged (), forces () each.
+    """
+    from mujoco import mjx
+
+    def substep(carry, _):
+        d, palm, finger = carry
+        d = mjx.step(m, d)
+        palm = jnp.maximum(palm, d.sensordata[st.palm_sensor])
+        finger = jnp.maximum(finger, d.sensordata[jnp.array(st.finger_sensors)].max())
+        return (d, palm, finger), None
+
+    start = d
+    with jax.named_scope("physics"):
+        (d, palm, finger), _ = jax.lax.scan(
+            substep, (d, jnp.float32(-jnp.inf), jnp.float32(-jnp.inf)), None, length=st.substeps
+        )
+    bad = ~(jnp.isfinite(d.qpos).all() & jnp.isfinite(d.qvel).all())
+    bad |= jnp.abs(d.qvel).max() > MAX_SPEED
+    diverged = diverged | bad
+    # A diverged world restarts at rest from its last finite pose at the start of the
+    # interval, every interval from now on: it stays finite and still.
+    rest_q = jnp.nan_to_num(start.qpos, nan=0.0, posinf=0.0, neginf=0.0)
+    d = d.replace(
+        qpos=jnp.where(diverged, rest_q, d.qpos),
+        qvel=jnp.where(diverged, 0.0, d.qvel),
+        qacc_warmstart=jnp.where(diverged, 0.0, d.qacc_warmstart),
+    )
+    return d, palm, finger, diverged
+
+
+def _swipe(st: _Static, m, d0, qpos: Array, params: SwipeParams, origin: Array):
+    """One world's swipe and settling time.
+
+    Args:
+      m: this world's mjx.Model.
+      d0: an mjx.Data of the model's structure (its state is replaced).
+      qpos: (nq,) start pose; params: one swipe; origin: (3,) object centre.
+
+    Returns:
+      tactile (T, 2) bool, obj_traj (T, 7), hand_traj (T, 3), obj_final (7,), close (),
+      diverged () bool.
+    """
+    d = d0.replace(
+        qpos=qpos.astype(d0.qpos.dtype),
+        qvel=jnp.zeros_like(d0.qvel),
+        qacc_warmstart=jnp.zeros_like(d0.qacc_warmstart),
+        ctrl=jnp.zeros_like(d0.ctrl),
+        time=jnp.zeros_like(d0.time),
+    )
+    mount_q = jnp.array(st.mount_qpos)
+    obj_q = slice(st.object_qpos, st.object_qpos + 7)
+    flex_open = jnp.array(st.flex_open, jnp.float32)
+    flex_span = jnp.array(st.flex_closed, jnp.float32) - flex_open
+
+    def control(carry, _):
+        d, cstate, palm, finger, diverged = carry
+        with jax.named_scope("controller"):
+            cmd, cstate = controller_step(st.ccfg, cstate, palm, finger, params, origin)
+            ctrl = d.ctrl.at[jnp.array(st.mount_ctrl)].set(cmd.mount)
+            ctrl = ctrl.at[jnp.array(st.flex_ctrl)].set(flex_open + cmd.flex * flex_span)
+        d, f_palm, f_finger, diverged = _step_interval(st, m, d.replace(ctrl=ctrl), diverged)
+        palm = f_palm > st.threshold
+        finger = f_finger > st.threshold
+        out = (jnp.stack([palm, finger]), d.qpos[obj_q], d.qpos[mount_q])
+        return (d, cstate, palm, finger, diverged), out
+
+    no = jnp.zeros((), bool)
+    carry = (d, initial_state(), no, no, no)
+    carry, (tactile, obj_traj, hand_traj) = jax.lax.scan(
+        control, carry, None, length=st.ccfg.n_control
+    )
+    d, cstate, _, _, diverged = carry
+
+    def settle(carry, _):  # the hand holds its last command while the scene comes to rest
+        d, diverged = carry
+        d, _, _, diverged = _step_interval(st, m, d, diverged)
+        return (d, diverged), None
+
+    (d, diverged), _ = jax.lax.scan(settle, (d, diverged), None, length=st.settle_steps)
+    return tactile, obj_traj, hand_traj, d.qpos[obj_q], cstate.close_frac, diverged
+
+
+@partial(jax.jit, static_argnames=("st", "treedef", "varying"))
+def _rollout_chunk(st, treedef, varying, shared, stacked, data, member, qpos, params, origin):
+    """B worlds of one object group (B = the chunk's padded size).
+
+    Args:
+      shared, stacked: the group's model leaves (see _Group); data: its mjx.Data.
+      member: (B,) int32 row of each world's object in ``stacked``.
+      qpos: (B, nq); params: batched swipes (B); origin: (B, 3).
+    """
+
+    def world(i, q, p, o):
+        leaves = list(shared)
+        for k, arr in zip(varying, stacked, strict=True):
+            leaves[k] = arr[i]
+        m = jax.tree_util.tree_unflatten(treedef, leaves)
+        return _swipe(st, m, data, q, p, o)
+
+    return jax.vmap(world)(member, qpos, params, origin)
+
+
+def _padded_size(n: int, batch: int) -> int:
+    return batch if n >= batch else min(batch, max(_MIN_CHUNK, 1 << (n - 1).bit_length()))
+
+
+class MjxEngine:
+    """Runs batches of swipes on MuJoCo MJX (JAX implementation) on JAX's default device.
+
+    Args:
+      cfg: the world (the same physics options as the CPU engine gets).
+      objects: the object table; ``run`` refers to it by index.
+      batch: worlds per jitted call; larger runs go in chunks of this many.
+    """
+
+    name = "mjx"
+
+    def __init__(self, cfg: WorldConfig, objects: Sequence[ObjectSpec], batch: int = 4096):
+        from mujoco import mjx
+
+        if not objects:
+            raise ValueError("the MJX engine needs at least one object")
+        if batch < 1:
+            raise ValueError(f"batch must be >= 1, got {batch}")
+        self.cfg = cfg
+        self.objects = tuple(objects)
+        self.batch = int(batch)
+        self.models = [build_model(cfg, o) for o in self.objects]
+        self.index = WorldIndex.of(self.models[0], cfg)
+        self._groups = _make_groups([mjx.put_model(m, impl="jax") for m in self.models])
+        self._group_of = np.empty(len(self.objects), np.int64)
+        self._row_of = np.empty(len(self.objects), np.int32)
+        for g, group in enumerate(self._groups):
+            for r, obj in enumerate(group.members):
+                self._group_of[obj], self._row_of[obj] = g, r
+        idx = self.index
+        self._static = _Static(
+            ccfg=controller_config(cfg),
+            substeps=cfg.substeps,
+            settle_steps=0,
+            threshold=float(cfg.tactile_threshold),
+            mount_qpos=tuple(int(i) for i in idx.mount_qpos),
+            object_qpos=idx.object_qpos,
+            mount_ctrl=tuple(int(i) for i in idx.mount_ctrl),
+            flex_ctrl=tuple(int(i) for i in idx.flex_ctrl),
+            flex_open=tuple(float(x) for x in idx.flex_open),
+            flex_closed=tuple(float(x) for x in idx.flex_closed),
+            palm_sensor=idx.palm_sensor,
+            finger_sensors=tuple(int(i) for i in idx.finger_sensors),
+        )
+        self._compiled: dict = {}
+
+    @property
+    def n_groups(self) -> int:
+        """How many compiled rollouts the object table needs (one per model structure)."""
+        return len(self._groups)
+
+    def close(self) -> None:
+        """Nothing to release (device buffers go with the engine); for parity with the CPU
+        engine's context manager."""
+
+    def __enter__(self) -> MjxEngine:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def compile(self, n: int, *, settle_steps: int = 25, object_index: int = 0) -> float:
+        """Build (or find) the executable for chunks of ``n`` worlds of one object's group;
+        returns the seconds it took (tracing, lowering and XLA compilation; ~0 if built)."""
+        t0 = time.perf_counter()
+        st = dataclasses.replace(self._static, settle_steps=int(settle_steps))
+        self._executable(st, int(self._group_of[object_index]), _padded_size(n, self.batch))
+        return time.perf_counter() - t0
+
+    @property
+    def compile_count(self) -> int:
+        """How many rollout executables this engine has compiled so far."""
+        return len(self._compiled)
+
+    def _executable(self, st: _Static, g: int, size: int):
+        key = (st, g, size)
+        if key not in self._compiled:
+            group = self._groups[g]
+            f32 = jax.ShapeDtypeStruct
+            params = SwipeParams(
+                *(f32((size, 3), jnp.float32),) * 3,
+                f32((size,), jnp.float32),
+                f32((size,), jnp.float32),
+            )
+            self._compiled[key] = _rollout_chunk.lower(
+                st,
+                group.treedef,
+                group.varying,
+                group.shared,
+                group.stacked,
+                group.data,
+                f32((size,), jnp.int32),
+                f32((size, self.models[0].nq), jnp.float32),
+                params,
+                f32((size, 3), jnp.float32),
+            ).compile()
+        return self._compiled[key]
+
+    def run(
+        self,
+        object_index: np.ndarray,
+        params: SwipeParams,
+        origin: np.ndarray,
+        *,
+        settle_steps: int = 25,
+        initial_qpos_hook: Callable[[np.ndarray], np.ndarray] | None = None,
+        progress: Callable[[int], None] | None = None,
+    ) -> Rollouts:
+        """Run N swipes, ``batch`` worlds per jitted call (see CpuEngine.run: same
+        arguments, same outputs)."""
+        object_index, origin = check_run_inputs(len(self.objects), object_index, params, origin)
+        if settle_steps < 0:
+            raise ValueError("settle_steps must be >= 0")
+        qpos = initial_qpos(self.models[0].qpos0, self.index, params, origin)
+        if initial_qpos_hook is not None:
+            qpos = initial_qpos_hook(qpos)
+        st = dataclasses.replace(self._static, settle_steps=int(settle_steps))
+        return run_in_chunks(
+            lambda oi, p, o, q: self._run_chunk(st, oi, p, o, q),
+            object_index,
+            params,
+            origin,
+            qpos,
+            self.batch,
+            progress,
+        )
+
+    def _run_chunk(
+        self,
+        st: _Static,
+        object_index: np.ndarray,
+        params: SwipeParams,
+        origin: np.ndarray,
+        qpos: np.ndarray,
+    ) -> Rollouts:
+        """One chunk of at most ``batch`` worlds: one padded jitted call per object group."""
+        n = len(object_index)
+        T = st.ccfg.n_control
+        out = Rollouts(
+            tactile=np.zeros((n, T, 2), bool),
+            obj_traj=np.zeros((n, T, 7), np.float32),
+            hand_traj=np.zeros((n, T, 3), np.float32),
+            obj_final=np.zeros((n, 7), np.float32),
+            close=np.zeros(n, np.float32),
+            diverged=np.zeros(n, bool),
+        )
+        groups = self._group_of[object_index]
+        for g in np.unique(groups):
+            rows = np.flatnonzero(groups == g)
+            size = _padded_size(len(rows), self.batch)
+            pad = np.concatenate([rows, np.full(size - len(rows), rows[0])])
+            group = self._groups[g]
+            p = take_params(params, pad)
+            res = self._executable(st, int(g), size)(
+                group.shared,
+                group.stacked,
+                group.data,
+                jnp.asarray(self._row_of[object_index[pad]]),
+                jnp.asarray(qpos[pad], jnp.float32),
+                SwipeParams(*(jnp.asarray(f, jnp.float32) for f in p)),
+                jnp.asarray(origin[pad], jnp.float32),
+            )
+            res = jax.device_get(res)
+            for field, value in zip(dataclasses.fields(Rollouts), res, strict=True):
+                getattr(out, field.name)[rows] = np.asarray(value)[: len(rows)]
+        return out.quarantine()

@@ -1,0 +1,174 @@
+"""The MJX engine agrees with the CPU engine on the four canonical swipes, compiles once per
+chunk shape, quarantines diverged worlds, and batches objects of one structure together.
+
+MJX on CPU is slow (about 500 world-steps/s on 2 cores at the default contact budget), so
+these tests share one engine per horizon and run at most 8 worlds per call."""
+
+import numpy as np
+import pytest
+
+from canonical import CANONICAL, INIT, ORIGIN
+from devjax.swipe import as_swipe_params
+from devjax.tactile import Pattern, contact_pattern
+
+BATCH = 8
+
+
+def _canonical_params():
+    pats = list(CANONICAL)
+    n = len(pats)
+    params = as_swipe_params(
+        np.tile(INIT, (n, 1)),
+        [CANONICAL[p][0] for p in pats],
+        [CANONICAL[p][1] for p in pats],
+        -np.ones(n),
+        [CANONICAL[p][2] for p in pats],
+    )
+    return pats, params
+
+
+@pytest.fixture(scope="module")
+def mjx_engine(world_cfg):
+    from devjax.engine_mjx import MjxEngine
+    from devjax.objects import get_object
+
+    return MjxEngine(world_cfg, [get_object("box5")], batch=BATCH)
+
+
+@pytest.fixture(scope="module")
+def canonical_both(mjx_engine, box_engine):
+    pats, params = _canonical_params()
+    n = len(pats)
+    origin = np.tile(ORIGIN, (n, 1))
+    mjx = mjx_engine.run(np.zeros(n, int), params, origin)
+    cpu = box_engine.run(np.zeros(n, int), params, origin)
+    return {p: i for i, p in enumerate(pats)}, mjx, cpu
+
+
+def test_four_canonical_patterns_match_the_cpu_engine(canonical_both):
+    rows, mjx, cpu = canonical_both
+    got = contact_pattern(mjx.tactile)
+    assert {p: Pattern(got[i]) for p, i in rows.items()} == {p: p for p in rows}
+    np.testing.assert_array_equal(got, contact_pattern(cpu.tactile))
+    np.testing.assert_array_equal(mjx.close, cpu.close)  # the reflex fires at the same step
+    assert not mjx.diverged.any()
+
+
+def test_final_positions_match_where_the_swipe_is_not_chaotic(canonical_both):
+    rows, mjx, cpu = canonical_both
+    for p in (Pattern.NO_TOUCH, Pattern.GRASP):  # untouched, or held in the hand
+        i = rows[p]
+        assert np.linalg.norm(mjx.obj_final[i, :3] - cpu.obj_final[i, :3]) < 0.01, p
+    assert np.abs(mjx.hand_traj - cpu.hand_traj).max() < 0.01  # the mount tracks alike
+
+
+def test_new_batch_same_shape_no_recompile_and_diverged_world_quarantined(
+    mjx_engine, canonical_both
+):
+    rows, first, _ = canonical_both
+    built = mjx_engine.compile_count
+    target = CANONICAL[Pattern.GRASP][0]
+    n = 3
+    params = as_swipe_params(
+        np.tile(INIT, (n, 1)),
+        np.tile(target, (n, 1)),
+        np.tile(INIT, (n, 1)),
+        -np.ones(n),
+        -np.ones(n),
+    )
+
+    def poison(qpos):
+        qpos = qpos.copy()
+        qpos[1, mjx_engine.index.object_qpos + 2] = np.nan  # object z of world 1
+        return qpos
+
+    got = mjx_engine.run(
+        np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)), initial_qpos_hook=poison
+    )
+    assert mjx_engine.compile_count == built  # 3 worlds pad to the same 8 as 4 did
+    assert got.diverged.tolist() == [False, True, False]
+    assert np.isnan(got.obj_final[1]).all() and np.isnan(got.obj_traj[1]).all()
+    g = rows[Pattern.GRASP]
+    for i in (0, 2):  # the other worlds ran exactly as before
+        np.testing.assert_array_equal(got.tactile[i], first.tactile[g])
+        np.testing.assert_array_equal(got.obj_final[i], first.obj_final[g])
+
+
+@pytest.fixture(scope="module")
+def short_world():
+    from devjax.world import WorldConfig
+
+    return WorldConfig(duration=0.4)  # 20 control steps: enough to see objects settle
+
+
+def test_objects_of_one_structure_share_a_rollout_each_with_its_own_size(short_world):
+    from devjax.engine_mjx import MjxEngine
+    from devjax.objects import get_object
+
+    objs = [get_object(n) for n in ("box5", "box14", "flatbox")]
+    eng = MjxEngine(short_world, objs, batch=BATCH)
+    assert eng.n_groups == 1  # every box in one compiled rollout
+    n = 3
+    origin = np.array([[0.05 * i, 0.02, o.half_height] for i, o in enumerate(objs)])
+    params = as_swipe_params(
+        np.tile((-0.1, -0.1, 0.12), (n, 1)),
+        np.tile((-0.1, -0.1, 0.12), (n, 1)),
+        np.tile((-0.1, -0.1, 0.12), (n, 1)),
+        -np.ones(n),
+        -np.ones(n),
+    )  # the hand stays far above
+    out = eng.run(np.arange(n), params, origin, settle_steps=0)
+    assert eng.compile_count == 1
+    # Each box rests where it was put: a box given another's size would sink or drop.
+    np.testing.assert_allclose(out.obj_final[:, :3], origin, atol=1e-3)
+    assert not out.tactile.any()
+
+
+def test_other_shapes_get_their_own_group(short_world):
+    from devjax.engine_mjx import MjxEngine
+    from devjax.objects import get_object
+
+    eng = MjxEngine(short_world, [get_object(n) for n in ("box5", "sphere5", "sphere8", "box8")])
+    assert eng.n_groups == 2
+
+
+def test_bad_inputs_get_clear_errors(mjx_engine):
+    from devjax.engine_mjx import MjxEngine
+
+    params = as_swipe_params([INIT], [(0, 0, 0)], [INIT], [-1], [-1])
+    with pytest.raises(ValueError, match="object_index out of range"):
+        mjx_engine.run(np.array([1]), params, np.array([ORIGIN]))
+    with pytest.raises(ValueError, match="disagree on N"):
+        mjx_engine.run(np.array([0, 0]), params, np.array([ORIGIN]))
+    with pytest.raises(ValueError, match="settle_steps"):
+        mjx_engine.run(np.array([0]), params, np.array([ORIGIN]), settle_steps=-1)
+    with pytest.raises(ValueError, match="origin must be finite"):
+        mjx_engine.run(np.array([0]), params, np.array([[np.nan, 0, 0]]))
+    with pytest.raises(ValueError, match="batch must be >= 1"):
+        MjxEngine(mjx_engine.cfg, mjx_engine.objects, batch=0)
+    with pytest.raises(ValueError, match="at least one object"):
+        MjxEngine(mjx_engine.cfg, [])
+
+
+def test_auto_backend_is_the_cpu_engine_without_an_accelerator():
+    from devjax.engine import resolve_backend
+
+    backend, why = resolve_backend("auto")
+    assert backend == "cpu" and "no accelerator" in why
+    assert resolve_backend("mjx") == ("mjx", "requested")
+    with pytest.raises(ValueError, match="backend must be one of"):
+        resolve_backend("gpu")
+
+
+def test_explore_on_mjx_writes_the_same_layout_as_on_cpu(short_world, tmp_path):
+    from devjax import dataset
+    from devjax import explore as ex
+
+    layouts = {}
+    for backend in ("cpu", "mjx"):
+        cfg = ex.ExploreConfig(n=6, seed=1, backend=backend, world=short_world, batch=BATCH)
+        ex.write(cfg, tmp_path / backend)
+        arrays, meta = dataset.load(tmp_path / backend)
+        assert meta["backend"] == backend
+        layouts[backend] = {k: (v.shape[1:], v.dtype) for k, v in arrays.items()}
+    assert layouts["cpu"] == layouts["mjx"]
