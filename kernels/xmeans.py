@@ -1,0 +1,275 @@
+"""X-means (Pelleg & Moore, 2000): k-means that chooses k by a splitting criterion.
+
+The algorithm, in fixed shapes (a buffer of ``kmax`` centres and an ``active`` mask, so that
+it jits once per (N, D, kmax) and runs under ``jax.vmap`` over datasets and seeds):
+
+1. start from ``kmin`` k-means++ centres;
+2. improve-params: Lloyd iterations over the active centres;
+3. improve-structure: every active cluster at once is split by a local 2-means on its own
+   points (k-means++ seeds, then Lloyd, as a weighted k-means over the whole array with
+   weight 0 outside the cluster); the criterion scores the parent (K = 1 on those points)
+   against the children (K = 2);
+4. splits that improve the score are accepted, best first, while free slots remain; the
+   parent's slot takes one child and a free slot the other;
+5. repeat 2-4 until ``kmax`` clusters exist; a round in which no split helps locally splits
+   the least bad cluster anyway (``full_search``), and the output is the model with the
+   best whole-model score met along the way, as Pelleg & Moore report it. The local test
+   alone stalls on data whose top-level halves each hold several clusters: in D = 2 the
+   variance a split removes barely pays for the assignment it adds (8 blobs: K = 1
+   against K = 2 loses by 60 nats), while the whole-model score at the true K wins by
+   thousands. ``full_search=False`` stops at the first round without a split
+   (pyclustering's rule).
+
+Criteria (both on one cluster's R points in D dimensions, K = 1 or 2 sub-clusters with
+R_k points and squared-error sums SSE_k):
+
+- ``bic``, identical spherical Gaussians with one pooled variance per dimension,
+      sigma^2 = sum_k SSE_k / (D (R - K)),
+      log L  = sum_k R_k log(R_k / R) - (R D / 2) log(2 pi sigma^2) - D (R - K) / 2,
+      p      = K (D + 1)   (K - 1 mixing weights, K D means, 1 variance),
+      BIC    = log L - (p / 2) log R;  split when BIC(children) > BIC(parent).
+  This is the maximum-likelihood value of that model. It differs from Pelleg & Moore's
+  printed formula, which pools sigma^2 = SSE / (R - K) over all D dimensions at once and
+  writes the residual term as -(R_k - K) / 2, and from pyclustering's C++ core, which
+  follows that formula and also subtracts the penalty once per cluster (K times); Weka's
+  XMeans uses the paper's formula with the penalty once. With large D the paper's variance
+  (D times ours) and its D-free residual make splits easier to accept; ours is the
+  likelihood of the model the parameter count describes.
+- ``mndl``, the minimum noiseless description length of Shahbaba & Beheshti as
+  pyclustering states it (alpha = beta = 0.9 by default; lower is better): with
+  sigma^2 = SSE / (R - K), W = sum_k SSE_k / R_k, Kw = (1 - K/R) sigma^2,
+  Ks = (2 alpha sigma / sqrt R) sqrt(alpha^2 sigma^2 / R + W - Kw / 2),
+      MNDL = sigma^2 K / R + W - Kw + 2 alpha^2 sigma^2 / R + Ks + beta sigma^2 sqrt(2K) / R;
+  split when MNDL(children) < MNDL(parent).
+
+Degenerate clusters never split and never give NaN: a cluster of fewer than 2 weighted
+points, identical points (zero error), or children one of which is empty keep their
+parent.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+from kernels.kmeans import absolute_tol, kmeans_plusplus, lloyd, sq_distances
+
+CRITERIA = ("bic", "mndl")
+
+
+class XMeansResult(NamedTuple):
+    """An X-means solution in a buffer of kmax centres.
+
+    Fields:
+      centers: (kmax, D) centres; rows where ``active`` is False are unused.
+      active: (kmax,) bool.
+      labels: (N,) int32 slot of each point's centre.
+      n_clusters: () int32 number of active centres.
+      inertia: () weighted squared error of the final clustering.
+      n_rounds: () int32 improve-structure rounds run.
+    """
+
+    centers: Array
+    active: Array
+    labels: Array
+    n_clusters: Array
+    inertia: Array
+    n_rounds: Array
+
+
+def bic_score(sse: Array, counts: Array, dim: int, mask: Array | None = None) -> Array:
+    """BIC of K spherical Gaussians sharing one per-dimension variance (module docstring).
+
+    Args:
+      sse: (K,) squared-error sums; counts: (K,) weighted point counts (> 0); dim: D.
+      mask: (K,) bool, the clusters that exist (default all); K counts only these.
+    Returns:
+      () score, higher is better; -inf when the variance is undefined (R <= K) or zero.
+    """
+    mask = jnp.ones(sse.shape, bool) if mask is None else mask
+    sse, counts = jnp.where(mask, sse, 0.0), jnp.where(mask, counts, 0.0)
+    k = mask.sum()
+    r = counts.sum()
+    var = sse.sum() / jnp.maximum(dim * (r - k), 1e-30)
+    ok = (r > k) & (var > 0) & jnp.where(mask, counts > 0, True).all()
+    safe_var = jnp.where(ok, var, 1.0)
+    safe_counts = jnp.where(mask, jnp.maximum(counts, 1e-30), 1.0)
+    loglik = (
+        (jnp.where(mask, safe_counts * jnp.log(safe_counts / jnp.maximum(r, 1e-30)), 0.0)).sum()
+        - 0.5 * r * dim * jnp.log(2.0 * jnp.pi * safe_var)
+        - 0.5 * dim * (r - k)
+    )
+    score = loglik - 0.5 * k * (dim + 1) * jnp.log(jnp.maximum(r, 1.0))
+    return jnp.where(ok, score, -jnp.inf)
+
+
+def mndl_score(
+    sse: Array, counts: Array, alpha: float = 0.9, beta: float = 0.9, mask: Array | None = None
+) -> Array:
+    """MNDL of a K-cluster model (module docstring); lower is better, +inf if undefined."""
+    mask = jnp.ones(sse.shape, bool) if mask is None else mask
+    sse, counts = jnp.where(mask, sse, 0.0), jnp.where(mask, counts, 0.0)
+    k = mask.sum()
+    r = jnp.maximum(counts.sum(), 1e-30)
+    ok = (r > k) & jnp.where(mask, counts > 0, True).all()
+    var = sse.sum() / jnp.maximum(r - k, 1e-30)
+    sigma = jnp.sqrt(var)
+    w = jnp.where(mask, sse / jnp.maximum(counts, 1e-30), 0.0).sum()
+    kw = (1.0 - k / r) * var
+    ks = (2.0 * alpha * sigma / jnp.sqrt(r)) * jnp.sqrt(
+        jnp.maximum(alpha**2 * var / r + w - kw / 2.0, 0.0)
+    )
+    uqa = w - kw + 2.0 * alpha**2 * var / r + ks
+    score = var * k / r + uqa + var * beta * jnp.sqrt(2.0 * k) / r
+    return jnp.where(ok, score, jnp.inf)
+
+
+def _gain(criterion: str, dim: int, alpha: float, beta: float, parent, children) -> Array:
+    """How much splitting improves the criterion (> 0: split)."""
+    (p_sse, p_n), (c_sse, c_n) = parent, children
+    if criterion == "bic":
+        gain = bic_score(c_sse, c_n, dim) - bic_score(p_sse[None], p_n[None], dim)
+    else:
+        gain = mndl_score(p_sse[None], p_n[None], alpha, beta) - mndl_score(c_sse, c_n, alpha, beta)
+    # A parent without a finite score (too few points, zero error) is never split.
+    return jnp.where(jnp.isfinite(gain), gain, -jnp.inf)
+
+
+def _split_all(X, w, centers, active, labels, key, criterion, alpha, beta, max_iter, abs_tol):
+    """improve-structure: the local 2-means of every active cluster and each split's gain.
+
+    Returns (children (kmax, 2, D), gain (kmax,)); inactive slots get gain -inf."""
+    kmax, dim = centers.shape
+
+    def one(slot, key):
+        in_c = (labels == slot) & active[slot]
+        wc = jnp.where(in_c, w, 0.0)
+        seeds = kmeans_plusplus(X, 2, key, wc)
+        sol = lloyd(X, wc, seeds, max_iter, abs_tol)
+        d = sq_distances(X, sol.centers)
+        hit = jax.nn.one_hot(sol.labels, 2, dtype=X.dtype) * wc[:, None]
+        c_n = hit.sum(0)
+        c_sse = (hit * d).sum(0)
+        p_n = wc.sum()
+        p_sse = (wc * sq_distances(X, centers[slot][None])[:, 0]).sum()
+        gain = _gain(criterion, dim, alpha, beta, (p_sse, p_n), (c_sse, c_n))
+        return sol.centers, jnp.where(active[slot] & (p_n >= 2), gain, -jnp.inf)
+
+    return jax.vmap(one)(jnp.arange(kmax), jax.random.split(key, kmax))
+
+
+@partial(jax.jit, static_argnames=("kmax", "kmin", "criterion", "max_iter", "full_search"))
+def xmeans(
+    X: Array,
+    key: Array,
+    *,
+    kmax: int = 20,
+    kmin: int = 1,
+    criterion: str = "bic",
+    weights: Array | None = None,
+    tol: float = 1e-4,
+    max_iter: int = 300,
+    alpha: float = 0.9,
+    beta: float = 0.9,
+    full_search: bool = True,
+) -> XMeansResult:
+    """X-means of one dataset (see the module docstring for the algorithm and criteria).
+
+    Args:
+      X: (N, D) finite data (validate before: nothing can raise inside jit).
+      key: PRNG key; the same key gives the same result.
+      kmax: the largest number of clusters (static; the buffer size).
+      kmin: clusters to start from (static), 1 <= kmin <= kmax.
+      criterion: "bic" or "mndl" (static).
+      weights: (N,) >= 0 or None (all ones).
+      tol: Lloyd tolerance, relative to the mean feature variance (scikit-learn's).
+      max_iter: Lloyd iterations per k-means at most (static).
+      alpha, beta: MNDL's parameters.
+      full_search: (static) when no split helps locally, split the least bad cluster anyway
+        and go on to kmax, then return the best-scoring model met (Pelleg & Moore's "best
+        model scored along the way"); False stops at the first round without a split, as
+        pyclustering does.
+
+    Returns:
+      XMeansResult.
+    """
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be one of {CRITERIA}, got {criterion!r}")
+    if not 1 <= kmin <= kmax:
+        raise ValueError(f"need 1 <= kmin <= kmax, got kmin={kmin}, kmax={kmax}")
+    X = jnp.asarray(X)
+    n, dim = X.shape
+    w = jnp.ones(n, X.dtype) if weights is None else jnp.asarray(weights, X.dtype)
+    abs_tol = absolute_tol(X, w, tol)
+    key, sub = jax.random.split(key)
+    centers = jnp.zeros((kmax, dim), X.dtype).at[:kmin].set(kmeans_plusplus(X, kmin, sub, w))
+    active = jnp.arange(kmax) < kmin
+
+    def improve_params(centers, active):
+        return lloyd(X, w, centers, max_iter, abs_tol, active)
+
+    def model_score(sol, active):
+        """The whole model's score, higher is better (MNDL negated)."""
+        d = jnp.take_along_axis(sq_distances(X, sol.centers), sol.labels[:, None], 1)[:, 0]
+        hit = jax.nn.one_hot(sol.labels, kmax, dtype=X.dtype) * w[:, None]
+        sse, counts = (hit * d[:, None]).sum(0), hit.sum(0)
+        if criterion == "bic":
+            return bic_score(sse, counts, dim, active)
+        return -mndl_score(sse, counts, alpha, beta, active)
+
+    def cond(carry):
+        _, active, _, proposed, rounds, _ = carry
+        return (proposed > 0) & (active.sum() < kmax) & (rounds < kmax)
+
+    def body(carry):
+        centers, active, key, _, rounds, best = carry
+        key, sub = jax.random.split(key)
+        sol = improve_params(centers, active)
+        centers = sol.centers
+        score = model_score(sol, active)
+        best = jax.tree_util.tree_map(
+            lambda new, old: jnp.where(score > best[0], new, old), (score, centers, active), best
+        )
+        children, gain = _split_all(
+            X, w, centers, active, sol.labels, sub, criterion, alpha, beta, max_iter, abs_tol
+        )
+        free = kmax - active.sum()
+        order = jnp.argsort(-gain)  # best split first
+        rank = jnp.empty(kmax, jnp.int32).at[order].set(jnp.arange(kmax, dtype=jnp.int32))
+        accept = (gain > 0) & (rank < free)
+        if full_search:  # no split helps locally: take the least bad one and go on
+            force = ~accept.any() & jnp.isfinite(gain[order[0]])
+            accept = accept | (force & (rank == 0))
+        # The r-th accepted split (by gain) puts its second child in the r-th free slot.
+        acc_rank = jnp.cumsum(accept[order]) - 1  # along `order`
+        r_of_slot = jnp.empty(kmax, jnp.int32).at[order].set(acc_rank.astype(jnp.int32))
+        free_slots = jnp.argsort(active)  # inactive slots first, in index order (stable)
+        target = free_slots[jnp.clip(r_of_slot, 0, kmax - 1)]
+        centers = jnp.where(accept[:, None], children[:, 0], centers)
+        new_rows = jnp.where(accept, target, kmax)  # kmax: dropped by the scatter
+        centers = centers.at[new_rows].set(children[:, 1], mode="drop")
+        active = active.at[new_rows].set(True, mode="drop")
+        return centers, active, key, accept.sum(), rounds + 1, best
+
+    best = (jnp.asarray(-jnp.inf, X.dtype), centers, active)
+    carry = (centers, active, key, jnp.int32(1), jnp.int32(0), best)
+    centers, active, _, _, rounds, best = jax.lax.while_loop(cond, body, carry)
+    sol = improve_params(centers, active)
+    if full_search:  # the best model met along the way (Pelleg & Moore's output)
+        last = model_score(sol, active)
+        keep = best[0] > last
+        centers = jnp.where(keep, best[1], sol.centers)
+        active = jnp.where(keep, best[2], active)
+        sol = improve_params(centers, active)
+    return XMeansResult(
+        centers=sol.centers,
+        active=active,
+        labels=sol.labels,
+        n_clusters=active.sum().astype(jnp.int32),
+        inertia=sol.inertia,
+        n_rounds=rounds,
+    )
