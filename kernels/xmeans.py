@@ -11,7 +11,8 @@ it jits once per (N, D, kmax) and runs under ``jax.vmap`` over datasets and seed
    against the children (K = 2);
 4. splits that improve the score are accepted, best first, while free slots remain; the
    parent's slot takes one child and a free slot the other;
-5. repeat 2-4 until ``kmax`` clusters exist; a round in which no split helps locally splits
+5. repeat 2-4 until ``kmax`` clusters exist (or ``patience`` rounds in a row have not
+   improved the whole-model score); a round in which no split helps locally splits
    the least bad cluster anyway (``full_search``), and the output is the model with the
    best whole-model score met along the way, as Pelleg & Moore report it. The local test
    alone stalls on data whose top-level halves each hold several clusters: in D = 2 the
@@ -56,7 +57,14 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from kernels.kmeans import absolute_tol, kmeans_plusplus, lloyd, sq_distances
+from kernels.kmeans import (
+    absolute_tol,
+    draw,
+    kmeans_plusplus,
+    lloyd,
+    seeding_uniforms,
+    sq_distances,
+)
 
 CRITERIA = ("bic", "mndl")
 
@@ -142,24 +150,74 @@ def _gain(criterion: str, dim: int, alpha: float, beta: float, parent, children)
 def _split_all(X, w, centers, active, labels, key, criterion, alpha, beta, max_iter, abs_tol):
     """improve-structure: the local 2-means of every active cluster and each split's gain.
 
-    Returns (children (kmax, 2, D), gain (kmax,)); inactive slots get gain -inf."""
+    All clusters split at once in one pass over the data: every point only ever sees its
+    own cluster's two children, so an iteration costs O(N D) for the two children of
+    each point rather than O(kmax N D) for kmax separate weighted 2-means. The result is
+    that of running, for each cluster j, ``kmeans_plusplus(X, 2, keys[j], w_j)`` and then
+    ``lloyd`` with weights w_j (w inside the cluster, 0 outside), each with its own
+    stopping test.
+
+    Returns (children (kmax, 2, D), gain (kmax,)); inactive slots get gain -inf.
+    """
     kmax, dim = centers.shape
+    n = X.shape[0]
+    rows = jnp.arange(kmax)
+    keys = jax.random.split(key, kmax)
+    u = jax.vmap(lambda k: seeding_uniforms(k, 2))(keys)  # (kmax, 2, trials)
+    member = (labels[None, :] == rows[:, None]) & active[:, None]  # (kmax, N)
+    wc = jnp.where(member, w[None, :], 0.0)
 
-    def one(slot, key):
-        in_c = (labels == slot) & active[slot]
-        wc = jnp.where(in_c, w, 0.0)
-        seeds = kmeans_plusplus(X, 2, key, wc)
-        sol = lloyd(X, wc, seeds, max_iter, abs_tol)
-        d = sq_distances(X, sol.centers)
-        hit = jax.nn.one_hot(sol.labels, 2, dtype=X.dtype) * wc[:, None]
-        c_n = hit.sum(0)
-        c_sse = (hit * d).sum(0)
-        p_n = wc.sum()
-        p_sse = (wc * sq_distances(X, centers[slot][None])[:, 0]).sum()
-        gain = _gain(criterion, dim, alpha, beta, (p_sse, p_n), (c_sse, c_n))
-        return sol.centers, jnp.where(active[slot] & (p_n >= 2), gain, -jnp.inf)
+    # k-means++ seeds, cluster by cluster in parallel.
+    first = jax.vmap(draw)(wc, u[:, 0, :1])[:, 0]
+    closest = sq_distances(X, X[first]).T  # (kmax, N): to each cluster's first seed
+    cand = jax.vmap(draw)(wc * closest, u[:, 1])  # (kmax, trials)
+    trials = cand.shape[1]
+    dc = sq_distances(X, X[cand.reshape(-1)]).T.reshape(kmax, trials, n)
+    new_closest = jnp.minimum(closest[:, None, :], dc)
+    best = jnp.argmin((new_closest * wc[:, None, :]).sum(-1), axis=1)
+    children = jnp.stack([X[first], X[cand[rows, best]]], axis=1)  # (kmax, 2, D)
 
-    return jax.vmap(one)(jnp.arange(kmax), jax.random.split(key, kmax))
+    def assign(children):
+        d = sq_distances(X, children.reshape(-1, dim)).reshape(n, kmax, 2)
+        own = d[jnp.arange(n), labels]  # (N, 2): to the children of the point's cluster
+        return own, jnp.argmin(own, axis=1).astype(jnp.int32)
+
+    def update(children):
+        own, side = assign(children)
+        hit = jax.nn.one_hot(labels * 2 + side, 2 * kmax, dtype=X.dtype) * w[:, None]
+        mass = hit.sum(0).reshape(kmax, 2)
+        means = (hit.T @ X).reshape(kmax, 2, dim) / jnp.maximum(mass, 1e-30)[..., None]
+        # An empty child takes the cluster's point farthest from its own child.
+        far = jnp.where(wc > 0, own[jnp.arange(n), side][None, :], -1.0)  # (kmax, N)
+        kk = min(2, n)
+        _, order = jax.lax.top_k(far, kk)  # (kmax, kk)
+        empty = mass <= 0
+        rank = jnp.clip(jnp.cumsum(empty, axis=1) - 1, 0, kk - 1)
+        reseed = X[jnp.take_along_axis(order, rank, axis=1)]  # (kmax, 2, D)
+        return jnp.where(empty[..., None], reseed, means)
+
+    def cond(carry):
+        _, done, it = carry
+        return ~done.all() & (it < max_iter)
+
+    def body(carry):
+        children, done, it = carry
+        new = update(children)
+        shift = ((new - children) ** 2).sum((1, 2))
+        children = jnp.where(done[:, None, None], children, new)
+        return children, done | (shift <= abs_tol), it + 1
+
+    children, _, _ = jax.lax.while_loop(cond, body, (children, jnp.zeros(kmax, bool), jnp.int32(0)))
+    own, side = assign(children)
+    hit = jax.nn.one_hot(side, 2, dtype=X.dtype)  # (N, 2)
+    c_n = wc @ hit  # (kmax, 2)
+    c_sse = wc @ (hit * own)
+    p_n = wc.sum(1)
+    p_sse = wc @ jnp.take_along_axis(sq_distances(X, centers), labels[:, None], 1)[:, 0]
+    gain = jax.vmap(lambda ps, pn, cs, cn: _gain(criterion, dim, alpha, beta, (ps, pn), (cs, cn)))(
+        p_sse, p_n, c_sse, c_n
+    )
+    return children, jnp.where(active & (p_n >= 2), gain, -jnp.inf)
 
 
 @partial(jax.jit, static_argnames=("kmax", "kmin", "criterion", "max_iter", "full_search"))
@@ -176,6 +234,7 @@ def xmeans(
     alpha: float = 0.9,
     beta: float = 0.9,
     full_search: bool = True,
+    patience: int = 3,
 ) -> XMeansResult:
     """X-means of one dataset (see the module docstring for the algorithm and criteria).
 
@@ -193,6 +252,9 @@ def xmeans(
         and go on to kmax, then return the best-scoring model met (Pelleg & Moore's "best
         model scored along the way"); False stops at the first round without a split, as
         pyclustering does.
+      patience: stop after this many rounds in a row without a better whole-model score
+        (with ``full_search`` the forced splits past the true k only lose score; waiting
+        to kmax would cost kmax rounds on every dataset).
 
     Returns:
       XMeansResult.
@@ -222,18 +284,21 @@ def xmeans(
         return -mndl_score(sse, counts, alpha, beta, active)
 
     def cond(carry):
-        _, active, _, proposed, rounds, _ = carry
-        return (proposed > 0) & (active.sum() < kmax) & (rounds < kmax)
+        _, active, _, proposed, rounds, _, stale = carry
+        going = (proposed > 0) & (active.sum() < kmax) & (rounds < kmax)
+        return going & (stale < patience)
 
     def body(carry):
-        centers, active, key, _, rounds, best = carry
+        centers, active, key, _, rounds, best, stale = carry
         key, sub = jax.random.split(key)
         sol = improve_params(centers, active)
         centers = sol.centers
         score = model_score(sol, active)
+        better = score > best[0]
         best = jax.tree_util.tree_map(
-            lambda new, old: jnp.where(score > best[0], new, old), (score, centers, active), best
+            lambda new, old: jnp.where(better, new, old), (score, centers, active), best
         )
+        stale = jnp.where(better, 0, stale + 1)
         children, gain = _split_all(
             X, w, centers, active, sol.labels, sub, criterion, alpha, beta, max_iter, abs_tol
         )
@@ -253,11 +318,11 @@ def xmeans(
         new_rows = jnp.where(accept, target, kmax)  # kmax: dropped by the scatter
         centers = centers.at[new_rows].set(children[:, 1], mode="drop")
         active = active.at[new_rows].set(True, mode="drop")
-        return centers, active, key, accept.sum(), rounds + 1, best
+        return centers, active, key, accept.sum(), rounds + 1, best, stale
 
     best = (jnp.asarray(-jnp.inf, X.dtype), centers, active)
-    carry = (centers, active, key, jnp.int32(1), jnp.int32(0), best)
-    centers, active, _, _, rounds, best = jax.lax.while_loop(cond, body, carry)
+    carry = (centers, active, key, jnp.int32(1), jnp.int32(0), best, jnp.int32(0))
+    centers, active, _, _, rounds, best, _ = jax.lax.while_loop(cond, body, carry)
     sol = improve_params(centers, active)
     if full_search:  # the best model met along the way (Pelleg & Moore's output)
         last = model_score(sol, active)

@@ -78,7 +78,7 @@ def stats(X, w, centers, labels, idx):
     return sse, cnt
 
 
-def xmeans(X, key, kmax=20, kmin=1, tol=1e-4, max_iter=300):
+def xmeans(X, key, kmax=20, kmin=1, tol=1e-4, max_iter=300, patience=3):
     """BIC X-means with full search, as kernels.xmeans.xmeans (criterion "bic")."""
     X = np.asarray(X, np.float64)
     n, dim = X.shape
@@ -89,8 +89,9 @@ def xmeans(X, key, kmax=20, kmin=1, tol=1e-4, max_iter=300):
     centers[:kmin] = plusplus(X, kmin, sub, w)
     active = np.arange(kmax) < kmin
     best = (-np.inf, centers.copy(), active.copy())
+    stale = 0
     for _ in range(kmax):
-        if active.sum() >= kmax:
+        if active.sum() >= kmax or stale >= patience:
             break
         key, sub = jax.random.split(key)
         centers, labels = lloyd(X, w, centers, active, max_iter, abs_tol)
@@ -98,6 +99,9 @@ def xmeans(X, key, kmax=20, kmin=1, tol=1e-4, max_iter=300):
         score = bic(*stats(X, w, centers, labels, idx), dim)
         if score > best[0]:
             best = (score, centers.copy(), active.copy())
+            stale = 0
+        else:
+            stale += 1
         keys = jax.random.split(sub, kmax)
         gains, kids = np.full(kmax, -np.inf), np.zeros((kmax, 2, dim))
         for j in idx:
