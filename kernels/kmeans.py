@@ -22,6 +22,8 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
+from kernels.checks import checked
+
 
 class KMeansResult(NamedTuple):
     """A k-means solution.
@@ -136,7 +138,7 @@ def absolute_tol(X: Array, w: Array, tol: float) -> Array:
 
 
 @partial(jax.jit, static_argnames=("k", "n_init", "max_iter"))
-def kmeans(
+def _kmeans(
     X: Array,
     k: int,
     key: Array,
@@ -170,3 +172,7 @@ def kmeans(
     runs = jax.vmap(one)(jax.random.split(key, n_init))
     best = jnp.argmin(runs.inertia)
     return jax.tree_util.tree_map(lambda a: a[best], runs)
+
+
+# The public entry point: the jitted function behind a check of X and weights.
+kmeans = checked(_kmeans)

@@ -57,6 +57,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
+from kernels.checks import checked
 from kernels.kmeans import (
     absolute_tol,
     draw,
@@ -221,7 +222,7 @@ def _split_all(X, w, centers, active, labels, key, criterion, alpha, beta, max_i
 
 
 @partial(jax.jit, static_argnames=("kmax", "kmin", "criterion", "max_iter", "full_search"))
-def xmeans(
+def _xmeans(
     X: Array,
     key: Array,
     *,
@@ -338,3 +339,7 @@ def xmeans(
         inertia=sol.inertia,
         n_rounds=rounds,
     )
+
+
+# The public entry point: the jitted function behind a check of X and weights.
+xmeans = checked(_xmeans)

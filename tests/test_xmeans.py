@@ -96,10 +96,10 @@ def test_degenerate_data_give_finite_results():
 def test_same_key_same_result_and_no_recompile():
     X, _ = _separated_blobs(4, 5, 50, 7)
     a = xmeans(X, jax.random.key(3), kmax=12)
-    before = xmeans._cache_size()
+    before = xmeans.__wrapped__._cache_size()
     b = xmeans(X + 0.0, jax.random.key(3), kmax=12)
     c = xmeans(X * 2.0, jax.random.key(4), kmax=12)
-    assert xmeans._cache_size() == before
+    assert xmeans.__wrapped__._cache_size() == before
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
     assert int(c.n_clusters) == 4
@@ -120,6 +120,23 @@ def test_bic_prefers_two_clusters_for_two_blobs():
     assert bic_score(sse2, np.array([100.0, 100.0]), 3) > bic_score(
         np.array([sse1]), np.array([200.0]), 3
     )
+
+
+def test_nan_inf_bad_shapes_and_weights_are_value_errors():
+    X = np.ones((10, 2), np.float32)
+    for bad in (np.nan, np.inf):
+        Y = X.copy()
+        Y[4, 0] = bad
+        with pytest.raises(ValueError, match="NaN or inf"):
+            xmeans(Y, jax.random.key(0))
+        with pytest.raises(ValueError, match="NaN or inf"):
+            kmeans(Y, 2, jax.random.key(0))
+    with pytest.raises(ValueError, match="shape"):
+        xmeans(np.ones(10), jax.random.key(0))
+    with pytest.raises(ValueError, match="weights"):
+        xmeans(X, jax.random.key(0), weights=-np.ones(10))
+    with pytest.raises(ValueError, match="weights must have shape"):
+        kmeans(X, 2, jax.random.key(0), weights=np.ones(3))
 
 
 def test_bad_criterion_and_k_range():
