@@ -41,8 +41,12 @@ PERTURB = 1e-4  # m, the object's start, for the chaos test
 CHAOS = 0.01  # m
 
 
+WARMUP = True
+
+
 def _timed(run):
-    run()  # warm-up of the same shape
+    if WARMUP:
+        run()  # warm-up of the same shape
     t0 = time.perf_counter()
     out = run()
     return out, time.perf_counter() - t0
@@ -76,7 +80,14 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--variant", action="append", default=[], help="label:key=val,key=val")
     p.add_argument("--no-write", action="store_true")
+    p.add_argument(
+        "--no-warmup",
+        action="store_true",
+        help="time the first run after compile (for MJX on a CPU, where a run takes minutes)",
+    )
     args = p.parse_args()
+    global WARMUP
+    WARMUP = not args.no_warmup
     variants = args.variant or ["default:"]
     spec = get_object(args.object)
     n, settle = args.n, args.settle_steps

@@ -51,6 +51,10 @@ from devjax.world import WorldConfig, WorldIndex, build_model
 # uses the same bound.
 MAX_SPEED = 1e3
 _MIN_CHUNK = 8
+# On JAX's CPU backend the rollout of 64 worlds never finishes (every XLA thread waits on a
+# futex after compilation; jax/jaxlib 0.10.2, 2 cores; 8, 16 and 32 worlds run), so chunks
+# there are at most this size. MJX on a CPU is for tests and parity, not speed.
+CPU_MAX_BATCH = 32
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,13 +96,12 @@ class _Group:
     data: object
 
 
-def _group_key(model) -> object:
-    """The part of an mjx.Model that decides its compiled code, as a hashable key.
-
-    ``_impl.geom_rbound_hfield`` is static in MJX but read only for height fields (this
-    world has none), and it differs with every object's size: it is left out of the key."""
-    norm = model.tree_replace({"_impl.geom_rbound_hfield": np.zeros(model.ngeom)})
-    return jax.tree_util.tree_structure(norm)
+def _normalized(model):
+    """The mjx.Model with ``_impl.geom_rbound_hfield`` zeroed. That field is static in MJX
+    (part of the compiled code's identity) but read only for height fields, which this
+    world has none of, and it differs with every object's size: without this, every box
+    would need its own compile."""
+    return model.tree_replace({"_impl.geom_rbound_hfield": np.zeros(model.ngeom)})
 
 
 def _make_groups(mx_models: Sequence) -> list[_Group]:
@@ -106,12 +109,10 @@ def _make_groups(mx_models: Sequence) -> list[_Group]:
 
     by_key: dict[object, list[int]] = {}
     for i, m in enumerate(mx_models):
-        by_key.setdefault(_group_key(m), []).append(i)
+        by_key.setdefault(jax.tree_util.tree_structure(_normalized(m)), []).append(i)
     groups = []
     for members in by_key.values():
-        first = mx_models[members[0]].tree_replace(
-            {"_impl.geom_rbound_hfield": np.zeros(mx_models[members[0]].ngeom)}
-        )
+        first = _normalized(mx_models[members[0]])
         leaves, treedef = jax.tree_util.tree_flatten(first)
         others = [jax.tree_util.tree_leaves(mx_models[j]) for j in members]
         varying = tuple(
@@ -249,7 +250,8 @@ class MjxEngine:
     Args:
       cfg: the world (the same physics options as the CPU engine gets).
       objects: the object table; ``run`` refers to it by index.
-      batch: worlds per jitted call; larger runs go in chunks of this many.
+      batch: worlds per jitted call; larger runs go in chunks of this many (at most
+        ``CPU_MAX_BATCH`` on JAX's CPU backend).
     """
 
     name = "mjx"
@@ -264,6 +266,8 @@ class MjxEngine:
         self.cfg = cfg
         self.objects = tuple(objects)
         self.batch = int(batch)
+        if jax.default_backend() == "cpu":
+            self.batch = min(self.batch, CPU_MAX_BATCH)
         self.models = [build_model(cfg, o) for o in self.objects]
         self.index = WorldIndex.of(self.models[0], cfg)
         self._groups = _make_groups([mjx.put_model(m, impl="jax") for m in self.models])
