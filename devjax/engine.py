@@ -115,6 +115,27 @@ def initial_qpos(
     return q
 
 
+def prepare_run(
+    n_objects: int,
+    qpos0: np.ndarray,
+    index: WorldIndex,
+    object_index: np.ndarray,
+    params: SwipeParams,
+    origin: np.ndarray,
+    settle_steps: int,
+    initial_qpos_hook: Callable[[np.ndarray], np.ndarray] | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What every engine's ``run`` does first: validate, then build the (N, nq) start poses
+    (and apply the test hook). Returns (object_index, origin, qpos)."""
+    object_index, origin = check_run_inputs(n_objects, object_index, params, origin)
+    if settle_steps < 0:
+        raise ValueError("settle_steps must be >= 0")
+    qpos = initial_qpos(qpos0, index, params, origin)
+    if initial_qpos_hook is not None:
+        qpos = initial_qpos_hook(qpos)
+    return object_index, origin, qpos
+
+
 def run_in_chunks(
     run_chunk: Callable[[np.ndarray, SwipeParams, np.ndarray, np.ndarray], Rollouts],
     object_index: np.ndarray,

@@ -25,7 +25,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from devjax.controller import controller_config, controller_step, initial_state
-from devjax.engine import Rollouts, check_run_inputs, initial_qpos, run_in_chunks
+from devjax.engine import Rollouts, prepare_run, run_in_chunks
 from devjax.objects import ObjectSpec
 from devjax.swipe import SwipeParams
 from devjax.world import WorldConfig, WorldIndex, build_model
@@ -140,12 +140,16 @@ class CpuEngine:
           initial_qpos_hook: test hook ``f(qpos) -> qpos`` applied to the (N, nq) start poses.
           progress: called with the number of swipes each finished batch held.
         """
-        object_index, origin = check_run_inputs(len(self.objects), object_index, params, origin)
-        if settle_steps < 0:
-            raise ValueError("settle_steps must be >= 0")
-        qpos = initial_qpos(self.models[0].qpos0, self.index, params, origin)
-        if initial_qpos_hook is not None:
-            qpos = initial_qpos_hook(qpos)
+        object_index, origin, qpos = prepare_run(
+            len(self.objects),
+            self.models[0].qpos0,
+            self.index,
+            object_index,
+            params,
+            origin,
+            settle_steps,
+            initial_qpos_hook,
+        )
 
         def chunk(oi, p, o, q):
             return self._run_batch(oi, p, o, q, settle_steps)

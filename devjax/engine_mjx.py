@@ -42,7 +42,7 @@ import numpy as np
 from jax import Array
 
 from devjax.controller import ControllerConfig, controller_config, controller_step, initial_state
-from devjax.engine import Rollouts, check_run_inputs, initial_qpos, run_in_chunks
+from devjax.engine import Rollouts, prepare_run, run_in_chunks
 from devjax.objects import ObjectSpec
 from devjax.swipe import SwipeParams, take_params
 from devjax.world import WorldConfig, WorldIndex, build_model
@@ -357,12 +357,16 @@ class MjxEngine:
     ) -> Rollouts:
         """Run N swipes, ``batch`` worlds per jitted call (see CpuEngine.run: same
         arguments, same outputs)."""
-        object_index, origin = check_run_inputs(len(self.objects), object_index, params, origin)
-        if settle_steps < 0:
-            raise ValueError("settle_steps must be >= 0")
-        qpos = initial_qpos(self.models[0].qpos0, self.index, params, origin)
-        if initial_qpos_hook is not None:
-            qpos = initial_qpos_hook(qpos)
+        object_index, origin, qpos = prepare_run(
+            len(self.objects),
+            self.models[0].qpos0,
+            self.index,
+            object_index,
+            params,
+            origin,
+            settle_steps,
+            initial_qpos_hook,
+        )
         st = dataclasses.replace(self._static, settle_steps=int(settle_steps))
         return run_in_chunks(
             lambda oi, p, o, q: self._run_chunk(st, oi, p, o, q),

@@ -172,3 +172,9 @@ def test_explore_on_mjx_writes_the_same_layout_as_on_cpu(short_world, tmp_path):
         assert meta["backend"] == backend
         layouts[backend] = {k: (v.shape[1:], v.dtype) for k, v in arrays.items()}
     assert layouts["cpu"] == layouts["mjx"]
+
+
+def test_cpu_backend_caps_the_chunk_size(mjx_engine):
+    from devjax.engine_mjx import CPU_MAX_BATCH, MjxEngine
+
+    assert MjxEngine(mjx_engine.cfg, mjx_engine.objects, batch=4096).batch == CPU_MAX_BATCH
