@@ -26,8 +26,8 @@ from devjax.objects import get_object
 from devjax.world import WorldConfig, build_model
 
 DEFAULT_VARIANTS = [
-    "elliptic:cone=elliptic",
-    "pyramidal:",
+    "elliptic:cone=elliptic,max_contact_points=None",
+    "pyramidal:max_contact_points=None",
     "pyramidal cap32:max_contact_points=32",
     "pyramidal cap16:max_contact_points=16",
     "elliptic cap16:cone=elliptic,max_contact_points=16",

@@ -110,9 +110,11 @@ class WorldConfig:
     cone: str = "pyramidal"
     impratio: float = 10.0
     # MJX contact budget (MuJoCo C ignores both): keep at most this many contacts, the
-    # deepest, of all candidates each step / this many geom pairs per collision function,
-    # nearest first (None: all). Chosen by measurement: benchmarks/RESULTS.md.
-    max_contact_points: int | None = None
+    # deepest, of all 76 candidates each step / this many geom pairs per collision function,
+    # nearest first (None: all). 16 contacts: 4x MJX's step rate, and on 128 box swipes
+    # the same confusion matrix against MuJoCo C as all 76 (benchmarks/RESULTS.md). Pair culling
+    # stays off: it ranks by bounding sphere, and the table's puts hand-table pairs first.
+    max_contact_points: int | None = 16
     max_geom_pairs: int | None = None
     prism_sides: int = 16  # cylinders are convex prisms of this many sides
 
