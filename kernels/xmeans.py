@@ -41,7 +41,12 @@ R_k points and squared-error sums SSE_k):
   sigma^2 = SSE / (R - K), W = sum_k SSE_k / R_k, Kw = (1 - K/R) sigma^2,
   Ks = (2 alpha sigma / sqrt R) sqrt(alpha^2 sigma^2 / R + W - Kw / 2),
       MNDL = sigma^2 K / R + W - Kw + 2 alpha^2 sigma^2 / R + Ks + beta sigma^2 sqrt(2K) / R;
-  split when MNDL(children) < MNDL(parent).
+  split when MNDL(children) < MNDL(parent). Measured: on Gaussian blobs it seldom splits.
+  For K = 1, W - Kw is 0, while for K = 2 it is about the children's per-point error, so a
+  split pays only when the parent's variance exceeds the children's by about sqrt(R). On
+  36 make_blobs sets (k 2-15, D 2/16/400, std 0.5/1 in a 20-wide box) it found k on 7,
+  BIC on 30 (the misses are 2-D sets whose blobs overlap); use BIC unless MNDL's bias
+  towards few clusters is wanted.
 
 Degenerate clusters never split and never give NaN: a cluster of fewer than 2 weighted
 points, identical points (zero error), or children one of which is empty keep their
