@@ -3,6 +3,23 @@
 Every function here works on one world or one dataset; batch with ``jax.vmap`` in the caller.
 """
 
+from kernels.dtw import dtw_cluster, dtw_distance, dtw_matrix, kmedoids
+from kernels.kmeans import kmeans
 from kernels.minjerk import minjerk, minjerk_via
+from kernels.svm import rbf_kernel, scale_gamma, smo_svc, svc_decision
+from kernels.xmeans import xmeans
 
-__all__ = ["minjerk", "minjerk_via"]
+__all__ = [
+    "dtw_cluster",
+    "dtw_distance",
+    "dtw_matrix",
+    "kmeans",
+    "kmedoids",
+    "minjerk",
+    "minjerk_via",
+    "rbf_kernel",
+    "scale_gamma",
+    "smo_svc",
+    "svc_decision",
+    "xmeans",
+]

@@ -1,0 +1,144 @@
+"""Exact dual SVM solvers in JAX: binary C-SVC by SMO with libsvm's working-set selection.
+
+The dual (Chang & Lin, LIBSVM, 2011): minimise 1/2 a^T Q a - e^T a subject to 0 <= a <= C
+and y^T a = 0, with Q_ij = y_i y_j K(x_i, x_j). SMO keeps the gradient G = Q a - e and at
+each step updates two multipliers:
+
+- i = argmax over I_up of -y_t G_t, where I_up = {t: y_t = +1, a_t < C or y_t = -1, a_t > 0};
+- j = argmin over t in I_low with -y_t G_t < -y_i G_i of -b_it^2 / a_it (second-order
+  selection, libsvm's WSS3), with b_it = -y_i G_i + y_t G_t > 0 and
+  a_it = K_ii + K_tt - 2 K_it (tau = 1e-12 when not positive);
+- the pair moves along a_i += y_i d, a_j -= y_j d by the Newton step d = b_ij / a_ij,
+  clipped to the box, and G += d y (K_i - K_j).
+
+It stops when the maximal violation m - M (m = max over I_up, M = min over I_low of -y G)
+falls below ``tol`` (libsvm's stopping rule and default 1e-3), or after ``max_iter``. The
+bias is libsvm's rho: the mean of y_t G_t over free multipliers (0 < a_t < C), or the
+midpoint of the bounds when none is free; f(x) = sum_t a_t y_t K(x_t, x) - rho.
+
+Fixed shapes: a ``mask`` (N,) takes samples out of the problem (their multipliers stay 0)
+so that cross-validation folds of one dataset run as one ``jax.vmap``. The kernel matrix is
+computed once per fit (N x N in float32).
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+TAU = 1e-12
+
+
+class SVCSolution(NamedTuple):
+    """A solved binary C-SVC.
+
+    Fields:
+      alpha: (N,) multipliers in [0, C] (0 for masked-out samples).
+      rho: () libsvm's rho; the decision function is sum_t alpha_t y_t K(x_t, x) - rho.
+      n_iter: () int32 SMO iterations.
+      gap: () final maximal violation m - M.
+    """
+
+    alpha: Array
+    rho: Array
+    n_iter: Array
+    gap: Array
+
+
+def rbf_kernel(A: Array, B: Array, gamma) -> Array:
+    """(N, M) exp(-gamma |a - b|^2)."""
+    d = (A * A).sum(1)[:, None] - 2.0 * A @ B.T + (B * B).sum(1)[None, :]
+    return jnp.exp(-gamma * jnp.maximum(d, 0.0))
+
+
+def scale_gamma(X: Array) -> Array:
+    """scikit-learn's gamma="scale": 1 / (n_features * X.var()) (1 if the variance is 0)."""
+    var = jnp.var(X)
+    return jnp.where(var > 0, 1.0 / (X.shape[1] * jnp.where(var > 0, var, 1.0)), 1.0)
+
+
+def _violations(y, G, alpha, C, mask):
+    up = mask & (((y > 0) & (alpha < C)) | ((y < 0) & (alpha > 0)))
+    low = mask & (((y > 0) & (alpha > 0)) | ((y < 0) & (alpha < C)))
+    return up, low, -y * G
+
+
+@partial(jax.jit, static_argnames=("max_iter",))
+def smo_svc(
+    K: Array, y: Array, C, *, mask: Array | None = None, tol: float = 1e-3, max_iter: int = 100000
+) -> SVCSolution:
+    """Solve the binary C-SVC dual for a precomputed kernel.
+
+    Args:
+      K: (N, N) kernel matrix.
+      y: (N,) labels in {-1, +1}.
+      C: () box bound > 0 (traced: grids of C vmap without recompiling).
+      mask: (N,) bool, the samples in the problem (default all).
+      tol: stopping tolerance on the maximal violation.
+      max_iter: SMO iterations at most (static).
+    """
+    n = K.shape[0]
+    y = y.astype(K.dtype)
+    mask = jnp.ones(n, bool) if mask is None else mask
+    diag = jnp.diag(K)
+
+    def state_gap(alpha, G):
+        up, low, v = _violations(y, G, alpha, C, mask)
+        m = jnp.max(jnp.where(up, v, -jnp.inf))
+        M = jnp.min(jnp.where(low, v, jnp.inf))
+        return m - M
+
+    def cond(carry):
+        alpha, G, it, gap = carry
+        return (gap > tol) & (it < max_iter)
+
+    def body(carry):
+        alpha, G, it, _ = carry
+        up, low, v = _violations(y, G, alpha, C, mask)
+        i = jnp.argmax(jnp.where(up, v, -jnp.inf))
+        b = v[i] - v  # b_it > 0 for candidates
+        a = diag[i] + diag - 2.0 * K[i]
+        a = jnp.where(a > 0, a, TAU)
+        score = jnp.where(low & (b > 0), -(b * b) / a, jnp.inf)
+        j = jnp.argmin(score)
+        d = b[j] / a[j]
+        # Box limits on the step d > 0 for a_i += y_i d and a_j -= y_j d.
+        lim_i = jnp.where(y[i] > 0, C - alpha[i], alpha[i])
+        lim_j = jnp.where(y[j] > 0, alpha[j], C - alpha[j])
+        d = jnp.minimum(d, jnp.minimum(lim_i, lim_j))
+        alpha = alpha.at[i].add(y[i] * d).at[j].add(-y[j] * d)
+        alpha = jnp.clip(alpha, 0.0, C)
+        G = G + d * y * (K[i] - K[j])
+        return alpha, G, it + 1, state_gap(alpha, G)
+
+    alpha0 = jnp.zeros(n, K.dtype)
+    G0 = -jnp.ones(n, K.dtype)
+    alpha, G, it, gap = jax.lax.while_loop(
+        cond, body, (alpha0, G0, jnp.int32(0), state_gap(alpha0, G0))
+    )
+
+    # libsvm's rho, from the gradient recomputed exactly: G was updated incrementally in
+    # float32 over possibly thousands of steps, and its drift would bias rho.
+    G = y * (K @ (alpha * y)) - 1.0
+    yG = y * G
+    at_upper = alpha >= C
+    at_lower = alpha <= 0
+    free = mask & ~at_upper & ~at_lower
+    ub_set = mask & ((at_upper & (y < 0)) | (at_lower & (y > 0)))
+    lb_set = mask & ((at_upper & (y > 0)) | (at_lower & (y < 0)))
+    ub = jnp.min(jnp.where(ub_set, yG, jnp.inf))
+    lb = jnp.max(jnp.where(lb_set, yG, -jnp.inf))
+    n_free = free.sum()
+    rho = jnp.where(
+        n_free > 0, jnp.where(free, yG, 0.0).sum() / jnp.maximum(n_free, 1), 0.5 * (ub + lb)
+    )
+    return SVCSolution(jnp.where(mask, alpha, 0.0), rho, it, gap)
+
+
+def svc_decision(K_test_train: Array, y: Array, sol: SVCSolution) -> Array:
+    """(M,) decision values sum_t alpha_t y_t K(x, x_t) - rho for the rows of K (M, N)."""
+    return K_test_train @ (sol.alpha * y.astype(K_test_train.dtype)) - sol.rho
