@@ -6,7 +6,7 @@ Every function here works on one world or one dataset; batch with ``jax.vmap`` i
 from kernels.dtw import dtw_cluster, dtw_distance, dtw_matrix, kmedoids
 from kernels.kmeans import kmeans
 from kernels.minjerk import minjerk, minjerk_via
-from kernels.svm import rbf_kernel, scale_gamma, smo_svc, svc_decision
+from kernels.svm import rbf_kernel, scale_gamma, smo_svc, smo_svr, svc_decision, svr_predict
 from kernels.xmeans import xmeans
 
 __all__ = [
@@ -20,6 +20,8 @@ __all__ = [
     "rbf_kernel",
     "scale_gamma",
     "smo_svc",
+    "smo_svr",
     "svc_decision",
+    "svr_predict",
     "xmeans",
 ]

@@ -1,7 +1,9 @@
-"""Exact dual SVM solvers in JAX: binary C-SVC by SMO with libsvm's working-set selection.
+"""Exact dual SVM solvers in JAX: binary C-SVC and epsilon-SVR by SMO with libsvm's
+working-set selection.
 
-The dual (Chang & Lin, LIBSVM, 2011): minimise 1/2 a^T Q a - e^T a subject to 0 <= a <= C
-and y^T a = 0, with Q_ij = y_i y_j K(x_i, x_j). SMO keeps the gradient G = Q a - e and at
+The dual (Chang & Lin, LIBSVM, 2011): minimise 1/2 a^T Q a + p^T a subject to 0 <= a <= C
+and y^T a = 0, with Q_ij = y_i y_j K(x_i, x_j); C-SVC has p = -e, epsilon-SVR is the same
+problem on 2N multipliers (see ``smo_svr``). SMO keeps the gradient G = Q a + p and at
 each step updates two multipliers:
 
 - i = argmax over I_up of -y_t G_t, where I_up = {t: y_t = +1, a_t < C or y_t = -1, a_t > 0};
@@ -67,23 +69,10 @@ def _violations(y, G, alpha, C, mask):
     return up, low, -y * G
 
 
-@partial(jax.jit, static_argnames=("max_iter",))
-def smo_svc(
-    K: Array, y: Array, C, *, mask: Array | None = None, tol: float = 1e-3, max_iter: int = 100000
-) -> SVCSolution:
-    """Solve the binary C-SVC dual for a precomputed kernel.
-
-    Args:
-      K: (N, N) kernel matrix.
-      y: (N,) labels in {-1, +1}.
-      C: () box bound > 0 (traced: grids of C vmap without recompiling).
-      mask: (N,) bool, the samples in the problem (default all).
-      tol: stopping tolerance on the maximal violation.
-      max_iter: SMO iterations at most (static).
-    """
+def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
+    """SMO on min 1/2 a^T Q a + p^T a, 0 <= a <= C, y^T a = 0, Q_ij = y_i y_j K_ij."""
     n = K.shape[0]
     y = y.astype(K.dtype)
-    mask = jnp.ones(n, bool) if mask is None else mask
     diag = jnp.diag(K)
 
     def state_gap(alpha, G):
@@ -116,14 +105,14 @@ def smo_svc(
         return alpha, G, it + 1, state_gap(alpha, G)
 
     alpha0 = jnp.zeros(n, K.dtype)
-    G0 = -jnp.ones(n, K.dtype)
+    G0 = p.astype(K.dtype)
     alpha, G, it, gap = jax.lax.while_loop(
         cond, body, (alpha0, G0, jnp.int32(0), state_gap(alpha0, G0))
     )
 
     # libsvm's rho, from the gradient recomputed exactly: G was updated incrementally in
     # float32 over possibly thousands of steps, and its drift would bias rho.
-    G = y * (K @ (alpha * y)) - 1.0
+    G = y * (K @ (alpha * y)) + p
     yG = y * G
     at_upper = alpha >= C
     at_lower = alpha <= 0
@@ -137,6 +126,69 @@ def smo_svc(
         n_free > 0, jnp.where(free, yG, 0.0).sum() / jnp.maximum(n_free, 1), 0.5 * (ub + lb)
     )
     return SVCSolution(jnp.where(mask, alpha, 0.0), rho, it, gap)
+
+
+@partial(jax.jit, static_argnames=("max_iter",))
+def smo_svc(
+    K: Array, y: Array, C, *, mask: Array | None = None, tol: float = 1e-3, max_iter: int = 100000
+) -> SVCSolution:
+    """Solve the binary C-SVC dual for a precomputed kernel.
+
+    Args:
+      K: (N, N) kernel matrix.
+      y: (N,) labels in {-1, +1}.
+      C: () box bound > 0 (traced: grids of C vmap without recompiling).
+      mask: (N,) bool, the samples in the problem (default all).
+      tol: stopping tolerance on the maximal violation.
+      max_iter: SMO iterations at most (static).
+    """
+    n = K.shape[0]
+    mask = jnp.ones(n, bool) if mask is None else mask
+    return _smo(K, y, -jnp.ones(n, K.dtype), C, mask, tol, max_iter)
+
+
+class SVRSolution(NamedTuple):
+    """A solved epsilon-SVR: coef (N,) = alpha - alpha*, rho (), n_iter (), gap ().
+    Prediction: sum_t coef_t K(x_t, x) - rho."""
+
+    coef: Array
+    rho: Array
+    n_iter: Array
+    gap: Array
+
+
+@partial(jax.jit, static_argnames=("max_iter",))
+def smo_svr(
+    K: Array,
+    z: Array,
+    C,
+    epsilon,
+    *,
+    mask: Array | None = None,
+    tol: float = 1e-3,
+    max_iter: int = 100000,
+) -> SVRSolution:
+    """Solve the epsilon-SVR dual as libsvm does: 2N multipliers (alpha, alpha*) with
+    labels (+1, -1), kernel [[K, K], [K, K]] and linear term (epsilon - z, epsilon + z).
+
+    Args:
+      K: (N, N) kernel matrix; z: (N,) targets; C, epsilon: () traced.
+      mask, tol, max_iter: as ``smo_svc``.
+    """
+    n = K.shape[0]
+    mask = jnp.ones(n, bool) if mask is None else mask
+    z = z.astype(K.dtype)
+    K2 = jnp.block([[K, K], [K, K]])
+    y2 = jnp.concatenate([jnp.ones(n, K.dtype), -jnp.ones(n, K.dtype)])
+    p2 = jnp.concatenate([epsilon - z, epsilon + z])
+    sol = _smo(K2, y2, p2, C, jnp.concatenate([mask, mask]), tol, max_iter)
+    coef = sol.alpha[:n] - sol.alpha[n:]
+    return SVRSolution(coef, sol.rho, sol.n_iter, sol.gap)
+
+
+def svr_predict(K_test_train: Array, sol: SVRSolution) -> Array:
+    """(M,) predictions sum_t coef_t K(x, x_t) - rho for the rows of K (M, N)."""
+    return K_test_train @ sol.coef - sol.rho
 
 
 def svc_decision(K_test_train: Array, y: Array, sol: SVCSolution) -> Array:

@@ -84,3 +84,24 @@ def test_vmapped_c_grid_equals_a_loop_and_compiles_once():
         one = smo_svc(K, jnp.asarray(y), c, tol=SOLVER_TOL)
         np.testing.assert_allclose(np.asarray(batched.alpha[i]), np.asarray(one.alpha), atol=1e-5)
     assert smo_svc._cache_size() <= before + 1  # one compile for every C
+
+
+@pytest.mark.parametrize("n,d,C,eps,seed", [(50, 2, 1.0, 0.1, 0), (300, 5, 10.0, 0.2, 1)])
+def test_epsilon_svr_matches_libsvm(n, d, C, eps, seed):
+    from sklearn.svm import SVR
+
+    from kernels.svm import smo_svr, svr_predict
+
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(n, d)) * np.r_[1.0, np.full(d - 1, 20.0)]
+    z = np.sin(2 * X[:, 0]) + 0.1 * rng.normal(size=n)
+    gamma = float(scale_gamma(jnp.asarray(X, jnp.float32)))
+    Xj = jnp.asarray(X, jnp.float32)
+    K = rbf_kernel(Xj, Xj, gamma)
+    sol = smo_svr(K, jnp.asarray(z), C, eps, tol=SOLVER_TOL, max_iter=400000)
+    f = np.asarray(svr_predict(K, sol))
+    ref = SVR(C=C, epsilon=eps, gamma=gamma, tol=1e-6, shrinking=False).fit(X, z)
+    f_ref = ref.predict(X)
+    assert np.abs(f - f_ref).max() <= DECISION_RTOL * np.abs(f_ref).max()
+    ours = set(np.flatnonzero(np.abs(np.asarray(sol.coef)) > 0))
+    assert len(ours & set(ref.support_)) >= 0.95 * max(len(ours), len(ref.support_))
