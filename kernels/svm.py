@@ -1,5 +1,5 @@
-"""Exact dual SVM solvers in JAX: binary C-SVC and epsilon-SVR by SMO with libsvm's
-working-set selection.
+"""Exact dual SVM solvers in JAX: C-SVC (binary, and one-vs-one multi-class) and
+epsilon-SVR by SMO with libsvm's working-set selection; sample weights scale C per sample.
 
 The dual (Chang & Lin, LIBSVM, 2011): minimise 1/2 a^T Q a + p^T a subject to 0 <= a <= C
 and y^T a = 0, with Q_ij = y_i y_j K(x_i, x_j); C-SVC has p = -e, epsilon-SVR is the same
@@ -73,6 +73,7 @@ def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
     """SMO on min 1/2 a^T Q a + p^T a, 0 <= a <= C, y^T a = 0, Q_ij = y_i y_j K_ij."""
     n = K.shape[0]
     y = y.astype(K.dtype)
+    C = jnp.broadcast_to(jnp.asarray(C, K.dtype), (n,))  # per-sample bounds (sample weights)
     diag = jnp.diag(K)
 
     def state_gap(alpha, G):
@@ -96,8 +97,8 @@ def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
         j = jnp.argmin(score)
         d = b[j] / a[j]
         # Box limits on the step d > 0 for a_i += y_i d and a_j -= y_j d.
-        lim_i = jnp.where(y[i] > 0, C - alpha[i], alpha[i])
-        lim_j = jnp.where(y[j] > 0, alpha[j], C - alpha[j])
+        lim_i = jnp.where(y[i] > 0, C[i] - alpha[i], alpha[i])
+        lim_j = jnp.where(y[j] > 0, alpha[j], C[j] - alpha[j])
         d = jnp.minimum(d, jnp.minimum(lim_i, lim_j))
         alpha = alpha.at[i].add(y[i] * d).at[j].add(-y[j] * d)
         alpha = jnp.clip(alpha, 0.0, C)
@@ -137,7 +138,8 @@ def smo_svc(
     Args:
       K: (N, N) kernel matrix.
       y: (N,) labels in {-1, +1}.
-      C: () box bound > 0 (traced: grids of C vmap without recompiling).
+      C: () box bound > 0, or (N,) per-sample bounds: C x sample weight, as libsvm
+        weights samples (traced: grids of C vmap without recompiling).
       mask: (N,) bool, the samples in the problem (default all).
       tol: stopping tolerance on the maximal violation.
       max_iter: SMO iterations at most (static).
@@ -145,6 +147,56 @@ def smo_svc(
     n = K.shape[0]
     mask = jnp.ones(n, bool) if mask is None else mask
     return _smo(K, y, -jnp.ones(n, K.dtype), C, mask, tol, max_iter)
+
+
+def class_pairs(n_classes: int) -> tuple[tuple[int, int], ...]:
+    """The one-vs-one pairs (a, b), a < b, in libsvm's order."""
+    return tuple((a, b) for a in range(n_classes) for b in range(a + 1, n_classes))
+
+
+@partial(jax.jit, static_argnames=("n_classes", "max_iter"))
+def smo_svc_ovo(
+    K: Array,
+    labels: Array,
+    C,
+    n_classes: int,
+    *,
+    mask: Array | None = None,
+    tol: float = 1e-3,
+    max_iter: int = 100000,
+) -> SVCSolution:
+    """Multi-class C-SVC, one-vs-one as libsvm: one binary problem per class pair (a, b),
+    a labelled +1 and b -1, the others masked out, all pairs in one ``vmap``.
+
+    Args:
+      K: (N, N) kernel; labels: (N,) int class index in 0..n_classes-1.
+      C: () or (N,) as in ``smo_svc``; n_classes: (static).
+
+    Returns:
+      SVCSolution with a leading pair axis (P = n_classes (n_classes - 1) / 2).
+    """
+    n = K.shape[0]
+    mask = jnp.ones(n, bool) if mask is None else mask
+    pairs = jnp.array(class_pairs(n_classes))
+
+    def one(pair):
+        a, b = pair[0], pair[1]
+        y = jnp.where(labels == a, 1.0, -1.0).astype(K.dtype)
+        m = mask & ((labels == a) | (labels == b))
+        return _smo(K, y, -jnp.ones(n, K.dtype), C, m, tol, max_iter)
+
+    return jax.vmap(one)(pairs)
+
+
+def ovo_predict(K_test_train: Array, labels: Array, sol: SVCSolution, n_classes: int) -> Array:
+    """(M,) class by libsvm's vote over the pairs' decisions (ties: the lower class)."""
+    pairs = class_pairs(n_classes)
+    votes = jnp.zeros((K_test_train.shape[0], n_classes), jnp.int32)
+    for p, (a, b) in enumerate(pairs):
+        y = jnp.where(labels == a, 1.0, -1.0)
+        f = K_test_train @ (sol.alpha[p] * y) - sol.rho[p]
+        votes = votes.at[:, a].add(f > 0).at[:, b].add(f <= 0)
+    return jnp.argmax(votes, axis=1)
 
 
 class SVRSolution(NamedTuple):

@@ -105,3 +105,31 @@ def test_epsilon_svr_matches_libsvm(n, d, C, eps, seed):
     assert np.abs(f - f_ref).max() <= DECISION_RTOL * np.abs(f_ref).max()
     ours = set(np.flatnonzero(np.abs(np.asarray(sol.coef)) > 0))
     assert len(ours & set(ref.support_)) >= 0.95 * max(len(ours), len(ref.support_))
+
+
+def test_one_vs_one_multiclass_predicts_as_libsvm():
+    from sklearn.datasets import make_blobs
+
+    from kernels.svm import ovo_predict, smo_svc_ovo
+
+    X, labels = make_blobs(240, 4, centers=4, cluster_std=3.0, random_state=3)
+    gamma = float(scale_gamma(jnp.asarray(X, jnp.float32)))
+    Xj = jnp.asarray(X, jnp.float32)
+    K = rbf_kernel(Xj, Xj, gamma)
+    sol = smo_svc_ovo(K, jnp.asarray(labels), 1.0, 4, tol=SOLVER_TOL)
+    ours = np.asarray(ovo_predict(K, jnp.asarray(labels), sol, 4))
+    ref = SVC(C=1.0, gamma=gamma, tol=1e-6, shrinking=False).fit(X, labels).predict(X)
+    assert (ours == ref).mean() >= 0.995
+
+
+def test_sample_weights_scale_the_box_as_in_libsvm():
+    X, y = _data(150, 3, 11)
+    w = np.random.default_rng(0).uniform(0.2, 3.0, size=150)
+    gamma = float(scale_gamma(jnp.asarray(X, jnp.float32)))
+    Xj = jnp.asarray(X, jnp.float32)
+    K = rbf_kernel(Xj, Xj, gamma)
+    sol = smo_svc(K, jnp.asarray(y), jnp.asarray(2.0 * w), tol=SOLVER_TOL)
+    f = np.asarray(svc_decision(K, jnp.asarray(y), sol))
+    ref = SVC(C=2.0, gamma=gamma, tol=1e-6, shrinking=False).fit(X, y, sample_weight=w)
+    f_ref = ref.decision_function(X)
+    assert np.abs(f - f_ref).max() <= DECISION_RTOL * np.abs(f_ref).max()
