@@ -1,6 +1,9 @@
 """The four hand-chosen swipes on the 5 cm box that give the paper's four tactile patterns,
 shared by the engine tests."""
 
+import numpy as np
+
+from devjax.swipe import as_swipe_params
 from devjax.tactile import Pattern
 
 INIT = (-0.10, -0.10, 0.05)
@@ -15,3 +18,40 @@ CANONICAL = {
     Pattern.GRASP: ((0.02, 0.02, -0.02), INIT, -1.0),  # palm meets the box: reflex grasp
     Pattern.RELEASE: ((0.02, 0.02, -0.02), INIT, 0.75),  # the same, opening on the way back
 }
+
+
+def canonical_params():
+    """(patterns in row order, their batched SwipeParams)."""
+    pats = list(CANONICAL)
+    n = len(pats)
+    params = as_swipe_params(
+        np.tile(INIT, (n, 1)),
+        [CANONICAL[p][0] for p in pats],
+        [CANONICAL[p][1] for p in pats],
+        -np.ones(n),
+        [CANONICAL[p][2] for p in pats],
+    )
+    return pats, params
+
+
+def grasp_params(n):
+    """n copies of the canonical grasp swipe."""
+    target = CANONICAL[Pattern.GRASP][0]
+    return as_swipe_params(
+        np.tile(INIT, (n, 1)),
+        np.tile(target, (n, 1)),
+        np.tile(INIT, (n, 1)),
+        -np.ones(n),
+        -np.ones(n),
+    )
+
+
+def poison_object_z(object_qpos, world):
+    """An ``initial_qpos_hook`` that makes one world's object height NaN."""
+
+    def hook(qpos):
+        qpos = qpos.copy()
+        qpos[world, object_qpos + 2] = np.nan
+        return qpos
+
+    return hook

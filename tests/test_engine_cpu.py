@@ -4,19 +4,23 @@ diverged worlds without stopping the batch."""
 import numpy as np
 import pytest
 
-from canonical import BOX_HALF, CANONICAL, INIT, ORIGIN
+from canonical import (
+    BOX_HALF,
+    CANONICAL,
+    INIT,
+    ORIGIN,
+    canonical_params,
+    grasp_params,
+    poison_object_z,
+)
 from devjax.swipe import as_swipe_params
 from devjax.tactile import Pattern, contact_pattern
 
 
 @pytest.fixture(scope="module")
 def canonical(box_engine):
-    pats = list(CANONICAL)
-    target = np.array([CANONICAL[p][0] for p in pats])
-    end = np.array([CANONICAL[p][1] for p in pats])
-    opn = np.array([CANONICAL[p][2] for p in pats])
+    pats, params = canonical_params()
     n = len(pats)
-    params = as_swipe_params(np.tile(INIT, (n, 1)), target, end, -np.ones(n), opn)
     out = box_engine.run(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)))
     return {p: i for i, p in enumerate(pats)}, out
 
@@ -74,15 +78,8 @@ def test_release_lets_go_and_the_object_comes_to_rest(canonical):
 
 def test_same_inputs_same_outputs(box_engine, canonical):
     rows, out = canonical
-    pats = list(CANONICAL)
+    pats, params = canonical_params()  # built afresh: same values, new arrays
     n = len(pats)
-    params = as_swipe_params(
-        np.tile(INIT, (n, 1)),
-        [CANONICAL[p][0] for p in pats],
-        [CANONICAL[p][1] for p in pats],
-        -np.ones(n),
-        [CANONICAL[p][2] for p in pats],
-    )
     again = box_engine.run(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)))
     for a, b in zip(again.__dict__.values(), out.__dict__.values(), strict=True):
         np.testing.assert_array_equal(a, b)
@@ -91,22 +88,9 @@ def test_same_inputs_same_outputs(box_engine, canonical):
 def test_diverged_world_is_flagged_and_the_batch_goes_on(box_engine, canonical):
     rows, out = canonical
     n = 3
-    target = CANONICAL[Pattern.GRASP][0]
-    params = as_swipe_params(
-        np.tile(INIT, (n, 1)),
-        np.tile(target, (n, 1)),
-        np.tile(INIT, (n, 1)),
-        -np.ones(n),
-        -np.ones(n),
-    )
-
-    def poison(qpos):
-        qpos = qpos.copy()
-        qpos[1, box_engine.index.object_qpos + 2] = np.nan  # object z of world 1
-        return qpos
-
+    poison = poison_object_z(box_engine.index.object_qpos, world=1)
     got = box_engine.run(
-        np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)), initial_qpos_hook=poison
+        np.zeros(n, int), grasp_params(n), np.tile(ORIGIN, (n, 1)), initial_qpos_hook=poison
     )
     assert got.diverged.tolist() == [False, True, False]
     assert np.isnan(got.obj_final[1]).all()

@@ -7,24 +7,11 @@ these tests share one engine per horizon and run at most 8 worlds per call."""
 import numpy as np
 import pytest
 
-from canonical import CANONICAL, INIT, ORIGIN
+from canonical import INIT, ORIGIN, canonical_params, grasp_params, poison_object_z
 from devjax.swipe import as_swipe_params
 from devjax.tactile import Pattern, contact_pattern
 
 BATCH = 8
-
-
-def _canonical_params():
-    pats = list(CANONICAL)
-    n = len(pats)
-    params = as_swipe_params(
-        np.tile(INIT, (n, 1)),
-        [CANONICAL[p][0] for p in pats],
-        [CANONICAL[p][1] for p in pats],
-        -np.ones(n),
-        [CANONICAL[p][2] for p in pats],
-    )
-    return pats, params
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +24,7 @@ def mjx_engine(world_cfg):
 
 @pytest.fixture(scope="module")
 def canonical_both(mjx_engine, box_engine):
-    pats, params = _canonical_params()
+    pats, params = canonical_params()
     n = len(pats)
     origin = np.tile(ORIGIN, (n, 1))
     mjx = mjx_engine.run(np.zeros(n, int), params, origin)
@@ -67,23 +54,10 @@ def test_new_batch_same_shape_no_recompile_and_diverged_world_quarantined(
 ):
     rows, first, _ = canonical_both
     built = mjx_engine.compile_count
-    target = CANONICAL[Pattern.GRASP][0]
     n = 3
-    params = as_swipe_params(
-        np.tile(INIT, (n, 1)),
-        np.tile(target, (n, 1)),
-        np.tile(INIT, (n, 1)),
-        -np.ones(n),
-        -np.ones(n),
-    )
-
-    def poison(qpos):
-        qpos = qpos.copy()
-        qpos[1, mjx_engine.index.object_qpos + 2] = np.nan  # object z of world 1
-        return qpos
-
+    poison = poison_object_z(mjx_engine.index.object_qpos, world=1)
     got = mjx_engine.run(
-        np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)), initial_qpos_hook=poison
+        np.zeros(n, int), grasp_params(n), np.tile(ORIGIN, (n, 1)), initial_qpos_hook=poison
     )
     assert mjx_engine.compile_count == built  # 3 worlds pad to the same 8 as 4 did
     assert got.diverged.tolist() == [False, True, False]
