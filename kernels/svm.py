@@ -19,7 +19,8 @@ bias is libsvm's rho: the mean of y_t G_t over free multipliers (0 < a_t < C), o
 midpoint of the bounds when none is free; f(x) = sum_t a_t y_t K(x_t, x) - rho.
 
 Fixed shapes: a ``mask`` (N,) takes samples out of the problem (their multipliers stay 0)
-so that cross-validation folds of one dataset run as one ``jax.vmap``. The kernel matrix is
+so that cross-validation folds of one dataset run as one ``jax.vmap``; a sample whose C is 0
+(zero sample weight) is out of the problem too, as libsvm removes it. The kernel matrix is
 computed once per fit (N x N in float32).
 """
 
@@ -51,10 +52,28 @@ class SVCSolution(NamedTuple):
     gap: Array
 
 
+KERNELS = ("rbf", "linear")
+
+
 def rbf_kernel(A: Array, B: Array, gamma) -> Array:
-    """(N, M) exp(-gamma |a - b|^2)."""
+    """(N, M) exp(-gamma |a - b|^2) for A (N, D), B (M, D)."""
     d = (A * A).sum(1)[:, None] - 2.0 * A @ B.T + (B * B).sum(1)[None, :]
     return jnp.exp(-gamma * jnp.maximum(d, 0.0))
+
+
+def linear_kernel(A: Array, B: Array, gamma=None) -> Array:
+    """(N, M) a . b for A (N, D), B (M, D); gamma is ignored (one signature for both)."""
+    del gamma
+    return A @ B.T
+
+
+def kernel_matrix(kernel: str, A: Array, B: Array, gamma) -> Array:
+    """(N, M) the named kernel ("rbf" or "linear") between the rows of A and B."""
+    if kernel == "rbf":
+        return rbf_kernel(A, B, gamma)
+    if kernel == "linear":
+        return linear_kernel(A, B)
+    raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
 
 
 def scale_gamma(X: Array) -> Array:
@@ -74,6 +93,7 @@ def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
     n = K.shape[0]
     y = y.astype(K.dtype)
     C = jnp.broadcast_to(jnp.asarray(C, K.dtype), (n,))  # per-sample bounds (sample weights)
+    mask = mask & (C > 0)  # a zero bound pins a_t = 0: the sample is not in the problem
     diag = jnp.diag(K)
 
     def state_gap(alpha, G):
@@ -100,8 +120,12 @@ def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
         lim_i = jnp.where(y[i] > 0, C[i] - alpha[i], alpha[i])
         lim_j = jnp.where(y[j] > 0, alpha[j], C[j] - alpha[j])
         d = jnp.minimum(d, jnp.minimum(lim_i, lim_j))
-        alpha = alpha.at[i].add(y[i] * d).at[j].add(-y[j] * d)
-        alpha = jnp.clip(alpha, 0.0, C)
+        # A clipped multiplier is set to its bound exactly: a + (C - a) can miss C by an ulp,
+        # which leaves it "free" and selectable again for steps of ~1e-16 (thousands of them
+        # on badly scaled data).
+        ai = jnp.where(d >= lim_i, jnp.where(y[i] > 0, C[i], 0.0), alpha[i] + y[i] * d)
+        aj = jnp.where(d >= lim_j, jnp.where(y[j] > 0, 0.0, C[j]), alpha[j] - y[j] * d)
+        alpha = alpha.at[i].set(jnp.clip(ai, 0.0, C[i])).at[j].set(jnp.clip(aj, 0.0, C[j]))
         G = G + d * y * (K[i] - K[j])
         return alpha, G, it + 1, state_gap(alpha, G)
 
@@ -224,16 +248,19 @@ def smo_svr(
     labels (+1, -1), kernel [[K, K], [K, K]] and linear term (epsilon - z, epsilon + z).
 
     Args:
-      K: (N, N) kernel matrix; z: (N,) targets; C, epsilon: () traced.
+      K: (N, N) kernel matrix; z: (N,) targets.
+      C: () or (N,) per-sample bounds, each bounding both of a sample's multipliers.
+      epsilon: () tube half-width. C and epsilon are traced.
       mask, tol, max_iter: as ``smo_svc``.
     """
     n = K.shape[0]
     mask = jnp.ones(n, bool) if mask is None else mask
     z = z.astype(K.dtype)
+    C = jnp.broadcast_to(jnp.asarray(C, K.dtype), (n,))
     K2 = jnp.block([[K, K], [K, K]])
     y2 = jnp.concatenate([jnp.ones(n, K.dtype), -jnp.ones(n, K.dtype)])
     p2 = jnp.concatenate([epsilon - z, epsilon + z])
-    sol = _smo(K2, y2, p2, C, jnp.concatenate([mask, mask]), tol, max_iter)
+    sol = _smo(K2, y2, p2, jnp.concatenate([C, C]), jnp.concatenate([mask, mask]), tol, max_iter)
     coef = sol.alpha[:n] - sol.alpha[n:]
     return SVRSolution(coef, sol.rho, sol.n_iter, sol.gap)
 
