@@ -7,6 +7,8 @@ from kernels.dtw import dtw_cluster, dtw_distance, dtw_matrix, kmedoids
 from kernels.kmeans import kmeans
 from kernels.minjerk import minjerk, minjerk_via
 from kernels.svm import (
+    kernel_matrix,
+    linear_kernel,
     ovo_predict,
     rbf_kernel,
     scale_gamma,
@@ -16,14 +18,20 @@ from kernels.svm import (
     svc_decision,
     svr_predict,
 )
+from kernels.svm_cv import GridSearchResult, cv_predict, grid_search_cv
 from kernels.xmeans import xmeans
 
 __all__ = [
+    "GridSearchResult",
+    "cv_predict",
     "dtw_cluster",
     "dtw_distance",
     "dtw_matrix",
+    "grid_search_cv",
+    "kernel_matrix",
     "kmeans",
     "kmedoids",
+    "linear_kernel",
     "minjerk",
     "minjerk_via",
     "ovo_predict",
