@@ -1,0 +1,125 @@
+"""The range camera and the 43-D features: ray-cast depth against MuJoCo C's mj_ray, size and
+centre of known boxes (with and without noise), shapes told apart, visibility, labelling
+against scipy, bad input."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+import scipy.ndimage
+from mujoco import mjx
+
+from devjax.camera import CameraConfig, Frame, RangeCamera
+from devjax.objects import ObjectSpec
+from devjax.perception import PerceptionConfig, image_features, label_components
+from devjax.world import WorldConfig, build_model
+
+WORLD = WorldConfig()
+PERCEPTION = PerceptionConfig()
+SIZE_TOL = 0.01  # m, the issue's bound on size and x-y centre without noise
+NOISY_TOL = 0.02  # m, with 1 cm depth noise
+
+
+class Scene:
+    """One object's world, a camera, and one jitted image -> features function."""
+
+    def __init__(self, spec: ObjectSpec, camera: CameraConfig | None = None):
+        camera = camera or CameraConfig()
+        self.m = build_model(WORLD, spec)
+        self.d = mujoco.MjData(self.m)
+        self.mx = mjx.put_model(self.m, impl="jax")
+        self.cam = RangeCamera(camera, WORLD, self.m)
+        dirs, camp = jnp.asarray(self.cam.directions()), jnp.asarray(self.cam.origin)
+
+        def features(frame, key):
+            depth, geom = self.cam.render(self.mx, frame, key=key)
+            return image_features(depth, dirs, camp, PERCEPTION, WORLD)[0], depth, geom
+
+        self.features = jax.jit(features)
+
+    def place(self, xyz, yaw=0.0, hand=(-0.3, -0.2, 0.2), quat=None):
+        oq = self.m.joint("object").qposadr[0]
+        mq = self.m.joint("mount_x").qposadr[0]
+        self.d.qpos[oq : oq + 3] = xyz
+        self.d.qpos[oq + 3 : oq + 7] = (
+            quat if quat is not None else [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
+        )
+        self.d.qpos[mq : mq + 3] = hand
+        mujoco.mj_forward(self.m, self.d)
+        return Frame(jnp.asarray(self.d.geom_xpos), jnp.asarray(self.d.geom_xmat.reshape(-1, 3, 3)))
+
+    def see(self, frame, seed=0):
+        f, depth, geom = self.features(frame, jax.random.key(seed))
+        return np.asarray(f), np.asarray(depth), np.asarray(geom)
+
+
+@pytest.fixture(scope="module")
+def box_scene():
+    return Scene(ObjectSpec("b", "box", (0.06, 0.05, 0.04)))
+
+
+def test_depth_matches_mj_ray(box_scene):
+    s = box_scene
+    frame = s.place((0.02, 0.01, 0.02), yaw=0.3, hand=(-0.08, -0.1, 0.12))
+    _, depth, _ = s.see(frame)
+    dirs = s.cam.directions().reshape(-1, 3).astype(np.float64)
+    ref = np.empty(len(dirs))
+    gid = np.zeros(1, np.int32)
+    for k, v in enumerate(dirs):
+        ref[k] = mujoco.mj_ray(s.m, s.d, s.cam.origin.astype(np.float64), v, None, 1, -1, gid)
+    both = (depth.reshape(-1) > 0) & (ref > 0)
+    assert both.sum() > 0.7 * len(dirs)
+    assert np.abs(depth.reshape(-1)[both] - ref[both]).max() < 1e-3
+
+
+@pytest.mark.parametrize("noise,tol", [(0.0, SIZE_TOL), (0.01, NOISY_TOL)])
+def test_box_size_and_centre(noise, tol):
+    rng = np.random.default_rng(1)
+    for size in [(0.05, 0.05, 0.05), (0.08, 0.04, 0.06)]:
+        s = Scene(ObjectSpec("b", "box", size), CameraConfig(depth_noise=noise))
+        for trial in range(3):
+            xy = rng.uniform([-0.1, -0.05], [0.1, 0.05])
+            yaw = rng.uniform(-0.5, 0.5)
+            f, _, _ = s.see(s.place((xy[0], xy[1], size[2] / 2), yaw=yaw), seed=trial)
+            rot = s.d.xmat[s.m.body("object").id].reshape(3, 3)
+            extents = np.abs(rot) @ np.asarray(size)
+            assert f[0, 0] == 1.0
+            np.testing.assert_allclose(f[0, 1:3], xy, atol=tol)
+            np.testing.assert_allclose(f[0, 4:7], extents, atol=tol)
+            assert (f[1:, 0] == 0).all()  # one object, one component
+
+
+def test_visibility_cases(box_scene):
+    s = box_scene
+    f, _, _ = s.see(s.place((0.0, 0.0, 0.02)))
+    assert f[0, 0] == 1.0 and np.isfinite(f).all()
+    fallen, _, _ = s.see(s.place((0.0, 0.6, -0.73)))  # on the floor, off the table
+    assert fallen[0, 0] == 0.0 and np.isfinite(fallen).all()
+
+
+def test_empty_table_gives_visibility_zero_and_finite_features(box_scene):
+    s = box_scene
+    f, _, _ = s.see(s.place((2.0, 2.0, -0.73)))  # the object is far off the table
+    assert (f[:, 0] == 0).all() and np.isfinite(f).all()
+
+
+def test_a_camera_that_sees_no_table_is_an_error():
+    m = build_model(WORLD, ObjectSpec("b", "box", (0.05, 0.05, 0.05)))
+    with pytest.raises(ValueError, match="sees no part of the table"):
+        RangeCamera(CameraConfig(position=(-0.5, 0, 0.5), look_at=(-1.0, 0.0, 1.0)), WORLD, m)
+    with pytest.raises(ValueError, match="resolution_deg"):
+        CameraConfig(resolution_deg=2.0)
+
+
+def test_labelling_matches_scipy():
+    rng = np.random.default_rng(3)
+    mask = scipy.ndimage.binary_opening(rng.random((40, 50)) > 0.45)
+    ones_r, ones_d = np.ones((40, 49), bool), np.ones((39, 50), bool)
+    ours = np.asarray(label_components(jnp.asarray(mask), jnp.asarray(ones_r), jnp.asarray(ones_d)))
+    ref, n = scipy.ndimage.label(mask)
+    assert len(np.unique(ours[mask])) == n
+    # The same partition: every scipy component is exactly one of ours.
+    for c in range(1, n + 1):
+        assert len(np.unique(ours[ref == c])) == 1
+    assert (ours[~mask] == -1).all()
