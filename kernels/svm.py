@@ -96,20 +96,22 @@ def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
     mask = mask & (C > 0)  # a zero bound pins a_t = 0: the sample is not in the problem
     diag = jnp.diag(K)
 
-    def state_gap(alpha, G):
+    def select_i(alpha, G):
+        """(i, m - M): the maximal violator in I_up and the violation of the pair."""
         up, low, v = _violations(y, G, alpha, C, mask)
-        m = jnp.max(jnp.where(up, v, -jnp.inf))
-        M = jnp.min(jnp.where(low, v, jnp.inf))
-        return m - M
+        vu = jnp.where(up, v, -jnp.inf)
+        i = jnp.argmax(vu)
+        return i, vu[i] - jnp.min(jnp.where(low, v, jnp.inf))
 
     def cond(carry):
-        alpha, G, it, gap = carry
+        alpha, G, it, i, gap = carry
         return (gap > tol) & (it < max_iter)
 
     def body(carry):
-        alpha, G, it, _ = carry
-        up, low, v = _violations(y, G, alpha, C, mask)
-        i = jnp.argmax(jnp.where(up, v, -jnp.inf))
+        # i was chosen at the end of the previous step, with the stopping test, so each
+        # step makes three reductions over N (j, then the next i and gap), not four.
+        alpha, G, it, i, _ = carry
+        _, low, v = _violations(y, G, alpha, C, mask)
         b = v[i] - v  # b_it > 0 for candidates
         a = diag[i] + diag - 2.0 * K[i]
         a = jnp.where(a > 0, a, TAU)
@@ -127,12 +129,12 @@ def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
         aj = jnp.where(d >= lim_j, jnp.where(y[j] > 0, 0.0, C[j]), alpha[j] - y[j] * d)
         alpha = alpha.at[i].set(jnp.clip(ai, 0.0, C[i])).at[j].set(jnp.clip(aj, 0.0, C[j]))
         G = G + d * y * (K[i] - K[j])
-        return alpha, G, it + 1, state_gap(alpha, G)
+        return (alpha, G, it + 1, *select_i(alpha, G))
 
     alpha0 = jnp.zeros(n, K.dtype)
     G0 = p.astype(K.dtype)
-    alpha, G, it, gap = jax.lax.while_loop(
-        cond, body, (alpha0, G0, jnp.int32(0), state_gap(alpha0, G0))
+    alpha, G, it, _, gap = jax.lax.while_loop(
+        cond, body, (alpha0, G0, jnp.int32(0), *select_i(alpha0, G0))
     )
 
     # libsvm's rho, from the gradient recomputed exactly: G was updated incrementally in

@@ -163,3 +163,35 @@ def test_max_iter_warns_on_early_stop():
     X, y = _unscaled(100, 3, 7)
     with pytest.warns(ConvergenceWarning):
         SVC(max_iter=3).fit(X, y)
+
+
+@pytest.mark.parametrize(
+    "n,d,task",
+    [
+        (20, 1, "svc"),
+        (500, 50, "svc"),
+        (2000, 20, "svc"),
+        (800, 50, "svr"),
+        (20, 3, "svr"),
+        (5000, 50, "svc"),
+        pytest.param(5000, 10, "svr", marks=pytest.mark.slow),
+    ],
+)
+def test_parity_across_sizes_and_dimensions(n, d, task):
+    """The issue's bounds against libsvm at tol 1e-6 without shrinking, on unscaled features:
+    decisions within 1e-3 max|f|, >= 99.5 % equal predictions, >= 95 % common SVs."""
+    rng = np.random.default_rng(n + d)
+    X = rng.normal(size=(n, d)) * rng.uniform(0.1, 50.0, size=d)  # unscaled
+    if task == "svc":
+        y = (X[:, 0] / X[:, 0].std() + 0.5 * rng.normal(size=n) > 0).astype(int)
+        ours, ref = SVC(tol=1e-5).fit(X, y), sklearn.svm.SVC(tol=1e-6, shrinking=False).fit(X, y)
+        f, f_ref = ours.decision_function(X), ref.decision_function(X)
+    else:
+        y = np.sin(X[:, 0] / X[:, 0].std()) + 0.1 * rng.normal(size=n)
+        ours, ref = SVR(tol=1e-5).fit(X, y), sklearn.svm.SVR(tol=1e-6, shrinking=False).fit(X, y)
+        f, f_ref = ours.predict(X), ref.predict(X)
+    assert np.abs(f - f_ref).max() <= DECISION_RTOL * np.abs(f_ref).max()
+    if task == "svc":
+        assert (ours.predict(X) == ref.predict(X)).mean() >= 0.995
+    common = np.intersect1d(ours.support_, ref.support_)
+    assert len(common) >= 0.95 * max(len(ours.support_), len(ref.support_))

@@ -1,0 +1,177 @@
+"""SVM time: kernels.svm_cv.grid_search_cv and kernels.sklearn.SVC against scikit-learn
+(libsvm) on the same machine.
+
+  python benchmarks/bench_svm.py [--grid-sizes 500 2000 10000] [--fit-sizes 1000 10000 50000]
+      [--skip-sklearn-above 2000] [--dtype float32]
+
+(a) The affordance workload of Stage II: 4 behaviours x 5 folds x an 8 x 8 (C, gamma) grid
+    on D = 43 standardised object features, one ``grid_search_cv`` call for all 4
+    behaviours, against ``GridSearchCV(SVC(), n_jobs=-1)`` once per behaviour (refit on).
+(b) One RBF C-SVC fit (C = 1, gamma = "scale") at N samples: our ``SVC`` against
+    scikit-learn's ``SVC`` (default cache, shrinking on: libsvm as researchers run it).
+
+Data: synthetic, seeded: features N(0, 1) with 10 of 43 informative; behaviour b's label is
+a noisy non-linear function of a different subset of them (class balance 20-60 %). JAX:
+compile reported on its own (first call minus a timed call), then one timed call ending in
+``block_until_ready``; scikit-learn: one timed run. Also reported: the best mean CV
+accuracy each found (same folds for both) and the agreement of predictions in (b).
+Writes benchmarks/results/bench_svm-*.json and rows of RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import jax
+import numpy as np
+
+import _results
+from kernels.sklearn import SVC
+from kernels.svm_cv import grid_search_cv
+
+D = 43
+BEHAVIOURS = 4
+FOLDS = 5
+CS = np.logspace(-1, 2.5, 8)
+GAMMAS = np.logspace(-3, 0, 8)
+
+
+def affordance_data(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """X (n, 43) standardised features and Y (4, n) binary labels, one row per behaviour."""
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(n, D))
+    Y = np.zeros((BEHAVIOURS, n), int)
+    for b in range(BEHAVIOURS):
+        cols = rng.choice(10, 4, replace=False)
+        w = rng.normal(size=4)
+        s = X[:, cols] @ w + np.sin(2 * X[:, cols[0]]) * X[:, cols[1]]
+        s += 0.3 * s.std() * rng.normal(size=n)
+        Y[b] = s > np.quantile(s, rng.uniform(0.4, 0.8))
+    X = (X - X.mean(0)) / X.std(0)
+    return X.astype(np.float32), Y
+
+
+def folds_for(Y: np.ndarray, seed: int = 0) -> np.ndarray:
+    """(4, n) stratified fold of each sample, per behaviour (given to both)."""
+    from sklearn.model_selection import StratifiedKFold
+
+    folds = np.zeros_like(Y)
+    for b, y in enumerate(Y):
+        cv = StratifiedKFold(FOLDS, shuffle=True, random_state=seed)
+        for k, (_, test) in enumerate(cv.split(np.zeros(len(y)), y)):
+            folds[b, test] = k
+    return folds
+
+
+def time_grid_jax(X, Y, folds) -> dict:
+    def run():
+        r = grid_search_cv(X, Y, Cs=CS, gammas=GAMMAS, n_splits=FOLDS, folds=folds)
+        return jax.block_until_ready(r)
+
+    t0 = time.perf_counter()
+    run()
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    r = run()
+    wall = time.perf_counter() - t0
+    best = np.asarray(r.mean_scores).reshape(BEHAVIOURS, -1).max(1)
+    return {"wall_s": wall, "compile_s": first - wall, "best_cv_accuracy": best.tolist()}
+
+
+def time_grid_sklearn(X, Y, folds) -> dict:
+    from sklearn.model_selection import GridSearchCV, PredefinedSplit
+    from sklearn.svm import SVC as SkSVC
+
+    t0 = time.perf_counter()
+    best = []
+    for b, y in enumerate(Y):
+        gs = GridSearchCV(
+            SkSVC(kernel="rbf"),
+            {"C": CS, "gamma": GAMMAS},
+            cv=PredefinedSplit(folds[b]),
+            n_jobs=-1,
+            refit=True,
+        ).fit(X, y)
+        best.append(float(gs.best_score_))
+    return {"wall_s": time.perf_counter() - t0, "best_cv_accuracy": best, "n_jobs": os.cpu_count()}
+
+
+def time_fit(n: int, dtype: str, skip_sklearn: bool) -> dict:
+    X, Y = affordance_data(n, seed=n)
+    y = Y[0]
+    est = SVC(dtype=dtype)
+    t0 = time.perf_counter()
+    est.fit(X, y)
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    est.fit(X, y)  # fit ends in NumPy arrays: the device work is done when it returns
+    wall = time.perf_counter() - t0
+    out = {"n": n, "jax": {"wall_s": wall, "compile_s": first - wall, "n_sv": len(est.support_),
+                           "n_iter": int(est.n_iter_[0])}}  # fmt: skip
+    if not skip_sklearn:
+        from sklearn.svm import SVC as SkSVC
+
+        t0 = time.perf_counter()
+        ref = SkSVC().fit(X, y)
+        out["sklearn"] = {"wall_s": time.perf_counter() - t0, "n_sv": len(ref.support_),
+                          "n_iter": int(ref.n_iter_[0])}  # fmt: skip
+        test, _ = affordance_data(min(n, 5000), seed=n + 1)
+        out["prediction_agreement"] = float((est.predict(test) == ref.predict(test)).mean())
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--grid-sizes", type=int, nargs="*", default=[500, 2000, 10000])
+    p.add_argument("--fit-sizes", type=int, nargs="*", default=[1000, 10000, 50000])
+    p.add_argument("--skip-sklearn-above", type=int, default=2000, help="(a) only")
+    p.add_argument("--skip-sklearn-fit-above", type=int, default=50000, help="(b) only")
+    p.add_argument("--dtype", default="float32", choices=["float32", "float64"], help="(b)")
+    p.add_argument("--no-write", action="store_true")
+    args = p.parse_args()
+    device = jax.devices()[0].device_kind
+    grid, fits, rows = [], [], []
+    for n in args.grid_sizes:
+        X, Y = affordance_data(n)
+        folds = folds_for(Y)
+        res = {"n": n, "jax": time_grid_jax(X, Y, folds)}
+        line = f"(a) N {n:6d}  jax {res['jax']['wall_s']:8.2f} s"
+        if n <= args.skip_sklearn_above:
+            res["sklearn"] = time_grid_sklearn(X, Y, folds)
+            ratio = res["sklearn"]["wall_s"] / res["jax"]["wall_s"]
+            res["speedup"] = ratio
+            line += f"  sklearn {res['sklearn']['wall_s']:8.2f} s  x{ratio:.2f}"
+            rows.append((f"SVM grid search speed-up over scikit-learn GridSearchCV(n_jobs=-1, "
+                         f"{os.cpu_count()} cores), 4 x 5 x 8 x 8, D=43", f"{ratio:.2f}",
+                         str(n)))  # fmt: skip
+        rows.append((f"SVM grid search time, JAX on {device} (4 behaviours x 5 folds x 8 x 8 "
+                     "grid, D=43)", f"{res['jax']['wall_s']:.2f} s", str(n)))  # fmt: skip
+        print(line + f"  compile {res['jax']['compile_s']:.1f} s  best acc jax "
+              f"{np.round(res['jax']['best_cv_accuracy'], 3).tolist()}"
+              + (f" sklearn {np.round(res['sklearn']['best_cv_accuracy'], 3).tolist()}"
+                 if "sklearn" in res else ""), flush=True)  # fmt: skip
+        grid.append(res)
+    for n in args.fit_sizes:
+        res = time_fit(n, args.dtype, n > args.skip_sklearn_fit_above)
+        line = f"(b) N {n:6d}  jax {res['jax']['wall_s']:8.2f} s (nSV {res['jax']['n_sv']})"
+        if "sklearn" in res:
+            ratio = res["sklearn"]["wall_s"] / res["jax"]["wall_s"]
+            res["speedup"] = ratio
+            line += (f"  sklearn {res['sklearn']['wall_s']:8.2f} s (nSV {res['sklearn']['n_sv']})"
+                     f"  x{ratio:.2f}  agree {res['prediction_agreement']:.4f}")  # fmt: skip
+            rows.append((f"SVC fit speed-up over scikit-learn SVC ({args.dtype}, D=43)",
+                         f"{ratio:.2f}", str(n)))  # fmt: skip
+        rows.append((f"SVC fit time, JAX on {device} ({args.dtype}, D=43)",
+                     f"{res['jax']['wall_s']:.2f} s", str(n)))  # fmt: skip
+        print(line + f"  compile {res['jax']['compile_s']:.1f} s", flush=True)
+        fits.append(res)
+    if not args.no_write:
+        payload = {"device": device, "dtype": args.dtype, "grid_search": grid, "fit": fits}
+        path = _results.write("bench_svm", payload, rows)
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
