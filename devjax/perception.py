@@ -27,14 +27,18 @@ lowest point is hidden by the ROI cut and the removed boundary: when the lowest 
 is within ``foot_snap`` of the cut, the object is taken to stand on the table (its bottom
 at the table top). The centre is the middle of those extents.
 
-Normals, latitude and longitude. The normal at a pixel is the cross product of the central
-differences of the smoothed points along the image rows and columns, turned towards the
-camera. The paper's 18 + 18 bins of 20 degrees need two angles that each go round a full
-circle, so: latitude is the normal's angle in the vertical x-z plane, atan2(n_z, n_x), and
-longitude its angle in the horizontal x-y plane, atan2(n_y, n_x), both in [-180, 180). Each
-histogram is weighted by the normal's length in its plane: a normal perpendicular to the
-plane has no angle there, and its weight is spread uniformly over the 18 bins instead of
-falling in an arbitrary one. Both histograms sum to 1.
+Normals, latitude and longitude. The normal at a pixel is the cross product of the smoothed
+points' derivatives along the image rows and columns, turned towards the camera; each
+derivative is one-sided, from the side where the surface runs straighter, so that creases
+(a box's edges) stay sharp (``_tangent``). The paper's 18 + 18 bins of 20 degrees need two
+angles that each go round a full circle, so: latitude is the normal's angle in the vertical
+x-z plane, atan2(n_z, -n_x), and longitude its angle in the horizontal x-y plane,
+atan2(n_y, -n_x). Both are measured from -x (towards the robot and its camera), in bins
+centred on 0, 20, ..., 340 degrees, so that a face turned to the camera or facing up is
+mid-bin, not split by noise across a bin edge. Each histogram is weighted by the normal's
+length in its plane: a normal perpendicular to the plane has no angle there, and its weight
+is spread uniformly over the 18 bins instead of falling in an arbitrary one. Both
+histograms sum to 1.
 """
 
 from __future__ import annotations
@@ -78,7 +82,7 @@ class PerceptionConfig:
     max_objects: int = 4
     median: int = 5
     gaussian: int = 5
-    gaussian_sigma: float = 1.0
+    gaussian_sigma: float = 1.5
     foot_snap: float = 0.015
     visibility_min_pixels: int = 4
 
@@ -223,21 +227,50 @@ def _smooth_points(points: Array, mask: Array, size: int, sigma: float) -> Array
     return num / jnp.maximum(wts.sum(-1), 1e-12)[..., None]
 
 
-def _normals(p: Array, camera: Array) -> Array:
-    """(H, W, 3) unit normals from central differences, facing the camera."""
-    dr = jnp.pad(p[2:] - p[:-2], ((1, 1), (0, 0), (0, 0)))
-    dc = jnp.pad(p[:, 2:] - p[:, :-2], ((0, 0), (1, 1), (0, 0)))
-    n = jnp.cross(dc, dr)
+def _shift(x: Array, k: int, axis: int, fill=0.0) -> Array:
+    """x moved by k pixels along axis (result[i] = x[i + k]), ``fill`` where out of range."""
+    n = x.shape[axis]
+    idx = jnp.arange(n) + k
+    taken = jnp.take(x, jnp.clip(idx, 0, n - 1), axis=axis)
+    inside = ((idx >= 0) & (idx < n)).reshape([-1 if a == axis else 1 for a in range(x.ndim)])
+    return jnp.where(inside, taken, fill)
+
+
+def _tangent(p: Array, mask: Array, axis: int) -> Array:
+    """(H, W, 3) edge-aware derivative of the points along an image axis: the one-sided
+    difference on the side where the surface continues straighter (smaller change to the
+    next difference), so that at a crease (a box's top meeting its front) each pixel takes
+    its own face's slope instead of the average of two faces."""
+    m = mask[..., None]
+    fwd = _shift(p, 1, axis) - p
+    bwd = p - _shift(p, -1, axis)
+    fwd2 = _shift(p, 2, axis) - _shift(p, 1, axis)
+    bwd2 = _shift(p, -1, axis) - _shift(p, -2, axis)
+    ok_f = m & _shift(m, 1, axis, False)
+    ok_b = m & _shift(m, -1, axis, False)
+    bend_f = jnp.where(ok_f & _shift(m, 2, axis, False), jnp.linalg.norm(fwd - fwd2, axis=-1,
+                       keepdims=True), jnp.inf)  # fmt: skip
+    bend_b = jnp.where(ok_b & _shift(m, -2, axis, False), jnp.linalg.norm(bwd - bwd2, axis=-1,
+                       keepdims=True), jnp.inf)  # fmt: skip
+    central = jnp.where(ok_f & ok_b, 0.5 * (fwd + bwd), jnp.where(ok_f, fwd, bwd))
+    one_sided = jnp.where(bend_f <= bend_b, fwd, bwd)
+    return jnp.where(jnp.isfinite(jnp.minimum(bend_f, bend_b)), one_sided, central)
+
+
+def _normals(p: Array, mask: Array, camera: Array) -> Array:
+    """(H, W, 3) unit surface normals of the points in ``mask``, facing the camera."""
+    n = jnp.cross(_tangent(p, mask, 1), _tangent(p, mask, 0))
     n = n / jnp.maximum(jnp.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
     towards = ((camera - p) * n).sum(-1, keepdims=True)
     return jnp.where(towards < 0, -n, n)
 
 
 def _angle_histogram(a: Array, b: Array, weight: Array) -> Array:
-    """(18,) histogram of atan2(b, a) in 20-degree bins over [-180, 180); each sample's
-    weight is split by its in-plane length: that share in its bin, the rest uniform."""
+    """(18,) histogram of atan2(b, a) in 20-degree bins centred on 0, 20, ..., 340 degrees;
+    each sample's weight is split by its in-plane length: that share in its bin, the rest
+    uniform."""
     ang = jnp.degrees(jnp.arctan2(b, a))
-    idx = jnp.clip(((ang + 180.0) / 20.0).astype(jnp.int32), 0, N_BINS - 1)
+    idx = jnp.floor((ang + 190.0) / 20.0).astype(jnp.int32) % N_BINS
     sharp = jnp.clip(jnp.hypot(a, b), 0.0, 1.0)
     h = jax.ops.segment_sum(weight * sharp, idx, num_segments=N_BINS)
     return h + (weight * (1.0 - sharp)).sum() / N_BINS
@@ -247,8 +280,11 @@ def shape_histograms(normals: Array, weight: Array) -> Array:
     """(36,) latitude (18) then longitude (18) histograms of unit normals (M, 3) with
     weights (M,), each summing to 1 (all zeros when the weights are)."""
     total = weight.sum()
-    lat = _angle_histogram(normals[:, 0], normals[:, 2], weight)
-    lon = _angle_histogram(normals[:, 0], normals[:, 1], weight)
+    # Angles from -x, the direction to the robot and its camera: a face turned to the
+    # camera (and one facing straight up) sits in the middle of a bin, not on a bin edge
+    # where noise would split it between two.
+    lat = _angle_histogram(-normals[:, 0], normals[:, 2], weight)
+    lon = _angle_histogram(-normals[:, 0], normals[:, 1], weight)
     return jnp.concatenate([lat, lon]) / jnp.where(total > 0, total, 1.0)
 
 
@@ -277,7 +313,7 @@ def component_features(
         lo = lo.at[2].set(jnp.where(lo[2] < cut + cfg.foot_snap, world.table_top, lo[2] - pitch))
         size = hi - lo
         centre = 0.5 * (hi + lo)
-        nrm = _normals(p, camera).reshape(-1, 3)
+        nrm = _normals(p, mask, camera).reshape(-1, 3)
         shape = shape_histograms(nrm, w)
         ok = n >= cfg.min_pixels
         f = jnp.concatenate([jnp.ones(1), centre, size, shape])
@@ -310,3 +346,52 @@ def visibility(depth: Array, directions: Array, camera: Array, cfg: PerceptionCo
     points = camera + jnp.maximum(depth, 0.0)[..., None] * directions
     seg = segment(points, depth > 0, dataclasses.replace(cfg, max_objects=1), world)
     return seg.count[0] >= cfg.visibility_min_pixels
+
+
+def order_by_position(features: Array) -> Array:
+    """(K, 43) the visible slots sorted by y (the camera's left to right, robot frame), then
+    the empty ones: the order for the first frame of a scene."""
+    key = jnp.where(features[:, VISIBILITY] > 0, features[:, 2], jnp.inf)
+    return features[jnp.argsort(key)]
+
+
+def track(features: Array, previous: Array, max_jump: float = 0.15) -> Array:
+    """(K, 43) this frame's object features in the slots of the previous frame's objects.
+
+    Greedy nearest-centre matching, slot by slot: slot k takes the unclaimed visible
+    component nearest to the previous frame's slot-k centre, if within ``max_jump``; the
+    components left over fill the empty slots in ``order_by_position`` order. An object that
+    disappears (hidden by the hand, fallen) leaves its slot empty (visibility 0) until it
+    reappears near where it was last seen; the caller keeps the last seen centres in
+    ``previous`` for that (``remember``).
+
+    Args:
+      features: (K, 43) from ``image_features`` (largest first).
+      previous: (K, 43) the previous frame's tracked features (or ``remember``-ed ones).
+    """
+    k = features.shape[0]
+    free = features[:, VISIBILITY] > 0
+    out = jnp.zeros_like(features)
+    filled = jnp.zeros(k, bool)
+    for slot in range(k):
+        d = jnp.linalg.norm(features[:, POSITION] - previous[slot, POSITION], axis=1)
+        d = jnp.where(free, d, jnp.inf)
+        j = jnp.argmin(d)
+        take = (previous[slot, VISIBILITY] > 0) & (d[j] < max_jump)
+        out = out.at[slot].set(jnp.where(take, features[j], 0.0))
+        filled = filled.at[slot].set(take)
+        free = free & ~((jnp.arange(k) == j) & take)
+    rest = order_by_position(jnp.where(free[:, None], features, 0.0))
+    # The leftovers, in order, into the slots still empty (and not held by a hidden object).
+    empty = ~filled & (previous[:, VISIBILITY] <= 0)
+    rank = jnp.cumsum(empty) - 1
+    n_rest = (rest[:, VISIBILITY] > 0).sum()
+    use = empty & (rank < n_rest)
+    return jnp.where(use[:, None], rest[jnp.clip(rank, 0, k - 1)], out)
+
+
+def remember(tracked: Array, previous: Array) -> Array:
+    """(K, 43) the memory for the next ``track``: this frame's features where an object is
+    visible, else the last seen ones (so a hidden object keeps its slot)."""
+    seen = tracked[:, VISIBILITY] > 0
+    return jnp.where(seen[:, None], tracked, previous)

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# The GPU benchmarks in one call of the device tool (at most 10 minutes a call), most
+# important first, each under its own time limit so that one slow step cannot take the
+# rest with it; results are copied to $OUT after every step.
+#
+#   device run, carry [".whl"], from the repo root:
+#     python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade \
+#       --target .site .whl/*.whl && export PYTHONPATH=$PWD/.site:$PWD || exit;
+#     bash benchmarks/run_gpu.sh [STEP ...]
+#
+# Steps: parity rollout xmeans svm perception (default: all, in that order).
+set -uo pipefail
+export PYTHONUNBUFFERED=1 PYTHONPATH="${PYTHONPATH:-$PWD}:$PWD/benchmarks"
+OUT="${OUT:-/tmp/out}"
+mkdir -p "$OUT/b"
+nvidia-smi --query-gpu=name,memory.total --format=csv | tee "$OUT/card.txt"
+python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
+
+save() { cp -r benchmarks/results benchmarks/RESULTS.md "$OUT/b/" 2>/dev/null || true; }
+step() {  # step NAME SECONDS COMMAND...
+  local name=$1 limit=$2
+  shift 2
+  echo "== $name (limit ${limit} s)"
+  timeout "$limit" "$@" 2>&1 | grep -v "Failed to import" | tee "$OUT/$name.log"
+  save
+}
+
+steps=("$@")
+[[ ${#steps[@]} -eq 0 ]] && steps=(parity rollout xmeans svm perception)
+for s in "${steps[@]}"; do
+  case $s in
+    parity) step parity 200 python3 benchmarks/bench_parity.py --n 4096 --threads "$(nproc)" \
+      --variant "cap16:" --variant "full:max_contact_points=None" ;;
+    rollout) step rollout 130 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 16384 65536 ;;
+    xmeans) step xmeans 90 python3 benchmarks/bench_xmeans.py --sizes 100000 10000 \
+      --dims 400 16 --skip-sklearn-above 0 ;;
+    svm) step svm 140 python3 benchmarks/bench_svm.py --grid-sizes 2000 10000 \
+      --fit-sizes 50000 --skip-sklearn-above 2000 ;;
+    perception) [[ -f benchmarks/bench_perception.py ]] && \
+      step perception 90 python3 benchmarks/bench_perception.py ;;
+    *) echo "unknown step $s" >&2 ;;
+  esac
+done
