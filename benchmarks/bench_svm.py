@@ -169,7 +169,7 @@ def main() -> None:
         fits.append(res)
     if not args.no_write:
         payload = {"device": device, "dtype": args.dtype, "grid_search": grid, "fit": fits}
-        path = _results.write("bench_svm", payload, rows)
+        path = _results.write("bench_svm", payload, rows, title="SVM")
         print(f"wrote {path}")
 
 
