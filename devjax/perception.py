@@ -132,7 +132,7 @@ def median_filter(depth: Array, size: int) -> Array:
     No-data neighbours count as +inf, so a pixel with fewer than half its window valid
     becomes no-data: edges shrink rather than invent depths."""
     win = _windows(jnp.where(depth > 0, depth, jnp.inf), size, jnp.inf)
-    med = jnp.median(win, axis=-1)
+    med = jnp.median(win, axis=-1)  # the largest cost of a frame on the CPU (a sort of 25)
     return jnp.where((depth > 0) & jnp.isfinite(med), med, -1.0)
 
 
@@ -219,10 +219,13 @@ def _gaussian_kernel(size: int, sigma: float) -> Array:
     return (g[:, None] * g[None, :]).reshape(-1)
 
 
-def _smooth_points(points: Array, mask: Array, size: int, sigma: float) -> Array:
-    """(H, W, 3) Gaussian-weighted mean of the masked points in each window."""
+def _smooth_points(points: Array, slot: Array, size: int, sigma: float) -> Array:
+    """(H, W, 3) Gaussian-weighted mean, over each window, of the points of the centre
+    pixel's own component (``slot`` (H, W): component index, -1 for none): one pass for all
+    components, and no surface bleeds into another."""
     g = _gaussian_kernel(size, sigma)
-    wts = _windows(mask.astype(points.dtype), size, 0.0) * g
+    same = (_windows(slot, size, -1) == slot[..., None]) & (slot >= 0)[..., None]
+    wts = same.astype(points.dtype) * g
     num = jnp.stack([(_windows(points[..., a], size, 0.0) * wts).sum(-1) for a in range(3)], -1)
     return num / jnp.maximum(wts.sum(-1), 1e-12)[..., None]
 
@@ -236,30 +239,33 @@ def _shift(x: Array, k: int, axis: int, fill=0.0) -> Array:
     return jnp.where(inside, taken, fill)
 
 
-def _tangent(p: Array, mask: Array, axis: int) -> Array:
+def _tangent(p: Array, slot: Array, axis: int) -> Array:
     """(H, W, 3) edge-aware derivative of the points along an image axis: the one-sided
     difference on the side where the surface continues straighter (smaller change to the
     next difference), so that at a crease (a box's top meeting its front) each pixel takes
-    its own face's slope instead of the average of two faces."""
-    m = mask[..., None]
+    its own face's slope instead of the average of two faces. Only neighbours of the same
+    component (``slot``) are used."""
+
+    def same(k):
+        return ((slot >= 0) & (_shift(slot, k, axis, -1) == slot))[..., None]
+
     fwd = _shift(p, 1, axis) - p
     bwd = p - _shift(p, -1, axis)
     fwd2 = _shift(p, 2, axis) - _shift(p, 1, axis)
     bwd2 = _shift(p, -1, axis) - _shift(p, -2, axis)
-    ok_f = m & _shift(m, 1, axis, False)
-    ok_b = m & _shift(m, -1, axis, False)
-    bend_f = jnp.where(ok_f & _shift(m, 2, axis, False), jnp.linalg.norm(fwd - fwd2, axis=-1,
-                       keepdims=True), jnp.inf)  # fmt: skip
-    bend_b = jnp.where(ok_b & _shift(m, -2, axis, False), jnp.linalg.norm(bwd - bwd2, axis=-1,
-                       keepdims=True), jnp.inf)  # fmt: skip
+    ok_f, ok_b = same(1), same(-1)
+    bend_f = jnp.where(ok_f & same(2), jnp.linalg.norm(fwd - fwd2, axis=-1, keepdims=True),
+                       jnp.inf)  # fmt: skip
+    bend_b = jnp.where(ok_b & same(-2), jnp.linalg.norm(bwd - bwd2, axis=-1, keepdims=True),
+                       jnp.inf)  # fmt: skip
     central = jnp.where(ok_f & ok_b, 0.5 * (fwd + bwd), jnp.where(ok_f, fwd, bwd))
     one_sided = jnp.where(bend_f <= bend_b, fwd, bwd)
     return jnp.where(jnp.isfinite(jnp.minimum(bend_f, bend_b)), one_sided, central)
 
 
-def _normals(p: Array, mask: Array, camera: Array) -> Array:
-    """(H, W, 3) unit surface normals of the points in ``mask``, facing the camera."""
-    n = jnp.cross(_tangent(p, mask, 1), _tangent(p, mask, 0))
+def _normals(p: Array, slot: Array, camera: Array) -> Array:
+    """(H, W, 3) unit surface normals of the component pixels, facing the camera."""
+    n = jnp.cross(_tangent(p, slot, 1), _tangent(p, slot, 0))
     n = n / jnp.maximum(jnp.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
     towards = ((camera - p) * n).sum(-1, keepdims=True)
     return jnp.where(towards < 0, -n, n)
@@ -292,35 +298,30 @@ def component_features(
     seg: Segmentation, camera: Array, cfg: PerceptionConfig, world: WorldConfig
 ) -> Array:
     """(K, 43) features of each slot of ``seg``; an empty or too small slot is all zeros
-    (visibility 0)."""
+    (visibility 0). Smoothing and normals are computed once for the whole image, with a
+    per-pixel component index keeping components apart; only the reductions are per slot."""
+    slot = jnp.where(seg.masks.any(0), jnp.argmax(seg.masks, axis=0), -1).astype(jnp.int32)
+    p = _smooth_points(seg.points, slot, cfg.gaussian, cfg.gaussian_sigma)
+    nrm = _normals(p, slot, camera).reshape(-1, 3)
     inner = _erode(seg.masks)
-    n_in = inner.sum((1, 2))
+    # One pixel was removed on each side: its footprint is the mean spacing of neighbouring
+    # seen points of the component.
+    step_c = jnp.linalg.norm(seg.points[:, 1:] - seg.points[:, :-1], axis=-1)
+    cut = world.table_top + cfg.roi_margin
 
-    def one(mask, interior, n):
-        p = _smooth_points(seg.points, mask, cfg.gaussian, cfg.gaussian_sigma)
-        w = interior.reshape(-1).astype(p.dtype)
-        pts = p.reshape(-1, 3)
+    def one(mask, interior):
         lo = jnp.min(jnp.where(interior[..., None], p, jnp.inf), axis=(0, 1))
         hi = jnp.max(jnp.where(interior[..., None], p, -jnp.inf), axis=(0, 1))
-        # One pixel was removed on each side: its footprint is the mean spacing of
-        # neighbouring seen points.
-        step_c = jnp.linalg.norm(seg.points[:, 1:] - seg.points[:, :-1], axis=-1)
         both_c = mask[:, 1:] & mask[:, :-1]
         pitch = (jnp.where(both_c, step_c, 0.0).sum()) / jnp.maximum(both_c.sum(), 1)
         lo = lo.at[:2].add(-pitch)
         hi = hi.at[:2].add(pitch)
-        cut = world.table_top + cfg.roi_margin
         lo = lo.at[2].set(jnp.where(lo[2] < cut + cfg.foot_snap, world.table_top, lo[2] - pitch))
-        size = hi - lo
-        centre = 0.5 * (hi + lo)
-        nrm = _normals(p, mask, camera).reshape(-1, 3)
-        shape = shape_histograms(nrm, w)
-        ok = n >= cfg.min_pixels
-        f = jnp.concatenate([jnp.ones(1), centre, size, shape])
-        return jnp.where(ok, f, 0.0), pts
+        shape = shape_histograms(nrm, interior.reshape(-1).astype(p.dtype))
+        f = jnp.concatenate([jnp.ones(1), 0.5 * (hi + lo), hi - lo, shape])
+        return jnp.where(interior.sum() >= cfg.min_pixels, f, 0.0)
 
-    feats, _ = jax.vmap(one)(seg.masks, inner, n_in)
-    return feats
+    return jax.vmap(one)(seg.masks, inner)
 
 
 def image_features(
