@@ -15,8 +15,10 @@ One image at a time (``jax.vmap`` over worlds and frames in the caller):
    runs on the host only (the tests check the two agree). Components smaller than
    ``min_pixels`` are noise; the ``max_objects`` largest are kept.
 4. Per component: **boundary pixels removed** (a pixel with a 4-neighbour outside its
-   component), then a 5 x 5 **Gaussian** over the component's points (normalised
-   convolution, so that other surfaces do not bleed in).
+   component), then a 5 x 5 **Gaussian**: over the component's points for centre and size
+   (normalised convolution, so that other surfaces do not bleed in), and bilaterally over
+   its normals for the shape (only neighbours whose normal is within ``crease_deg``, so
+   that a box's edges are not rounded into normals no face has).
 5. **Features** (DESIGN.md order, 43 values): visibility; centre (3); size (3); shape: 18 + 18
    bins (20 degrees) of the local surface normals' latitude and longitude.
 
@@ -27,18 +29,18 @@ lowest point is hidden by the ROI cut and the removed boundary: when the lowest 
 is within ``foot_snap`` of the cut, the object is taken to stand on the table (its bottom
 at the table top). The centre is the middle of those extents.
 
-Normals, latitude and longitude. The normal at a pixel is the cross product of the smoothed
-points' derivatives along the image rows and columns, turned towards the camera; each
-derivative is one-sided, from the side where the surface runs straighter, so that creases
-(a box's edges) stay sharp (``_tangent``). The paper's 18 + 18 bins of 20 degrees need two
-angles that each go round a full circle, so: latitude is the normal's angle in the vertical
-x-z plane, atan2(n_z, -n_x), and longitude its angle in the horizontal x-y plane,
-atan2(n_y, -n_x). Both are measured from -x (towards the robot and its camera), in bins
-centred on 0, 20, ..., 340 degrees, so that a face turned to the camera or facing up is
-mid-bin, not split by noise across a bin edge. Each histogram is weighted by the normal's
-length in its plane: a normal perpendicular to the plane has no angle there, and its weight
-is spread uniformly over the 18 bins instead of falling in an arbitrary one. Both
-histograms sum to 1.
+Normals, latitude and longitude. The normal at a pixel is the cross product of the (median-
+filtered) points' derivatives along the image rows and columns, turned towards the camera,
+then smoothed as in step 4; each derivative is one-sided, from the side where the surface
+runs straighter, so that creases (a box's edges) stay sharp (``_tangent``). The paper's 18 +
+18 bins of 20 degrees need two angles that each go round a full circle, so: latitude is the
+normal's angle in the vertical x-z plane, atan2(n_z, -n_x), and longitude its angle in the
+horizontal x-y plane, atan2(n_y, -n_x). Both are measured from -x (towards the robot and its
+camera), in bins centred on 0, 20, ..., 340 degrees, so that a face turned to the camera or
+facing up is mid-bin, not split by noise across a bin edge. Each histogram is weighted by
+the normal's length in its plane: a normal perpendicular to the plane has no angle there,
+and its weight is spread uniformly over the 18 bins instead of falling in an arbitrary one.
+Both histograms sum to 1.
 """
 
 from __future__ import annotations
@@ -71,6 +73,9 @@ class PerceptionConfig:
       gaussian: Gaussian window (odd) on each component's points; gaussian_sigma in pixels.
       foot_snap: a component whose lowest seen point is within this of the ROI cut stands
         on the table.
+      crease_deg: the normal smoothing averages only neighbours whose normals are within
+        this angle of the centre's (20: 85 % of shapes told apart, against 81 % at 30-45
+        and 72 % smoothing the points instead; tests/test_perception.py).
       visibility_min_pixels: at the visibility resolution, an object is visible when its
         component has at least this many pixels (no boundary removal there).
     """
@@ -84,6 +89,7 @@ class PerceptionConfig:
     gaussian: int = 5
     gaussian_sigma: float = 1.5
     foot_snap: float = 0.015
+    crease_deg: float = 20.0
     visibility_min_pixels: int = 4
 
     def __post_init__(self) -> None:
@@ -271,6 +277,19 @@ def _normals(p: Array, slot: Array, camera: Array) -> Array:
     return jnp.where(towards < 0, -n, n)
 
 
+def _smooth_normals(n: Array, slot: Array, cfg: PerceptionConfig) -> Array:
+    """(H, W, 3) the Gaussian applied to the normals, bilaterally: a neighbour counts only if
+    it is of the same component and its normal is within ``crease_deg`` of the centre's, so
+    noise is averaged out within a face and creases stay sharp."""
+    g = _gaussian_kernel(cfg.gaussian, cfg.gaussian_sigma)
+    win = jnp.stack([_windows(n[..., a], cfg.gaussian, 0.0) for a in range(3)], -1)
+    same = (_windows(slot, cfg.gaussian, -1) == slot[..., None]) & (slot >= 0)[..., None]
+    close = (win * n[..., None, :]).sum(-1) > jnp.cos(jnp.radians(cfg.crease_deg))
+    w = (same & close).astype(n.dtype) * g
+    m = (win * w[..., None]).sum(-2)
+    return m / jnp.maximum(jnp.linalg.norm(m, axis=-1, keepdims=True), 1e-12)
+
+
 def _angle_histogram(a: Array, b: Array, weight: Array) -> Array:
     """(18,) histogram of atan2(b, a) in 20-degree bins centred on 0, 20, ..., 340 degrees;
     each sample's weight is split by its in-plane length: that share in its bin, the rest
@@ -302,7 +321,7 @@ def component_features(
     per-pixel component index keeping components apart; only the reductions are per slot."""
     slot = jnp.where(seg.masks.any(0), jnp.argmax(seg.masks, axis=0), -1).astype(jnp.int32)
     p = _smooth_points(seg.points, slot, cfg.gaussian, cfg.gaussian_sigma)
-    nrm = _normals(p, slot, camera).reshape(-1, 3)
+    nrm = _smooth_normals(_normals(seg.points, slot, camera), slot, cfg).reshape(-1, 3)
     inner = _erode(seg.masks)
     # One pixel was removed on each side: its footprint is the mean spacing of neighbouring
     # seen points of the component.
