@@ -3,7 +3,8 @@
 They follow the estimator API (``get_params``/``set_params`` from the constructor's
 arguments, validation with ``sklearn.utils.validation``, fitted attributes ending in ``_``,
 ``random_state``) so that pipelines, ``clone`` and ``check_estimator`` work. Work is done
-in float32 on JAX's default device; attributes are NumPy arrays.
+on JAX's default device, in float32 for XMeans and in ``dtype`` (float64 by default) for SVC
+and SVR; attributes are NumPy arrays.
 """
 
 from __future__ import annotations
