@@ -173,9 +173,3 @@ class RangeCamera:
             dist = dist + self.cfg.depth_noise * jax.random.normal(key, dist.shape, dist.dtype)
         depth = jnp.where(hit, dist, NO_HIT).astype(jnp.float32)
         return depth.reshape(shape), jnp.where(hit, geom, -1).astype(jnp.int32).reshape(shape)
-
-    def points(self, depth: Array, stride: int = 1) -> tuple[Array, Array]:
-        """(H', W', 3) world points of a range image and (H', W') bool: the pixel has data."""
-        dirs = jnp.asarray(self.directions(stride))
-        valid = depth > 0
-        return jnp.asarray(self.origin) + depth[..., None] * dirs, valid

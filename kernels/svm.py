@@ -214,15 +214,26 @@ def smo_svc_ovo(
     return jax.vmap(one)(pairs)
 
 
+def ovo_vote(f: Array, n_classes: int) -> Array:
+    """(M,) libsvm's one-vs-one vote from (P, M) pair decisions, positive for the pair's
+    first class (ties: the lower class)."""
+    votes = jnp.zeros((f.shape[1], n_classes), jnp.int32)
+    for p, (a, b) in enumerate(class_pairs(n_classes)):
+        votes = votes.at[:, a].add(f[p] > 0).at[:, b].add(f[p] <= 0)
+    return jnp.argmax(votes, axis=1)
+
+
+def pair_signs(labels: Array, n_classes: int, dtype=jnp.float32) -> Array:
+    """(P, N) y of each one-vs-one pair (a, b): +1 for class a, -1 otherwise."""
+    firsts = jnp.array([a for a, _ in class_pairs(n_classes)])
+    return jnp.where(labels[None, :] == firsts[:, None], 1.0, -1.0).astype(dtype)
+
+
 def ovo_predict(K_test_train: Array, labels: Array, sol: SVCSolution, n_classes: int) -> Array:
     """(M,) class by libsvm's vote over the pairs' decisions (ties: the lower class)."""
-    pairs = class_pairs(n_classes)
-    votes = jnp.zeros((K_test_train.shape[0], n_classes), jnp.int32)
-    for p, (a, b) in enumerate(pairs):
-        y = jnp.where(labels == a, 1.0, -1.0)
-        f = K_test_train @ (sol.alpha[p] * y) - sol.rho[p]
-        votes = votes.at[:, a].add(f > 0).at[:, b].add(f <= 0)
-    return jnp.argmax(votes, axis=1)
+    y = pair_signs(labels, n_classes, K_test_train.dtype)
+    f = (sol.alpha * y) @ K_test_train.T - sol.rho[:, None]  # (P, M)
+    return ovo_vote(f, n_classes)
 
 
 class SVRSolution(NamedTuple):

@@ -25,8 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-from kernels.svm import _smo as smo_problem
-from kernels.svm import class_pairs, kernel_matrix, smo_svr
+from kernels.svm import kernel_matrix, ovo_vote, pair_signs, smo_svc_ovo, smo_svr
 
 TASKS = ("svc", "svr")
 SCORINGS = {"svc": ("accuracy",), "svr": ("r2", "neg_mean_squared_error")}
@@ -74,31 +73,11 @@ def stratified_assignment(key: Array, labels: Array, n_splits: int) -> Array:
     return jnp.zeros(n, jnp.int32).at[order].set(jnp.arange(n, dtype=jnp.int32) % n_splits)
 
 
-def _pair_dual(K, labels, C, mask, n_classes, tol, max_iter):
-    """One-vs-one SVC on the samples in ``mask``: (P, N) alpha y and (P,) rho."""
-
-    def one(pair):
-        a, b = pair[0], pair[1]
-        y = jnp.where(labels == a, 1.0, -1.0).astype(K.dtype)
-        m = mask & ((labels == a) | (labels == b))
-        sol = smo_problem(K, y, -jnp.ones_like(y), C, m, tol, max_iter)
-        return sol.alpha * y, sol.rho
-
-    return jax.vmap(one)(jnp.array(class_pairs(n_classes)))
-
-
-def _vote(f: Array, n_classes: int) -> Array:
-    """(M,) libsvm's one-vs-one vote from (P, M) pair decisions (ties: the lower class)."""
-    votes = jnp.zeros((f.shape[1], n_classes), jnp.int32)
-    for p, (a, b) in enumerate(class_pairs(n_classes)):
-        votes = votes.at[:, a].add(f[p] > 0).at[:, b].add(f[p] <= 0)
-    return jnp.argmax(votes, axis=1)
-
-
 def _fit(K, y, C, eps, mask, task, n_classes, tol, max_iter):
     """(P, N) dual coefficients and (P,) rho of one problem on the samples in ``mask``."""
     if task == "svc":
-        return _pair_dual(K, y, C, mask, n_classes, tol, max_iter)
+        sol = smo_svc_ovo(K, y, C, n_classes, mask=mask, tol=tol, max_iter=max_iter)
+        return sol.alpha * pair_signs(y, n_classes, K.dtype), sol.rho
     sol = smo_svr(K, y, C, eps, mask=mask, tol=tol, max_iter=max_iter)
     return sol.coef[None], sol.rho[None]
 
@@ -108,7 +87,7 @@ def _score(K, y, dual, rho, test, task, scoring, n_classes):
     f = dual @ K - rho[:, None]  # (P, N): K is symmetric, so row t is K(x_t, .)
     n_test = jnp.maximum(test.sum(), 1)
     if task == "svc":
-        return jnp.where(test, _vote(f, n_classes) == y, False).sum() / n_test
+        return jnp.where(test, ovo_vote(f, n_classes) == y, False).sum() / n_test
     err = jnp.where(test, (f[0] - y) ** 2, 0.0).sum()
     if scoring == "neg_mean_squared_error":
         return -err / n_test
@@ -273,6 +252,6 @@ def cv_predict(result: GridSearchResult, X_train, X_new, *, task: str = "svc",
 
     def one(dual, rho, g):
         f = dual @ kernel_matrix(kernel, Xt, Xn, g) - rho[:, None]  # (P, M)
-        return _vote(f, n_classes) if task == "svc" else f[0]
+        return ovo_vote(f, n_classes) if task == "svc" else f[0]
 
     return jax.vmap(one)(result.dual_coef, result.rho, result.best_gamma)
