@@ -39,8 +39,13 @@ class Rollouts:
     Attributes:
       tactile: (N, T, 2) bool palm / finger contact in each control interval.
       obj_traj: (N, T, 7) float32 object position and quaternion after each interval.
-      hand_traj: (N, T, 3) float32 reference-point position after each interval.
+      hand_traj: (N, T, 3) float32 reference-point position after each interval (the
+        mount's qpos).
+      flex_traj: (N, T, F) float32 finger and thumb joint angles after each interval
+        (WorldIndex.flex_qpos order): with obj_traj and hand_traj, the whole pose, which
+        perception renders the scene from.
       obj_final: (N, 7) float32 object pose after the settling time that follows the swipe.
+      qpos_final: (N, nq) float32 the whole pose after the settling time.
       close: (N,) float32 trajectory fraction at which the hand closed, or -1.
       diverged: (N,) bool.
     """
@@ -48,7 +53,9 @@ class Rollouts:
     tactile: np.ndarray
     obj_traj: np.ndarray
     hand_traj: np.ndarray
+    flex_traj: np.ndarray
     obj_final: np.ndarray
+    qpos_final: np.ndarray
     close: np.ndarray
     diverged: np.ndarray
 
@@ -59,15 +66,14 @@ class Rollouts:
         return Rollouts(*(np.concatenate(f) for f in fields))
 
     def quarantine(self) -> Rollouts:
-        """The same rollouts with every diverged world's trajectories and pose set to NaN."""
+        """The same rollouts with every diverged world's trajectories and poses set to NaN."""
         bad = self.diverged
-        obj_traj, hand_traj, obj_final = (
-            np.where(bad.reshape((-1,) + (1,) * (a.ndim - 1)), np.nan, a).astype(np.float32)
-            for a in (self.obj_traj, self.hand_traj, self.obj_final)
-        )
-        return dataclasses.replace(
-            self, obj_traj=obj_traj, hand_traj=hand_traj, obj_final=obj_final
-        )
+
+        def nan_where_bad(a: np.ndarray) -> np.ndarray:
+            return np.where(bad.reshape((-1,) + (1,) * (a.ndim - 1)), np.nan, a).astype(np.float32)
+
+        names = ("obj_traj", "hand_traj", "flex_traj", "obj_final", "qpos_final")
+        return dataclasses.replace(self, **{k: nan_where_bad(getattr(self, k)) for k in names})
 
 
 def check_run_inputs(

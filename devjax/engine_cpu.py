@@ -193,10 +193,12 @@ class CpuEngine:
         tactile = np.zeros((n, T, 2), bool)
         obj_traj = np.zeros((n, T, 7), np.float32)
         hand_traj = np.zeros((n, T, 3), np.float32)
+        flex_traj = np.zeros((n, T, len(idx.flex_qpos)), np.float32)
         diverged = np.zeros(n, bool)
         flex_span = idx.flex_closed - idx.flex_open
         obj_q = slice(q_off + idx.object_qpos, q_off + idx.object_qpos + 7)
         mount_q = q_off + idx.mount_qpos
+        flex_q = q_off + idx.flex_qpos
         thr = cfg.tactile_threshold
 
         for k in range(T + settle_steps):
@@ -250,12 +252,15 @@ class CpuEngine:
                 tactile[:, k, 1] = finger
                 obj_traj[:, k] = state[:, obj_q]
                 hand_traj[:, k] = state[:, mount_q]
+                flex_traj[:, k] = state[:, flex_q]
 
         return Rollouts(
             tactile=tactile,
             obj_traj=obj_traj,
             hand_traj=hand_traj,
+            flex_traj=flex_traj,
             obj_final=state[:, obj_q].astype(np.float32),
+            qpos_final=state[:, q_off : q_off + m0.nq].astype(np.float32),
             close=np.asarray(cstate.close_frac, np.float32),
             diverged=diverged,
         ).quarantine()

@@ -6,15 +6,10 @@ each running the shared controller (controller.py) and then ``substeps`` physics
 MuJoCo C. ``jax.vmap`` maps it over the worlds of a chunk; that is the only batching in
 this file (chunks come from engine.run_in_chunks).
 
-Objects of many kinds in one run. MJX fixes at trace time everything that decides which
-collision functions run (geom types, meshes) and keeps the rest as arrays. Objects are
-grouped by the structure of their ``mjx.Model`` (its pytree definition): within a group,
-the model arrays that differ between objects (sizes, masses, inertias, friction, bounding
-volumes, ...) are stacked along a leading object axis and each world gathers its object's
-row, so all boxes of the library (any size, mass, friction) share one compiled rollout,
-all spheres another, and each prism-mesh cylinder has its own (mesh vertices are static
-in MJX). A run with mixed objects makes one call per group present, its worlds padded to
-the chunk size.
+Objects of many kinds in one run: the object table's models are grouped by structure
+(mjx_models.py), one compiled rollout per group (all boxes share one, all spheres
+another, ...). A run with mixed objects makes one call per group present, its worlds
+padded to the chunk size.
 
 Shapes are fixed per chunk: a chunk of fewer than ``batch`` worlds is padded (with copies
 of its first world) to the next power of two, at least 8. The engine compiles ahead of
@@ -43,6 +38,7 @@ from jax import Array
 
 from devjax.controller import ControllerConfig, controller_config, controller_step, initial_state
 from devjax.engine import Rollouts, prepare_run, run_in_chunks
+from devjax.mjx_models import ModelTable, gather_model, padded_size
 from devjax.objects import ObjectSpec
 from devjax.swipe import SwipeParams, take_params
 from devjax.world import WorldConfig, WorldIndex, build_model
@@ -50,7 +46,6 @@ from devjax.world import WorldConfig, WorldIndex, build_model
 # Any joint speed above this (m/s or rad/s) means the world has blown up; the CPU engine
 # uses the same bound.
 MAX_SPEED = 1e3
-_MIN_CHUNK = 8
 # On JAX's CPU backend the rollout of 64 worlds never finishes (every XLA thread waits on a
 # futex after compilation; jax/jaxlib 0.10.2, 2 cores; 8, 16 and 32 worlds run), so chunks
 # there are at most this size. MJX on a CPU is for tests and parity, not speed.
@@ -69,69 +64,11 @@ class _Static:
     object_qpos: int
     mount_ctrl: tuple[int, ...]
     flex_ctrl: tuple[int, ...]
+    flex_qpos: tuple[int, ...]
     flex_open: tuple[float, ...]
     flex_closed: tuple[float, ...]
     palm_sensor: int
     finger_sensors: tuple[int, ...]
-
-
-@dataclasses.dataclass(frozen=True)
-class _Group:
-    """Objects whose MJX models share one structure, and so one compiled rollout.
-
-    Attributes:
-      members: indices into the engine's object table, in stacking order.
-      treedef: the pytree definition shared by the members' models.
-      shared: leaves equal for every member (or their first member's, when unused).
-      varying: positions (into the leaf list) of the leaves that differ between members.
-      stacked: for each varying leaf, the members' values stacked (n_members, ...).
-      data: an mjx.Data of the structure, its state overwritten per world.
-    """
-
-    members: tuple[int, ...]
-    treedef: object
-    shared: list
-    varying: tuple[int, ...]
-    stacked: list
-    data: object
-
-
-def _normalized(model):
-    """The mjx.Model with ``_impl.geom_rbound_hfield`` zeroed. That field is static in MJX
-    (part of the compiled code's identity) but read only for height fields, which this
-    world has none of, and it differs with every object's size: without this, every box
-    would need its own compile."""
-    return model.tree_replace({"_impl.geom_rbound_hfield": np.zeros(model.ngeom)})
-
-
-def _make_groups(mx_models: Sequence) -> list[_Group]:
-    from mujoco import mjx
-
-    by_key: dict[object, list[int]] = {}
-    for i, m in enumerate(mx_models):
-        by_key.setdefault(jax.tree_util.tree_structure(_normalized(m)), []).append(i)
-    groups = []
-    for members in by_key.values():
-        first = _normalized(mx_models[members[0]])
-        leaves, treedef = jax.tree_util.tree_flatten(first)
-        others = [jax.tree_util.tree_leaves(mx_models[j]) for j in members]
-        varying = tuple(
-            k
-            for k, leaf in enumerate(leaves)
-            if any(not np.array_equal(np.asarray(o[k]), np.asarray(leaf)) for o in others)
-        )
-        stacked = [jnp.stack([o[k] for o in others]) for k in varying]
-        groups.append(
-            _Group(
-                members=tuple(members),
-                treedef=treedef,
-                shared=leaves,
-                varying=varying,
-                stacked=stacked,
-                data=mjx.make_data(first),
-            )
-        )
-    return groups
 
 
 def _step_interval(st: _Static, m, d, diverged: Array):
@@ -177,8 +114,8 @@ def _swipe(st: _Static, m, d0, qpos: Array, params: SwipeParams, origin: Array):
       qpos: (nq,) start pose; params: one swipe; origin: (3,) object centre.
 
     Returns:
-      tactile (T, 2) bool, obj_traj (T, 7), hand_traj (T, 3), obj_final (7,), close (),
-      diverged () bool.
+      tactile (T, 2) bool, obj_traj (T, 7), hand_traj (T, 3), flex_traj (T, F),
+      obj_final (7,), qpos_final (nq,), close (), diverged () bool (Rollouts' order).
     """
     d = d0.replace(
         qpos=qpos.astype(d0.qpos.dtype),
@@ -189,6 +126,7 @@ def _swipe(st: _Static, m, d0, qpos: Array, params: SwipeParams, origin: Array):
     )
     mount_q = jnp.array(st.mount_qpos)
     obj_q = slice(st.object_qpos, st.object_qpos + 7)
+    flex_q = jnp.array(st.flex_qpos)
     flex_open = jnp.array(st.flex_open, jnp.float32)
     flex_span = jnp.array(st.flex_closed, jnp.float32) - flex_open
 
@@ -201,12 +139,12 @@ def _swipe(st: _Static, m, d0, qpos: Array, params: SwipeParams, origin: Array):
         d, f_palm, f_finger, diverged = _step_interval(st, m, d.replace(ctrl=ctrl), diverged)
         palm = f_palm > st.threshold
         finger = f_finger > st.threshold
-        out = (jnp.stack([palm, finger]), d.qpos[obj_q], d.qpos[mount_q])
+        out = (jnp.stack([palm, finger]), d.qpos[obj_q], d.qpos[mount_q], d.qpos[flex_q])
         return (d, cstate, palm, finger, diverged), out
 
     no = jnp.zeros((), bool)
     carry = (d, initial_state(), no, no, no)
-    carry, (tactile, obj_traj, hand_traj) = jax.lax.scan(
+    carry, (tactile, obj_traj, hand_traj, flex_traj) = jax.lax.scan(
         control, carry, None, length=st.ccfg.n_control
     )
     d, cstate, _, _, diverged = carry
@@ -217,7 +155,16 @@ def _swipe(st: _Static, m, d0, qpos: Array, params: SwipeParams, origin: Array):
         return (d, diverged), None
 
     (d, diverged), _ = jax.lax.scan(settle, (d, diverged), None, length=st.settle_steps)
-    return tactile, obj_traj, hand_traj, d.qpos[obj_q], cstate.close_frac, diverged
+    return (
+        tactile,
+        obj_traj,
+        hand_traj,
+        flex_traj,
+        d.qpos[obj_q],
+        d.qpos,
+        cstate.close_frac,
+        diverged,
+    )
 
 
 @partial(jax.jit, static_argnames=("st", "treedef", "varying"))
@@ -225,23 +172,15 @@ def _rollout_chunk(st, treedef, varying, shared, stacked, data, member, qpos, pa
     """B worlds of one object group (B = the chunk's padded size).
 
     Args:
-      shared, stacked: the group's model leaves (see _Group); data: its mjx.Data.
+      shared, stacked: the group's model leaves (mjx_models.ModelGroup); data: its mjx.Data.
       member: (B,) int32 row of each world's object in ``stacked``.
       qpos: (B, nq); params: batched swipes (B); origin: (B, 3).
     """
 
     def world(i, q, p, o):
-        leaves = list(shared)
-        for k, arr in zip(varying, stacked, strict=True):
-            leaves[k] = arr[i]
-        m = jax.tree_util.tree_unflatten(treedef, leaves)
-        return _swipe(st, m, data, q, p, o)
+        return _swipe(st, gather_model(treedef, varying, shared, stacked, i), data, q, p, o)
 
     return jax.vmap(world)(member, qpos, params, origin)
-
-
-def _padded_size(n: int, batch: int) -> int:
-    return batch if n >= batch else min(batch, max(_MIN_CHUNK, 1 << (n - 1).bit_length()))
 
 
 class MjxEngine:
@@ -257,7 +196,6 @@ class MjxEngine:
     name = "mjx"
 
     def __init__(self, cfg: WorldConfig, objects: Sequence[ObjectSpec], batch: int = 4096):
-        from mujoco import mjx
 
         if not objects:
             raise ValueError("the MJX engine needs at least one object")
@@ -270,12 +208,7 @@ class MjxEngine:
             self.batch = min(self.batch, CPU_MAX_BATCH)
         self.models = [build_model(cfg, o) for o in self.objects]
         self.index = WorldIndex.of(self.models[0], cfg)
-        self._groups = _make_groups([mjx.put_model(m, impl="jax") for m in self.models])
-        self._group_of = np.empty(len(self.objects), np.int64)
-        self._row_of = np.empty(len(self.objects), np.int32)
-        for g, group in enumerate(self._groups):
-            for r, obj in enumerate(group.members):
-                self._group_of[obj], self._row_of[obj] = g, r
+        self._table = ModelTable(self.models)
         idx = self.index
         self._static = _Static(
             ccfg=controller_config(cfg),
@@ -286,6 +219,7 @@ class MjxEngine:
             object_qpos=idx.object_qpos,
             mount_ctrl=tuple(int(i) for i in idx.mount_ctrl),
             flex_ctrl=tuple(int(i) for i in idx.flex_ctrl),
+            flex_qpos=tuple(int(i) for i in idx.flex_qpos),
             flex_open=tuple(float(x) for x in idx.flex_open),
             flex_closed=tuple(float(x) for x in idx.flex_closed),
             palm_sensor=idx.palm_sensor,
@@ -296,7 +230,7 @@ class MjxEngine:
     @property
     def n_groups(self) -> int:
         """How many compiled rollouts the object table needs (one per model structure)."""
-        return len(self._groups)
+        return len(self._table)
 
     def close(self) -> None:
         """Nothing to release (device buffers go with the engine); for parity with the CPU
@@ -313,7 +247,7 @@ class MjxEngine:
         returns the seconds it took (tracing, lowering and XLA compilation; ~0 if built)."""
         t0 = time.perf_counter()
         st = dataclasses.replace(self._static, settle_steps=int(settle_steps))
-        self._executable(st, int(self._group_of[object_index]), _padded_size(n, self.batch))
+        self._executable(st, int(self._table.group_of[object_index]), padded_size(n, self.batch))
         return time.perf_counter() - t0
 
     @property
@@ -324,7 +258,7 @@ class MjxEngine:
     def _executable(self, st: _Static, g: int, size: int):
         key = (st, g, size)
         if key not in self._compiled:
-            group = self._groups[g]
+            group = self._table.groups[g]
             f32 = jax.ShapeDtypeStruct
             params = SwipeParams(
                 *(f32((size, 3), jnp.float32),) * 3,
@@ -393,22 +327,24 @@ class MjxEngine:
             tactile=np.zeros((n, T, 2), bool),
             obj_traj=np.zeros((n, T, 7), np.float32),
             hand_traj=np.zeros((n, T, 3), np.float32),
+            flex_traj=np.zeros((n, T, len(st.flex_qpos)), np.float32),
             obj_final=np.zeros((n, 7), np.float32),
+            qpos_final=np.zeros((n, self.models[0].nq), np.float32),
             close=np.zeros(n, np.float32),
             diverged=np.zeros(n, bool),
         )
-        groups = self._group_of[object_index]
+        groups = self._table.group_of[object_index]
         for g in np.unique(groups):
             rows = np.flatnonzero(groups == g)
-            size = _padded_size(len(rows), self.batch)
+            size = padded_size(len(rows), self.batch)
             pad = np.concatenate([rows, np.full(size - len(rows), rows[0])])
-            group = self._groups[g]
+            group = self._table.groups[g]
             p = take_params(params, pad)
             res = self._executable(st, int(g), size)(
                 group.shared,
                 group.stacked,
                 group.data,
-                jnp.asarray(self._row_of[object_index[pad]]),
+                jnp.asarray(self._table.row_of[object_index[pad]]),
                 jnp.asarray(qpos[pad], jnp.float32),
                 SwipeParams(*(jnp.asarray(f, jnp.float32) for f in p)),
                 jnp.asarray(origin[pad], jnp.float32),

@@ -1,0 +1,121 @@
+"""A table of objects' MJX models as few compiled structures: what lets one jitted function
+serve a batch of worlds whose objects differ.
+
+MJX fixes at trace time everything that decides which collision functions run (geom types,
+meshes) and keeps the rest as arrays. Objects are grouped by the structure of their
+``mjx.Model`` (its pytree definition): within a group, the model arrays that differ between
+objects (sizes, masses, inertias, friction, bounding volumes, ...) are stacked along a
+leading object axis and each world gathers its object's row (``gather_model``), so all
+boxes of the library (any size, mass, friction) share one compiled function, all spheres
+another, and each prism-mesh cylinder has its own (mesh vertices are static in MJX). The
+rollout engine (engine_mjx.py) and the perception pass (observe.py) both use it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from jax import Array
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelGroup:
+    """Objects whose MJX models share one structure, and so one compiled function.
+
+    Attributes:
+      members: indices into the object table, in stacking order.
+      treedef: the pytree definition shared by the members' models (a jit static arg).
+      shared: leaves equal for every member (or their first member's, when varying).
+      varying: positions (into the leaf list) of the leaves that differ between members
+        (a jit static arg).
+      stacked: for each varying leaf, the members' values stacked (n_members, ...).
+      data: an mjx.Data of the structure, its state to be overwritten per world.
+    """
+
+    members: tuple[int, ...]
+    treedef: object
+    shared: list
+    varying: tuple[int, ...]
+    stacked: list
+    data: object
+
+
+MIN_CHUNK = 8
+
+
+def padded_size(n: int, batch: int) -> int:
+    """The fixed size a chunk of ``n`` worlds is padded to: ``batch`` when full, else the
+    next power of two (at least MIN_CHUNK), so that few shapes are ever compiled."""
+    return batch if n >= batch else min(batch, max(MIN_CHUNK, 1 << (n - 1).bit_length()))
+
+
+def _normalized(model):
+    """The mjx.Model with ``_impl.geom_rbound_hfield`` zeroed. That field is static in MJX
+    (part of the compiled code's identity) but read only for height fields, which this
+    world has none of, and it differs with every object's size: without this, every box
+    would need its own compile."""
+    return model.tree_replace({"_impl.geom_rbound_hfield": np.zeros(model.ngeom)})
+
+
+def gather_model(treedef, varying: tuple[int, ...], shared: list, stacked: list, row: Array):
+    """The mjx.Model of one member (``row``, traced or not) of a group."""
+    leaves = list(shared)
+    for k, arr in zip(varying, stacked, strict=True):
+        leaves[k] = arr[row]
+    return jax.tree_util.tree_unflatten(treedef, leaves)
+
+
+class ModelTable:
+    """The MJX models of an object table, grouped by structure.
+
+    Args:
+      models: one compiled MjModel per object (the same world around each object).
+
+    Attributes:
+      groups: the ModelGroups.
+      group_of: (n_objects,) int64 the group of each object.
+      row_of: (n_objects,) int32 each object's row in its group's stacked leaves.
+    """
+
+    def __init__(self, models: Sequence[mujoco.MjModel]):
+        from mujoco import mjx
+
+        if not models:
+            raise ValueError("a model table needs at least one model")
+        mx_models = [mjx.put_model(m, impl="jax") for m in models]
+        by_key: dict[object, list[int]] = {}
+        for i, m in enumerate(mx_models):
+            by_key.setdefault(jax.tree_util.tree_structure(_normalized(m)), []).append(i)
+        self.groups: list[ModelGroup] = []
+        for members in by_key.values():
+            first = _normalized(mx_models[members[0]])
+            leaves, treedef = jax.tree_util.tree_flatten(first)
+            others = [jax.tree_util.tree_leaves(mx_models[j]) for j in members]
+            varying = tuple(
+                k
+                for k, leaf in enumerate(leaves)
+                if any(not np.array_equal(np.asarray(o[k]), np.asarray(leaf)) for o in others)
+            )
+            self.groups.append(
+                ModelGroup(
+                    members=tuple(members),
+                    treedef=treedef,
+                    shared=leaves,
+                    varying=varying,
+                    stacked=[jnp.stack([o[k] for o in others]) for k in varying],
+                    data=mjx.make_data(first),
+                )
+            )
+        self.group_of = np.empty(len(models), np.int64)
+        self.row_of = np.empty(len(models), np.int32)
+        for g, group in enumerate(self.groups):
+            for r, obj in enumerate(group.members):
+                self.group_of[obj], self.row_of[obj] = g, r
+
+    def __len__(self) -> int:
+        return len(self.groups)
