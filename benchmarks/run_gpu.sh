@@ -8,7 +8,8 @@
 #       --target .site .whl/*.whl && export PYTHONPATH=$PWD/.site:$PWD || exit;
 #     bash benchmarks/run_gpu.sh [STEP ...]
 #
-# Steps: parity rollout xmeans svm perception (default: all, in that order).
+# Steps: parity rollout xmeans svm perception (default: all, in that order; the limits add up to more than
+# one call's 600 s, so run them as two calls: rollout parity xmeans, then svm perception).
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH="${PYTHONPATH:-$PWD}:$PWD/benchmarks"
 OUT="${OUT:-/tmp/out}"
@@ -31,14 +32,15 @@ for s in "${steps[@]}"; do
   case $s in
     parity) step parity 200 python3 benchmarks/bench_parity.py --n 4096 --threads "$(nproc)" \
       --variant "cap16:" --variant "full:max_contact_points=None" ;;
-    rollout) step rollout 130 python3 benchmarks/bench_rollout.py --backend mjx \
-      --batches 16384 65536 ;;
+    rollout) step rollout 240 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 4096 16384 65536 ;;
     xmeans) step xmeans 90 python3 benchmarks/bench_xmeans.py --sizes 100000 10000 \
       --dims 400 16 --skip-sklearn-above 0 ;;
     svm) step svm 140 python3 benchmarks/bench_svm.py --grid-sizes 2000 10000 \
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
     perception) [[ -f benchmarks/bench_perception.py ]] && \
-      step perception 90 python3 benchmarks/bench_perception.py ;;
+      step perception 150 python3 benchmarks/bench_perception.py --backend mjx \
+      --batch 256 --swipes 256 ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done
