@@ -178,6 +178,16 @@ class RangeCamera:
         if cfg.self_padding > 0 and not np.isin(self.self_types, _SELF_SHAPES).all():
             raise ValueError("camera.self_padding needs the robot made of boxes, capsules, spheres")
 
+    def _identity(self) -> tuple:
+        return (self.cfg, self.world, self.robot.tobytes(), self.self_types.tobytes())
+
+    # By value, so that two cameras of the same world are the same jit static argument.
+    def __eq__(self, other) -> bool:
+        return isinstance(other, RangeCamera) and self._identity() == other._identity()
+
+    def __hash__(self) -> int:
+        return hash(self._identity())
+
     def directions(self, stride: int = 1) -> np.ndarray:
         return ray_directions(self.cfg, stride).astype(np.float32)
 

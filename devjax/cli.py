@@ -1,6 +1,7 @@
 """The ``devjax`` command line.
 
   devjax explore --n N --seed S --backend auto|cpu|mjx --object NAME --out DIR [--threads K]
+      [--batch B] [--no-perception] [--quiet]
 
 Entry points own process-wide settings: the JAX persistent compilation cache is switched on
 here (``DEVJAX_JAX_CACHE`` or ~/.cache/devjax/jax), never at import.
@@ -31,7 +32,12 @@ def _explore(args: argparse.Namespace) -> int:
 
     try:
         cfg = ex.ExploreConfig(
-            n=args.n, seed=args.seed, object=args.object, backend=args.backend, batch=args.batch
+            n=args.n,
+            seed=args.seed,
+            object=args.object,
+            backend=args.backend,
+            batch=args.batch,
+            perceive=not args.no_perception,
         )
         arrays, meta = ex.write(cfg, args.out, nthread=args.threads, progress=not args.quiet)
     except ValueError as e:
@@ -45,10 +51,14 @@ def _explore(args: argparse.Namespace) -> int:
         f"{obj.name} ({obj.shape}, {obj.pose}) on backend {meta['backend']} "
         f"({meta['backend_reason']})"
     )
+    vis = s.get("visible_fraction")
     for name, count in s["patterns"].items():
         share = count / max(s["executions"], 1)
-        print(f"  {name:<9} {count:6d}  {share:6.1%}")
+        seen = "" if not vis or vis[name] is None else f"  object visible {vis[name]:6.1%} of steps"
+        print(f"  {name:<9} {count:6d}  {share:6.1%}{seen}")
     print(f"  diverged  {s['diverged']:6d}  (flagged, excluded above)")
+    if meta["perceived"]:
+        print(f"perception (range camera, 43-D features): {meta['perception_s']:.1f} s")
     print(
         f"{meta['swipes_per_s']:.1f} swipes/s ({meta['elapsed_s']:.1f} s); "
         f"dataset: {Path(args.out) / 'explore.npz'}"
@@ -77,6 +87,11 @@ def _parser() -> argparse.ArgumentParser:
         type=int,
         default=None,
         help="worlds per engine call (default: cpu 1024, mjx 4096)",
+    )
+    e.add_argument(
+        "--no-perception",
+        action="store_true",
+        help="skip the range camera (no visible, feat_before, feat_after in the dataset)",
     )
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     e.set_defaults(func=_explore)

@@ -7,7 +7,9 @@ Arrays (N executions, T = 200 control steps):
   scene settles); origin (N, 3) float32 object centre at the start; object (N,) int32 into the
   sidecar's ``objects``; rerun_of (N,) int32 (-1, or the execution this one re-runs with
   the hand opening); pattern (N,) int32 (tactile.Pattern, from physics); diverged (N,) bool.
-The perception fields (visible, feat_before, feat_after) are added by the perception stage.
+Perception (observe.py; absent when the sidecar's ``perceived`` is false): visible (N, T)
+bool; feat_before, feat_after (N, 43) float32 (perception.py: visibility, centre, size,
+shape); NaN rows for diverged executions.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ REQUIRED = (
     "pattern",
     "diverged",
 )
+PERCEPTION = ("visible", "feat_before", "feat_after")
 
 
 def ensure_writable_dir(path: str | os.PathLike) -> Path:
@@ -65,7 +68,8 @@ def _atomic_write(path: Path, write) -> None:
 
 def save(out_dir: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict) -> Path:
     """Write the dataset atomically into ``out_dir``; returns the .npz path."""
-    missing = [k for k in REQUIRED if k not in arrays]
+    required = REQUIRED + (PERCEPTION if meta.get("perceived", True) else ())
+    missing = [k for k in required if k not in arrays]
     if missing:
         raise ValueError(f"dataset is missing arrays: {missing}")
     out = ensure_writable_dir(out_dir)

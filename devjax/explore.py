@@ -4,8 +4,11 @@ It samples N swipes (sampler.py), runs them on an engine (engine.py: ``cpu``, ``
 ``auto``; the engine runs them in chunks of ``batch`` worlds), then re-runs every execution
 whose hand closed, with the hand opening midway between target and end (``open`` = 0.75:
 the path reaches the target at 0.5 and the end at 1.0), as the paper's footnote 3 does.
-The dataset's layout is the same whichever engine wrote it; its sidecar says which ran and
-why.
+Then the perception pass (observe.py) renders what the range camera saw of every execution:
+``visible`` at every control step, ``feat_before`` and ``feat_after`` (``perceive=False``
+leaves them out, for tactile-only runs at scale on a CPU, where the pass costs ~10x the
+physics). The dataset's layout is the same whichever engine wrote it; its sidecar says which
+ran and why.
 """
 
 from __future__ import annotations
@@ -18,14 +21,19 @@ import jax
 import numpy as np
 
 from devjax import dataset
+from devjax.camera import CameraConfig, check_sees_table
 from devjax.engine import BACKENDS, Rollouts, make_engine, resolve_backend
 from devjax.objects import ObjectSpec, get_object
+from devjax.observe import Observer
+from devjax.perception import PerceptionConfig
 from devjax.sampler import Stage1Sampler, sample_stage1
 from devjax.swipe import stack_params, take_params
 from devjax.tactile import Pattern, compact_batch, contact_pattern
 from devjax.world import WorldConfig
 
 RELEASE_OPEN = 0.75
+# The perception pass's depth noise draws from its own stream of the run's seed.
+_PERCEPTION_STREAM = 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,8 +46,11 @@ class ExploreConfig:
     backend: str = "auto"
     batch: int | None = None  # worlds per engine call; None: the engine's own default
     settle_steps: int = 25
+    perceive: bool = True
     world: WorldConfig = dataclasses.field(default_factory=WorldConfig)
     sampler: Stage1Sampler = dataclasses.field(default_factory=Stage1Sampler)
+    camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
+    perception: PerceptionConfig = dataclasses.field(default_factory=PerceptionConfig)
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n <= 0:
@@ -52,6 +63,10 @@ class ExploreConfig:
             raise ValueError(f"batch must be > 0, got {self.batch}")
         if self.settle_steps < 0:
             raise ValueError("settle_steps must be >= 0")
+        if not isinstance(self.perceive, bool):
+            raise ValueError(f"perceive must be true or false, got {self.perceive!r}")
+        if self.perceive:
+            check_sees_table(self.camera, self.world)
         get_object(self.object)  # unknown names fail here, before any work
 
 
@@ -119,6 +134,21 @@ def explore(
     else:
         all_params = stack_params(first_params, rerun_params._replace(close=second.close))
         rolls = Rollouts.concatenate([first, second])
+    all_origin = np.concatenate([origin, origin[closed]])
+    all_objects = np.concatenate([objects, objects[closed]])
+
+    seen, perception_s = {}, 0.0
+    if cfg.perceive:
+        t1 = time.perf_counter()
+        obs = Observer(cfg.world, [obj], cfg.camera, cfg.perception).observe(
+            all_objects,
+            all_params,
+            all_origin,
+            rolls,
+            jax.random.fold_in(key, _PERCEPTION_STREAM),
+        )
+        perception_s = time.perf_counter() - t1
+        seen = obs._asdict()
     arrays = {
         "init": all_params.init,
         "target": all_params.target,
@@ -130,11 +160,12 @@ def explore(
         "obj_traj": rolls.obj_traj,
         "hand_traj": rolls.hand_traj,
         "obj_final": rolls.obj_final,
-        "origin": np.concatenate([origin, origin[closed]]),
-        "object": np.concatenate([objects, objects[closed]]),
+        "origin": all_origin,
+        "object": all_objects,
         "rerun_of": np.concatenate([np.full(cfg.n, -1, np.int32), closed.astype(np.int32)]),
         "pattern": contact_pattern(rolls.tactile),
         "diverged": rolls.diverged,
+        **seen,
     }
     meta = {
         "config": dataclasses.asdict(cfg),
@@ -144,18 +175,29 @@ def explore(
         "versions": _versions(),
         "objects": [obj.to_json()],
         "n_executions": int(len(rolls.diverged)),
+        "perceived": cfg.perceive,
         "elapsed_s": elapsed,
         "swipes_per_s": len(rolls.diverged) / elapsed,
+        "perception_s": perception_s,
     }
     return arrays, meta
 
 
 def summary(arrays: dict[str, np.ndarray]) -> dict:
-    """Counts of each contact pattern among executions that did not diverge."""
+    """Counts of each contact pattern among executions that did not diverge and, when the
+    dataset was perceived, the mean fraction of control steps the object was visible in
+    executions of each pattern."""
     ok = ~arrays["diverged"]
     pats = arrays["pattern"][ok]
     counts = {p.name.lower(): int((pats == p).sum()) for p in Pattern}
-    return {"executions": int(ok.sum()), "diverged": int((~ok).sum()), "patterns": counts}
+    out = {"executions": int(ok.sum()), "diverged": int((~ok).sum()), "patterns": counts}
+    if "visible" in arrays:
+        vis = arrays["visible"][ok].mean(axis=1)
+        out["visible_fraction"] = {
+            p.name.lower(): float(vis[pats == p].mean()) if (pats == p).any() else None
+            for p in Pattern
+        }
+    return out
 
 
 def write(

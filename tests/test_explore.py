@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from devjax import dataset
+from devjax.camera import CameraConfig
 from devjax.cli import main
 from devjax.explore import RELEASE_OPEN, ExploreConfig, explore, summary
 from devjax.tactile import Pattern
@@ -13,7 +14,14 @@ from devjax.tactile import Pattern
 
 @pytest.fixture(scope="module")
 def stage1_512():
-    return explore(ExploreConfig(n=512, seed=0, object="box5"))
+    # Pattern statistics need many swipes and no camera (perception costs ~10x the physics
+    # on a CPU); the perceived layout is checked on a small run below.
+    return explore(ExploreConfig(n=512, seed=0, object="box5", perceive=False))
+
+
+@pytest.fixture(scope="module")
+def perceived_24():
+    return explore(ExploreConfig(n=24, seed=7))
 
 
 def test_stage1_exploration_has_every_pattern(stage1_512):
@@ -38,8 +46,8 @@ def test_every_closing_swipe_is_rerun_opening_midway(stage1_512):
     assert not (arrays["pattern"][n:] == Pattern.GRASP).any()
 
 
-def test_dataset_layout(stage1_512):
-    arrays, meta = stage1_512
+def test_dataset_layout(perceived_24):
+    arrays, meta = perceived_24
     N = len(arrays["diverged"])
     shapes = {
         "init": (N, 3),
@@ -53,6 +61,9 @@ def test_dataset_layout(stage1_512):
         "hand_traj": (N, 200, 3),
         "object": (N,),
         "diverged": (N,),
+        "visible": (N, 200),
+        "feat_before": (N, 43),
+        "feat_after": (N, 43),
     }
     dtypes = {
         "init": np.float32,
@@ -62,19 +73,32 @@ def test_dataset_layout(stage1_512):
         "hand_traj": np.float32,
         "object": np.int32,
         "diverged": np.bool_,
+        "visible": np.bool_,
+        "feat_before": np.float32,
     }
     for k, shape in shapes.items():
         assert arrays[k].shape == shape, k
     for k, dt in dtypes.items():
         assert arrays[k].dtype == dt, k
     assert (arrays["tactile_compact"].reshape(N, 2, 8).sum(-1) == 200).all()
-    assert meta["backend"] == "cpu" and meta["seed"] == 0 and "mujoco" in meta["versions"]
+    assert meta["backend"] == "cpu" and meta["seed"] == 7 and "mujoco" in meta["versions"]
+    assert meta["perceived"] and meta["config"]["camera"]["width"] == 176
+    ok = ~arrays["diverged"]
+    assert (arrays["feat_before"][ok, 0] == 1).all()  # the box in plain view at the start
 
 
-def test_same_seed_same_dataset_other_seed_different():
-    a, _ = explore(ExploreConfig(n=24, seed=7))
+def test_perception_off_leaves_the_camera_fields_out(stage1_512, tmp_path):
+    arrays, meta = stage1_512
+    assert not meta["perceived"] and "visible" not in arrays
+    dataset.save(tmp_path, arrays, meta)  # still a valid dataset
+    with pytest.raises(ValueError, match="missing arrays.*visible"):
+        dataset.save(tmp_path, arrays, {**meta, "perceived": True})
+
+
+def test_same_seed_same_dataset_other_seed_different(perceived_24):
+    a, _ = perceived_24
     b, _ = explore(ExploreConfig(n=24, seed=7))
-    c, _ = explore(ExploreConfig(n=24, seed=8))
+    c, _ = explore(ExploreConfig(n=24, seed=8, perceive=False))
     assert a.keys() == b.keys()
     for k in a:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
@@ -89,6 +113,8 @@ def test_same_seed_same_dataset_other_seed_different():
         (dict(n=-5), "n must be a positive integer"),
         (dict(object="teapot"), "unknown object 'teapot'"),
         (dict(backend="gpu"), "backend must be one of"),
+        (dict(perceive="yes"), "perceive must be true or false"),
+        (dict(camera=CameraConfig(look_at=(0.0, 0.0, 1.0))), "sees no part of the table"),
     ],
 )
 def test_bad_explore_config(kwargs, match):
@@ -118,7 +144,7 @@ def test_cli_writes_dataset_and_prints_summary(tmp_path, capsys):
         == 0
     )
     printed = capsys.readouterr().out
-    for name in ("no_touch", "push", "grasp", "release", "swipes/s", "diverged"):
+    for name in ("no_touch", "push", "grasp", "release", "swipes/s", "diverged", "visible"):
         assert name in printed
     arrays, meta = dataset.load(out)
     assert len(arrays["diverged"]) >= 8

@@ -1,0 +1,272 @@
+"""The perception pass: what the robot's range camera saw during a batch of swipes.
+
+Both engines record the whole pose after every control interval (``Rollouts``: obj_traj,
+hand_traj, flex_traj) and after the settling time (qpos_final). From those and the start
+pose this pass rebuilds every frame's geom poses with ``mjx.kinematics``, renders them
+(camera.py) and runs the image pipeline (perception.py), on JAX's default device:
+
+- ``feat_before`` (N, 43): full-resolution features of the object at the start pose, before
+  the hand moves;
+- ``feat_after`` (N, 43): the same once the scene is still (after the settling time);
+- ``visible`` (N, T) bool: at every control step, from an image at the visibility
+  resolution (``CameraConfig.visibility_stride``).
+
+It is a separate pass rather than part of the physics scan, so that the two engines give the
+same dataset through the same code (the CPU engine's poses are rendered on JAX's CPU), and
+so that its cost is a number of its own (benchmarks/bench_perception.py). One world's
+object is its image's largest component (``image_features`` slot 0).
+
+Batching: ``observe`` cuts N worlds into chunks of ``batch`` (padded as the MJX engine pads,
+one compiled function per object group and chunk size); inside a chunk the frames are
+rendered ``frames_per_step`` at a time (``lax.map`` with a batch size), which bounds the
+memory of the ray casts (every ray is tested against every geom) whatever the chunk.
+
+Depth noise: each world's key is ``fold_in(key, row)`` of its row in the whole run, so the
+result does not depend on the chunking. Diverged worlds come back not visible with NaN
+features.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from functools import partial
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import Array
+
+from devjax.camera import CameraConfig, Frame, RangeCamera
+from devjax.engine import Rollouts, check_run_inputs, initial_qpos
+from devjax.mjx_models import ModelTable, gather_model, padded_size
+from devjax.objects import ObjectSpec
+from devjax.perception import N_FEATURES, PerceptionConfig, image_features, visibility
+from devjax.swipe import SwipeParams
+from devjax.world import WorldConfig, WorldIndex, build_model
+
+
+class Observation(NamedTuple):
+    """What the camera saw of N swipes (numpy arrays).
+
+    Fields:
+      visible: (N, T) bool the object is visible after each control interval.
+      feat_before: (N, 43) float32 features at the start pose.
+      feat_after: (N, 43) float32 features after the settling time.
+    """
+
+    visible: np.ndarray
+    feat_before: np.ndarray
+    feat_after: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class _Static:
+    """What the traced pass treats as constant (a jit static argument)."""
+
+    camera: CameraConfig
+    perception: PerceptionConfig
+    world: WorldConfig
+    mount_qpos: tuple[int, ...]
+    flex_qpos: tuple[int, ...]
+    object_qpos: int
+    full_frames_per_step: int
+    visibility_frames_per_step: int
+
+
+def _poses(st: _Static, qpos0: Array, hand: Array, flex: Array, obj: Array) -> Array:
+    """(..., nq) whole poses from the recorded parts: hand (..., 3), flex (..., F),
+    obj (..., 7); every other coordinate as in ``qpos0`` (broadcastable to (..., nq))."""
+    q = jnp.broadcast_to(qpos0, hand.shape[:-1] + qpos0.shape[-1:])
+    q = q.at[..., jnp.array(st.mount_qpos)].set(hand)
+    q = q.at[..., jnp.array(st.flex_qpos)].set(flex)
+    return q.at[..., st.object_qpos : st.object_qpos + 7].set(obj)
+
+
+@partial(jax.jit, static_argnames=("st", "cam", "treedef", "varying"))
+def _observe_chunk(
+    st: _Static,
+    cam: RangeCamera,
+    treedef,
+    varying,
+    shared,
+    stacked,
+    data,
+    member: Array,
+    qpos_start: Array,
+    hand: Array,
+    flex: Array,
+    obj: Array,
+    qpos_final: Array,
+    keys: Array,
+):
+    """B worlds of one object group.
+
+    Args:
+      shared, stacked, data: the group's model leaves and mjx.Data (mjx_models.ModelGroup).
+      member: (B,) int32 each world's row in ``stacked``.
+      qpos_start, qpos_final: (B, nq); hand (B, T, 3), flex (B, T, F), obj (B, T, 7).
+      keys: (B,) PRNG keys.
+
+    Returns:
+      visible (B, T) bool, feat_before (B, 43), feat_after (B, 43).
+    """
+    from mujoco import mjx
+
+    B, T = hand.shape[:2]
+    traj = _poses(st, qpos_start[:, None, :], hand, flex, obj)
+
+    def frame_of(row, q) -> Frame:
+        m = gather_model(treedef, varying, shared, stacked, row)
+        d = mjx.kinematics(m, data.replace(qpos=jnp.nan_to_num(q).astype(data.qpos.dtype)))
+        return m, Frame(d.geom_xpos, d.geom_xmat)
+
+    full_dirs = jnp.asarray(cam.directions())
+    vis_dirs = jnp.asarray(cam.directions(st.camera.visibility_stride))
+    eye = jnp.asarray(cam.origin)
+    noisy = st.camera.depth_noise > 0
+
+    def full(args):
+        row, q, key = args
+        m, frame = frame_of(row, q)
+        depth, _ = cam.render(m, frame, key if noisy else None)
+        return image_features(depth, full_dirs, eye, st.perception, st.world)[0][0]
+
+    def seen(args):
+        row, q, key = args
+        m, frame = frame_of(row, q)
+        depth, _ = cam.render(m, frame, key if noisy else None, st.camera.visibility_stride)
+        return visibility(depth, vis_dirs, eye, st.perception, st.world)
+
+    # Keys: 0 before, 1 after, 2 + t the frame after interval t.
+    frame_keys = jax.vmap(lambda k: jax.random.split(k, T + 2))(keys)
+    rows2 = jnp.repeat(member, 2)
+    q2 = jnp.stack([qpos_start, qpos_final], axis=1).reshape(2 * B, -1)
+    feats = jax.lax.map(
+        full, (rows2, q2, frame_keys[:, :2].reshape(2 * B)), batch_size=st.full_frames_per_step
+    ).reshape(B, 2, N_FEATURES)
+    visible = jax.lax.map(
+        seen,
+        (jnp.repeat(member, T), traj.reshape(B * T, -1), frame_keys[:, 2:].reshape(B * T)),
+        batch_size=st.visibility_frames_per_step,
+    ).reshape(B, T)
+    return visible, feats[:, 0], feats[:, 1]
+
+
+class Observer:
+    """Renders and perceives batches of recorded swipes.
+
+    Args:
+      world: the world the swipes ran in.
+      objects: the object table the rollouts' ``object_index`` refers to.
+      camera, perception: the camera and the image pipeline.
+      batch: worlds per jitted call (None: 1024 on an accelerator, 16 on the CPU).
+      full_frames_per_step, visibility_frames_per_step: frames rendered at once inside a
+        call (None: 256 and 4096 on an accelerator, 4 and 64 on the CPU); the memory of a
+        call grows with these, not with ``batch``.
+    """
+
+    def __init__(
+        self,
+        world: WorldConfig,
+        objects: Sequence[ObjectSpec],
+        camera: CameraConfig | None = None,
+        perception: PerceptionConfig | None = None,
+        *,
+        batch: int | None = None,
+        full_frames_per_step: int | None = None,
+        visibility_frames_per_step: int | None = None,
+    ):
+        if not objects:
+            raise ValueError("the observer needs at least one object")
+        on_cpu = jax.default_backend() == "cpu"
+        self.world = world
+        self.objects = tuple(objects)
+        self.batch = int(batch or (16 if on_cpu else 1024))
+        if self.batch < 1:
+            raise ValueError(f"batch must be >= 1, got {batch}")
+        self.models = [build_model(world, o) for o in self.objects]
+        self.index = WorldIndex.of(self.models[0], world)
+        self.camera = RangeCamera(camera or CameraConfig(), world, self.models[0])
+        self._table = ModelTable(self.models)
+        idx = self.index
+        self._static = _Static(
+            camera=self.camera.cfg,
+            perception=perception or PerceptionConfig(),
+            world=world,
+            mount_qpos=tuple(int(i) for i in idx.mount_qpos),
+            flex_qpos=tuple(int(i) for i in idx.flex_qpos),
+            object_qpos=idx.object_qpos,
+            full_frames_per_step=int(full_frames_per_step or (4 if on_cpu else 256)),
+            visibility_frames_per_step=int(visibility_frames_per_step or (64 if on_cpu else 4096)),
+        )
+
+    def observe(
+        self,
+        object_index: np.ndarray,
+        params: SwipeParams,
+        origin: np.ndarray,
+        rollouts: Rollouts,
+        key: Array,
+    ) -> Observation:
+        """What the camera saw of the N swipes that produced ``rollouts``.
+
+        Args:
+          object_index, params, origin: the engine's ``run`` inputs (N); the start poses are
+            rebuilt from them as the engines build them.
+          rollouts: what ``run`` returned for them.
+          key: PRNG key for depth noise.
+        """
+        object_index, origin = check_run_inputs(len(self.objects), object_index, params, origin)
+        n = len(object_index)
+        if rollouts.flex_traj.shape[0] != n:
+            raise ValueError(f"rollouts hold {rollouts.flex_traj.shape[0]} swipes, inputs {n}")
+        qpos_start = initial_qpos(self.models[0].qpos0, self.index, params, origin)
+        keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(n))
+        T = rollouts.hand_traj.shape[1]
+        out = Observation(
+            visible=np.zeros((n, T), bool),
+            feat_before=np.zeros((n, N_FEATURES), np.float32),
+            feat_after=np.zeros((n, N_FEATURES), np.float32),
+        )
+        for start in range(0, n, self.batch):
+            rows = np.arange(start, min(n, start + self.batch))
+            self._chunk(object_index, qpos_start, rollouts, keys, rows, out)
+        bad = rollouts.diverged
+        out.visible[bad] = False
+        out.feat_before[bad] = np.nan
+        out.feat_after[bad] = np.nan
+        return out
+
+    def _chunk(self, object_index, qpos_start, rollouts, keys, rows, out) -> None:
+        groups = self._table.group_of[object_index[rows]]
+        for g in np.unique(groups):
+            mine = rows[groups == g]
+            size = padded_size(len(mine), self.batch)
+            pad = np.concatenate([mine, np.full(size - len(mine), mine[0])])
+            group = self._table.groups[g]
+
+            def f32(a, pad=pad):
+                return jnp.asarray(np.nan_to_num(a[pad]), jnp.float32)
+
+            vis, before, after = _observe_chunk(
+                self._static,
+                self.camera,
+                group.treedef,
+                group.varying,
+                group.shared,
+                group.stacked,
+                group.data,
+                jnp.asarray(self._table.row_of[object_index[pad]]),
+                f32(qpos_start),
+                f32(rollouts.hand_traj),
+                f32(rollouts.flex_traj),
+                f32(rollouts.obj_traj),
+                f32(rollouts.qpos_final),
+                keys[pad],
+            )
+            k = len(mine)
+            out.visible[mine] = np.asarray(vis)[:k]
+            out.feat_before[mine] = np.asarray(before)[:k]
+            out.feat_after[mine] = np.asarray(after)[:k]
