@@ -3,12 +3,15 @@
 would add to a swipe.
 
   python benchmarks/bench_perception.py [--batch 64] [--swipes 64] [--backend cpu|mjx]
+      [--observe-batch B]
 
 Scene: the 5 cm box in plain view, the hand beside it. B worlds are rendered at once
 (``jax.vmap`` over worlds, and inside each frame over pixels); compile reported on its own,
 then one timed call ending in ``block_until_ready``. A swipe needs 2 full frames (before
 and after) and 200 visibility frames (one per control step); that cost is set against the
-physics of the same number of swipes on the chosen engine, timed in the same run.
+physics of the same number of swipes on the chosen engine, timed in the same run; then
+the real perception pass (observe.py) runs over those swipes' rollouts and is timed the
+same way, which is the measured figure (the frame rates are its parts).
 Writes benchmarks/results/bench_perception-*.json and rows of RESULTS.md.
 """
 
@@ -27,6 +30,7 @@ import _results
 from devjax.camera import CameraConfig, Frame, RangeCamera
 from devjax.engine import make_engine
 from devjax.objects import get_object
+from devjax.observe import Observer
 from devjax.perception import PerceptionConfig, image_features, visibility
 from devjax.sampler import sample_stage1
 from devjax.world import WorldConfig, build_model
@@ -62,6 +66,7 @@ def main() -> None:
     p.add_argument("--batch", type=int, default=64, help="worlds rendered at once")
     p.add_argument("--swipes", type=int, default=64, help="swipes for the physics peer")
     p.add_argument("--backend", choices=["cpu", "mjx"], default="cpu")
+    p.add_argument("--observe-batch", type=int, default=None, help="worlds per observe call")
     p.add_argument("--no-write", action="store_true")
     args = p.parse_args()
     world, cam_cfg, pc = WorldConfig(), CameraConfig(), PerceptionConfig()
@@ -100,11 +105,20 @@ def main() -> None:
     params, placement = sample_stage1(jax.random.key(0), n)
     origin = np.c_[placement, np.full(n, box.half_height)]
     engine = make_engine(args.backend, world, [box], batch=n)
-    engine.run(np.zeros(n, int), params, origin)  # compile and warm up
+    objects = np.zeros(n, int)
+    engine.run(objects, params, origin)  # compile and warm up
     t0 = time.perf_counter()
-    engine.run(np.zeros(n, int), params, origin)
+    rolls = engine.run(objects, params, origin)
     physics = (time.perf_counter() - t0) / n
     engine.close()
+    # The real pass over those swipes (observe.py), as explore runs it.
+    observer = Observer(world, [box], cam_cfg, pc, batch=args.observe_batch)
+    t0 = time.perf_counter()
+    observer.observe(objects, params, origin, rolls, jax.random.key(0))
+    observe_first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    seen = observer.observe(objects, params, origin, rolls, jax.random.key(0))
+    observe = (time.perf_counter() - t0) / n
     device = jax.devices()[0].device_kind
     h, w = low_dirs.shape[:2]
     res = {
@@ -120,11 +134,22 @@ def main() -> None:
         "physics_s_per_swipe": physics,
         "physics_backend": engine.name,
         "added_fraction": per_swipe / physics,
+        "swipes": n,
+        "observe_batch": observer.batch,
+        "observe_s_per_swipe": observe,
+        "observe_compile_s": observe_first - observe * n,
+        "observe_added_fraction": observe / physics,
+        "visible_fraction": float(seen.visible.mean()),
     }
     print(
         f"full {cam_cfg.width}x{cam_cfg.height}: {fps_full:8.1f} frames/s  visibility {w}x{h}: "
         f"{fps_low:8.1f} frames/s  perception {1e3 * per_swipe:.1f} ms/swipe against "
         f"{engine.name} physics {1e3 * physics:.1f} ms/swipe (+{100 * res['added_fraction']:.0f} %)"
+    )
+    print(
+        f"observe pass on {n} swipes: {1e3 * observe:.1f} ms/swipe "
+        f"(+{100 * res['observe_added_fraction']:.0f} % over the physics), "
+        f"compile {res['observe_compile_s']:.1f} s"
     )
     rows = [
         (f"range frames/s with features, {cam_cfg.width}x{cam_cfg.height}, JAX on {device}",
@@ -133,6 +158,9 @@ def main() -> None:
          str(args.batch)),
         (f"perception time added to a swipe (2 full + 200 visibility frames) over the "
          f"{engine.name} engine's physics", f"+{100 * res['added_fraction']:.0f} %", str(n)),
+        (f"observe pass (observe.py) added to a swipe over the {engine.name} engine's physics, "
+         f"measured", f"+{100 * res['observe_added_fraction']:.0f} %", str(n)),
+        ("observe pass compile s", f"{res['observe_compile_s']:.1f}", str(observer.batch)),
     ]  # fmt: skip
     if not args.no_write:
         path = _results.write("bench_perception", res, rows, title="Perception")

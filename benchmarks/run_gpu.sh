@@ -39,8 +39,8 @@ for s in "${steps[@]}"; do
     svm) step svm 140 python3 benchmarks/bench_svm.py --grid-sizes 2000 10000 \
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
     perception) [[ -f benchmarks/bench_perception.py ]] && \
-      step perception 150 python3 benchmarks/bench_perception.py --backend mjx \
-      --batch 256 --swipes 256 ;;
+      step perception 200 python3 benchmarks/bench_perception.py --backend mjx \
+      --batch 1024 --swipes 4096 ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done
