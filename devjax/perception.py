@@ -34,13 +34,19 @@ filtered) points' derivatives along the image rows and columns, turned towards t
 then smoothed as in step 4; each derivative is one-sided, from the side where the surface
 runs straighter, so that creases (a box's edges) stay sharp (``_tangent``). The paper's 18 +
 18 bins of 20 degrees need two angles that each go round a full circle, so: latitude is the
-normal's angle in the vertical x-z plane, atan2(n_z, -n_x), and longitude its angle in the
-horizontal x-y plane, atan2(n_y, -n_x). Both are measured from -x (towards the robot and its
-camera), in bins centred on 0, 20, ..., 340 degrees, so that a face turned to the camera or
-facing up is mid-bin, not split by noise across a bin edge. Each histogram is weighted by
-the normal's length in its plane: a normal perpendicular to the plane has no angle there,
-and its weight is spread uniformly over the 18 bins instead of falling in an arbitrary one.
-Both histograms sum to 1.
+normal's angle in the vertical x-z plane, atan2(n_z, -n_x), measured from -x (towards the
+robot and its camera), and longitude its angle in the horizontal plane, atan2(n_y, -n_x),
+measured from the object's own dominant horizontal direction: the 4-fold circular mean of
+the normals' horizontal directions (the angle of sum(w e^{4i lon}) / 4, within 45 degrees
+of -x). With longitude from -x, a box's faces moved across bins with its yaw and the nearest
+centroid of boxes blurred into that of upright cylinders (85 % of four shapes told apart);
+from the object's own direction they stay put (98 %, tests/test_perception.py). The
+object's yaw is not lost: its x and y extents carry it. Bins are centred on 0, 20, ..., 340
+degrees, so that a face turned to the camera (or to the object's direction) or facing up is
+mid-bin, not split by noise across a bin edge. Each histogram is weighted by the normal's
+length in its plane: a normal perpendicular to the plane has no angle there, and its weight
+is spread uniformly over the 18 bins instead of falling in an arbitrary one. Both
+histograms sum to 1.
 """
 
 from __future__ import annotations
@@ -75,7 +81,8 @@ class PerceptionConfig:
         on the table.
       crease_deg: the normal smoothing averages only neighbours whose normals are within
         this angle of the centre's (20: 85 % of shapes told apart, against 81 % at 30-45
-        and 72 % smoothing the points instead; tests/test_perception.py).
+        and 72 % smoothing the points instead, with longitude measured from -x;
+        tests/test_perception.py).
       visibility_min_pixels: at the visibility resolution, an object is visible when its
         component has at least this many pixels (no boundary removal there).
     """
@@ -290,11 +297,11 @@ def _smooth_normals(n: Array, slot: Array, cfg: PerceptionConfig) -> Array:
     return m / jnp.maximum(jnp.linalg.norm(m, axis=-1, keepdims=True), 1e-12)
 
 
-def _angle_histogram(a: Array, b: Array, weight: Array) -> Array:
-    """(18,) histogram of atan2(b, a) in 20-degree bins centred on 0, 20, ..., 340 degrees;
-    each sample's weight is split by its in-plane length: that share in its bin, the rest
-    uniform."""
-    ang = jnp.degrees(jnp.arctan2(b, a))
+def _angle_histogram(a: Array, b: Array, weight: Array, offset: Array | float = 0.0) -> Array:
+    """(18,) histogram of atan2(b, a) - offset (radians) in 20-degree bins centred on 0, 20,
+    ..., 340 degrees; each sample's weight is split by its in-plane length: that share in its
+    bin, the rest uniform."""
+    ang = jnp.degrees(jnp.arctan2(b, a) - offset)
     idx = jnp.floor((ang + 190.0) / 20.0).astype(jnp.int32) % N_BINS
     sharp = jnp.clip(jnp.hypot(a, b), 0.0, 1.0)
     h = jax.ops.segment_sum(weight * sharp, idx, num_segments=N_BINS)
@@ -305,11 +312,15 @@ def shape_histograms(normals: Array, weight: Array) -> Array:
     """(36,) latitude (18) then longitude (18) histograms of unit normals (M, 3) with
     weights (M,), each summing to 1 (all zeros when the weights are)."""
     total = weight.sum()
-    # Angles from -x, the direction to the robot and its camera: a face turned to the
-    # camera (and one facing straight up) sits in the middle of a bin, not on a bin edge
-    # where noise would split it between two.
+    # Latitude from -x, the direction to the robot and its camera; longitude from the
+    # object's dominant horizontal direction (module docstring), which a box's faces share
+    # modulo 90 degrees: the angle of the weighted sum of e^{4i lon}, divided by 4.
+    a, b = -normals[:, 0], normals[:, 1]
+    lon4 = 4.0 * jnp.arctan2(b, a)
+    w = weight * jnp.hypot(a, b)
+    offset = 0.25 * jnp.arctan2((w * jnp.sin(lon4)).sum(), (w * jnp.cos(lon4)).sum())
     lat = _angle_histogram(-normals[:, 0], normals[:, 2], weight)
-    lon = _angle_histogram(-normals[:, 0], normals[:, 1], weight)
+    lon = _angle_histogram(a, b, weight, offset)
     return jnp.concatenate([lat, lon]) / jnp.where(total > 0, total, 1.0)
 
 

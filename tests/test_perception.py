@@ -209,17 +209,12 @@ def _shape_samples(kind, rng, n_sizes, n_poses, camera_fn):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="known short of the issue's 90 %: 85 % here; 7 of 30 lying cylinders are taken "
-    "for spheres and 8 of 30 upright cylinders for boxes (the longitude histogram is not "
-    "invariant to yaw, and the nearest centroid averages a box's yaw-dependent peaks)",
-)
 def test_shape_features_tell_four_shapes_apart():
     """Nearest centroid (Hellinger distance: Euclidean on the square roots of the
     histograms) on the 36 shape values; train and test on different random sizes, yaw
-    within +-0.5 rad. Measured 85 % on 6 sizes x 5 poses per shape (this seed); raw
-    Euclidean is 16 points lower."""
+    within +-0.5 rad. Measured 98 % on 6 sizes x 5 poses per shape (this seed: 2 upright
+    cylinders taken for boxes); 85 % with longitude from -x instead of the object's own
+    direction."""
     m = build_model(WORLD, ObjectSpec("b", "box", (0.05, 0.05, 0.05)))
     cam = RangeCamera(CameraConfig(), WORLD, m)
     dirs, camp = jnp.asarray(cam.directions()), jnp.asarray(cam.origin)
