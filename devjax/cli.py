@@ -2,6 +2,7 @@
 
   devjax explore --n N --seed S --backend auto|cpu|mjx --object NAME --out DIR [--threads K]
       [--batch B] [--no-perception] [--quiet]
+  devjax run [CONFIG] [--out DIR] [--stages 1,2,3] [--resume] [--force] [key=value ...]
 
 Entry points own process-wide settings: the JAX persistent compilation cache is switched on
 here (``DEVJAX_JAX_CACHE`` or ~/.cache/devjax/jax), never at import.
@@ -66,6 +67,39 @@ def _explore(args: argparse.Namespace) -> int:
     return 0
 
 
+DEFAULT_CONFIG = Path("configs/paper.yaml")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from devjax import config, pipeline
+    from devjax.run_config import RunConfig
+
+    path, overrides = args.config, list(args.overrides)
+    if path is not None and "=" in path:  # no config named: the first word is an override
+        path, overrides = None, [path, *overrides]
+    if path is None and DEFAULT_CONFIG.exists():
+        path = str(DEFAULT_CONFIG)
+    try:
+        stages = [int(s) for s in args.stages.split(",") if s.strip()]
+    except ValueError:
+        print(
+            f"devjax run: error: --stages must be like 1,2,3, got {args.stages!r}", file=sys.stderr
+        )
+        return 2
+    try:
+        cfg = config.load(RunConfig, path, overrides)
+        out = args.out or str(Path("runs") / (Path(path).stem if path else "default"))
+        print(f"devjax run: config {path or '(built-in defaults)'}, run directory {out}")
+        pipeline.run(
+            cfg, out, stages=stages, resume=args.resume, force=args.force, progress=not args.quiet
+        )
+    except ValueError as e:
+        print(f"devjax run: error: {e}", file=sys.stderr)
+        return 2
+    print(f"report: {Path(out) / 'report.md'}")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="devjax", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -95,6 +129,18 @@ def _parser() -> argparse.ArgumentParser:
     )
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     e.set_defaults(func=_explore)
+
+    r = sub.add_parser("run", help="run the stages of a config into a run directory")
+    r.add_argument(
+        "config", nargs="?", default=None, help="YAML config (default: configs/paper.yaml)"
+    )
+    r.add_argument("overrides", nargs="*", help="key.path=value overrides of the config")
+    r.add_argument("--out", default=None, help="run directory (default: runs/<config name>)")
+    r.add_argument("--stages", default="1,2,3", help="stages to run, e.g. 1 or 1,2")
+    r.add_argument("--resume", action="store_true", help="skip stages already complete")
+    r.add_argument("--force", action="store_true", help="replace another config's run")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_run)
     return p
 
 

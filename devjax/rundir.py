@@ -1,0 +1,112 @@
+"""The run directory (DESIGN.md, Contracts): one folder per run, stage artifacts written
+atomically, resumable.
+
+  DIR/config.yaml        the resolved config (every value, defaults included)
+  DIR/stage1/...         one folder per stage, complete or absent
+  DIR/report.md          what the stages found
+
+A stage writes into ``DIR/.stage1.partial-<pid>`` and, once everything is there, renames
+it to ``DIR/stage1`` with a ``done.json`` inside (one ``os.replace``, atomic on a POSIX
+file system). A run killed mid-stage leaves only a partial folder, which the next run
+deletes, and the stage runs again from its inputs: stages are deterministic functions of
+(config, earlier artifacts), so the result is that of a run never killed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+from pathlib import Path
+
+import yaml
+
+from devjax.dataset import ensure_writable_dir
+
+CONFIG_NAME = "config.yaml"
+
+
+class RunDirError(ValueError):
+    """A run directory that cannot be used as asked."""
+
+
+def config_text(resolved: dict) -> str:
+    return yaml.safe_dump(resolved, sort_keys=True)
+
+
+def config_digest(resolved: dict) -> str:
+    return hashlib.sha256(config_text(resolved).encode()).hexdigest()[:16]
+
+
+class RunDir:
+    """A run directory for one resolved config.
+
+    Args:
+      path: the folder (created if needed; must be writable).
+      resolved: the resolved config as a plain mapping (config.to_dict).
+      force: reuse a folder that holds another config's run (its stages are deleted).
+    """
+
+    def __init__(self, path: str | os.PathLike, resolved: dict, *, force: bool = False):
+        try:
+            self.path = ensure_writable_dir(path)
+        except ValueError as e:
+            raise RunDirError(str(e)) from None
+        self.digest = config_digest(resolved)
+        cfg_file = self.path / CONFIG_NAME
+        if cfg_file.exists():
+            old = yaml.safe_load(cfg_file.read_text()) or {}
+            if config_digest(old) != self.digest:
+                if not force:
+                    raise RunDirError(
+                        f"{str(self.path)!r} holds the run of another config; choose another "
+                        "--out, or --force to replace it"
+                    )
+                for child in self.path.iterdir():
+                    if child.is_dir() and child.name.startswith(("stage", ".stage")):
+                        shutil.rmtree(child)
+        for stale in self.path.glob(".stage*.partial-*"):
+            shutil.rmtree(stale, ignore_errors=True)
+        self._write_text(cfg_file, config_text(resolved))
+
+    def stage_dir(self, name: str) -> Path:
+        return self.path / name
+
+    def is_complete(self, name: str) -> bool:
+        """The stage's folder exists, is complete and was made for this config."""
+        done = self.stage_dir(name) / "done.json"
+        if not done.exists():
+            return False
+        try:
+            return json.loads(done.read_text()).get("config") == self.digest
+        except (OSError, json.JSONDecodeError):
+            return False
+
+    def begin(self, name: str) -> Path:
+        """A fresh partial folder for the stage to write into."""
+        tmp = self.path / f".{name}.partial-{os.getpid()}"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir()
+        return tmp
+
+    def commit(self, name: str, tmp: Path, info: dict | None = None) -> Path:
+        """Mark the partial folder complete and move it into place atomically."""
+        (tmp / "done.json").write_text(
+            json.dumps({"config": self.digest, **(info or {})}, indent=2) + "\n"
+        )
+        final = self.stage_dir(name)
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+        return final
+
+    def _write_text(self, path: Path, text: str) -> None:
+        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+        tmp.write_text(text)
+        os.replace(tmp, path)
+
+    def write_report(self, text: str) -> Path:
+        out = self.path / "report.md"
+        self._write_text(out, text)
+        return out
