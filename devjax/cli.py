@@ -3,6 +3,7 @@
   devjax explore --n N --seed S --backend auto|cpu|mjx --object NAME --out DIR [--threads K]
       [--batch B] [--no-perception] [--quiet]
   devjax run [CONFIG] [--out DIR] [--stages 1,2,3] [--resume] [--force] [key=value ...]
+  devjax sweep SWEEP [--out DIR] [--stages 1,2,3] [--resume] [--force] [key=value ...]
 
 Entry points own process-wide settings: the JAX persistent compilation cache is switched on
 here (``DEVJAX_JAX_CACHE`` or ~/.cache/devjax/jax), never at import.
@@ -80,13 +81,7 @@ def _run(args: argparse.Namespace) -> int:
     if path is None and DEFAULT_CONFIG.exists():
         path = str(DEFAULT_CONFIG)
     try:
-        stages = [int(s) for s in args.stages.split(",") if s.strip()]
-    except ValueError:
-        print(
-            f"devjax run: error: --stages must be like 1,2,3, got {args.stages!r}", file=sys.stderr
-        )
-        return 2
-    try:
+        stages = _stages(args.stages)
         cfg = config.load(RunConfig, path, overrides)
         out = args.out or str(Path("runs") / (Path(path).stem if path else "default"))
         print(f"devjax run: config {path or '(built-in defaults)'}, run directory {out}")
@@ -97,6 +92,34 @@ def _run(args: argparse.Namespace) -> int:
         print(f"devjax run: error: {e}", file=sys.stderr)
         return 2
     print(f"report: {Path(out) / 'report.md'}")
+    return 0
+
+
+def _stages(text: str) -> list[int]:
+    try:
+        return [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise ValueError(f"--stages must be like 1,2,3, got {text!r}") from None
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from devjax import sweep
+
+    out = args.out or str(Path("runs") / Path(args.sweep).stem)
+    try:
+        path = sweep.sweep(
+            args.sweep,
+            out,
+            stages=tuple(_stages(args.stages)),
+            resume=args.resume,
+            force=args.force,
+            extra=tuple(args.overrides),
+            progress=not args.quiet,
+        )
+    except ValueError as e:
+        print(f"devjax sweep: error: {e}", file=sys.stderr)
+        return 2
+    print(f"summary: {path}")
     return 0
 
 
@@ -141,6 +164,16 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace another config's run")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_run)
+
+    w = sub.add_parser("sweep", help="one run per point of a grid of overrides, one CSV")
+    w.add_argument("sweep", help="sweep YAML (base, set, grid or points)")
+    w.add_argument("overrides", nargs="*", help="key.path=value overrides for every point")
+    w.add_argument("--out", default=None, help="sweep directory (default: runs/<sweep name>)")
+    w.add_argument("--stages", default="1,2,3", help="stages to run at every point")
+    w.add_argument("--resume", action="store_true", help="skip stages already complete")
+    w.add_argument("--force", action="store_true", help="replace other configs' runs")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+    w.set_defaults(func=_sweep)
     return p
 
 

@@ -123,3 +123,55 @@ def test_cli_run(first_run, tmp_path, capsys):
     assert "stage1.n: expected an integer" in capsys.readouterr().err
     assert main(["run", "--out", str(tmp_path / "x"), "--stages", "one"]) == 2
     assert "--stages must be like 1,2,3" in capsys.readouterr().err
+
+
+def test_sweep_runs_every_point_and_writes_one_csv(first_run, tmp_path):
+    import csv
+
+    from devjax import sweep
+
+    spec = tmp_path / "s.yaml"
+    spec.write_text("set: [" + ", ".join(TINY) + "]\ngrid:\n  stage1.zones: [separate, merged]\n")
+    path = sweep.sweep(spec, tmp_path / "out", stages=(1,), log=lambda s: None, progress=False)
+    rows = list(csv.DictReader(open(path)))
+    assert [r["stage1.zones"] for r in rows] == ["separate", "merged"]
+    out, _ = first_run
+    first = _read(out, "summary.json")
+    assert int(rows[0]["stage1.n_primitives"]) == first["n_primitives"]  # the same run
+    assert {"stage1.compact.ari", "stage1.dtw.clusters", "stage1.paper_kinds"} <= set(rows[0])
+    merged = json.loads(
+        (tmp_path / "out" / rows[1]["run"] / "stage1" / "primitives.json").read_text()
+    )
+    assert {p["name"].split("-")[0] for p in merged} <= {"no", "touch", "hold"}
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("grid: {seed: [0]}\npoints: [{seed: 1}]\n", "exactly one of grid or points"),
+        ("grid: {seed: 3}\n", r"grid\.seed: expected a non-empty list"),
+        ("colours: 1\ngrid: {seed: [0]}\n", "unknown key colours"),
+        ("grid: {stage1.n: [8, oops]}\n", r"stage1\.n: expected an integer"),
+    ],
+)
+def test_bad_sweeps(tmp_path, text, match):
+    from devjax import sweep
+
+    spec = tmp_path / "s.yaml"
+    spec.write_text(text)
+    with pytest.raises(ValueError, match=match):
+        sweep.sweep(spec, tmp_path / "out", log=lambda s: None, progress=False)
+    assert not (tmp_path / "out").exists()  # checked before any run
+
+
+def test_shipped_sweeps_are_valid():
+    from pathlib import Path
+
+    from devjax import sweep
+
+    for f in sorted(Path("configs").glob("sweep_*.yaml")):
+        spec = config.read_yaml(f)
+        base = config.read_yaml(f.parent / spec["base"]) if "base" in spec else {}
+        for p in sweep.points(spec, str(f)):
+            over = [f"{k}={sweep._as_text(v)}" for k, v in p.items()]
+            config.from_dict(RunConfig, config.apply_overrides(base, over))

@@ -1,0 +1,6 @@
+# The issue's check of Stage I: the four primitives from the compact tactile channel across
+# ten seeds at the paper's N = 64. (At N = 10,000 add stage1.n=10000 on the command line; on
+# a CPU the camera pass dominates, so run that on a GPU.)
+base: paper.yaml
+grid:
+  seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

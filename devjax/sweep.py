@@ -1,0 +1,134 @@
+"""``devjax sweep``: one run per point of a grid (or list) of config overrides, one CSV of
+their summary metrics.
+
+A sweep file (YAML):
+
+  base: paper.yaml            # the run config the points start from (relative to this file;
+                              # optional: the built-in defaults)
+  set: [backend=cpu]          # overrides every point gets (optional)
+  grid:                       # the Cartesian product of these values ...
+    seed: [0, 1, 2]
+    stage1.zones: [separate, merged]
+  points:                     # ... or an explicit list of override mappings
+    - {world.duration: 1.0}
+
+Each point runs in ``OUT/<index>_<key>=<value>...`` (resumable as any run), and
+``OUT/summary.csv`` gets one row per point: its overrides, then the metrics of its stages
+(``metrics``). Every point's config is checked before the first one runs.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import re
+from collections.abc import Callable
+from pathlib import Path
+
+from devjax import config, pipeline
+from devjax.config import ConfigError
+from devjax.run_config import RunConfig
+
+PAPER_KINDS = ("grasp", "no-touch", "push", "release")
+
+
+def _as_text(v) -> str:
+    return "null" if v is None else str(v).lower() if isinstance(v, bool) else str(v)
+
+
+def points(spec: dict, where: str = "sweep") -> list[dict[str, object]]:
+    """The override mappings of a sweep spec (``grid`` product or ``points`` list)."""
+    unknown = set(spec) - {"base", "set", "grid", "points"}
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown key {sorted(unknown)[0]} (allowed: base, grid, points, set)"
+        )
+    if ("grid" in spec) == ("points" in spec):
+        raise ConfigError(f"{where}: give exactly one of grid or points")
+    if "grid" in spec:
+        grid = spec["grid"]
+        if not isinstance(grid, dict) or not grid:
+            raise ConfigError(f"{where}.grid: expected a mapping of key -> list of values")
+        for k, v in grid.items():
+            if not isinstance(v, list) or not v:
+                raise ConfigError(f"{where}.grid.{k}: expected a non-empty list of values")
+        keys = list(grid)
+        return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*grid.values())]
+    pts = spec["points"]
+    if not isinstance(pts, list) or not pts or not all(isinstance(p, dict) for p in pts):
+        raise ConfigError(f"{where}.points: expected a non-empty list of override mappings")
+    return [dict(p) for p in pts]
+
+
+def point_name(index: int, point: dict) -> str:
+    label = ",".join(f"{k}={_as_text(v)}" for k, v in point.items())
+    return f"{index:03d}_" + re.sub(r"[^A-Za-z0-9._=,-]", "_", label)[:120]
+
+
+def metrics(summaries: dict[int, dict]) -> dict[str, object]:
+    """The flat summary metrics of a run's stage summaries."""
+    out: dict[str, object] = {}
+    s1 = summaries.get(1)
+    if s1:
+        kinds = sorted({re.sub(r"-\d+$", "", n) for n in s1["primitive_names"]})
+        out["stage1.n_primitives"] = s1["n_primitives"]
+        out["stage1.kinds"] = " ".join(kinds)
+        out["stage1.paper_kinds"] = tuple(kinds) == PAPER_KINDS
+        out["stage1.executions"] = s1["exploration"]["executions"]
+        for pat, count in s1["exploration"]["patterns"].items():
+            out[f"stage1.pattern.{pat}"] = count
+        for ch, c in s1["channels"].items():
+            out[f"stage1.{ch}.clusters"] = c["n_clusters"]
+            out[f"stage1.{ch}.ari"] = round(c["ari"], 4)
+    return out
+
+
+def sweep(
+    spec_path: str | Path,
+    out: str | Path,
+    *,
+    stages: tuple[int, ...] = (1, 2, 3),
+    resume: bool = False,
+    force: bool = False,
+    extra: tuple[str, ...] = (),
+    log: Callable[[str], None] = print,
+    progress: bool = True,
+) -> Path:
+    """Run every point of the sweep in ``spec_path``; returns the CSV's path."""
+    spec_path = Path(spec_path)
+    spec = config.read_yaml(spec_path)
+    pts = points(spec, str(spec_path))
+    base = spec.get("base")
+    base_data = config.read_yaml(spec_path.parent / base) if base else {}
+    common = spec.get("set", [])
+    if not isinstance(common, list) or not all(isinstance(s, str) for s in common):
+        raise ConfigError(f"{spec_path}.set: expected a list of key.path=value strings")
+    cfgs = []
+    for p in pts:
+        over = [*common, *extra, *(f"{k}={_as_text(v)}" for k, v in p.items())]
+        cfgs.append(config.from_dict(RunConfig, config.apply_overrides(base_data, over)))
+    out = Path(out)
+    rows = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(pts), unit="run", desc="sweep")
+    for i, (p, cfg) in enumerate(zip(pts, cfgs, strict=True)):
+        name = point_name(i, p)
+        log(f"sweep: point {i + 1}/{len(pts)}: {name}")
+        summaries = pipeline.run(
+            cfg, out / name, stages=stages, resume=resume, force=force, log=log
+        )
+        rows.append({"run": name, **{k: _as_text(v) for k, v in p.items()}, **metrics(summaries)})
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    fields = list(dict.fromkeys(k for r in rows for k in r))
+    csv_path = out / "summary.csv"
+    with open(csv_path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+    return csv_path
