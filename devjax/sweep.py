@@ -131,4 +131,25 @@ def sweep(
         w = csv.DictWriter(f, fieldnames=fields)
         w.writeheader()
         w.writerows(rows)
+    (out / "report.md").write_text(report(spec_path, rows, list(pts[0])))
     return csv_path
+
+
+def report(spec_path: Path, rows: list[dict], keys: list[str]) -> str:
+    """report.md of a sweep: per point, its overrides, the primitives' kinds and the
+    clusters and ARI of each Stage I channel."""
+    cols = [*keys, "stage1.n_primitives", "stage1.kinds"]
+    chans = ("visibility", "position", "raw", "compact", "dtw")
+    head = cols + [f"{c} k / ARI" for c in chans]
+    lines = [f"# devjax sweep: {spec_path.name}", "", f"{len(rows)} runs; CSV: summary.csv.", ""]
+    lines += ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for r in rows:
+        cells = [str(r.get(c, "")) for c in cols]
+        cells += [
+            f"{r.get(f'stage1.{c}.clusters', '')} / {r.get(f'stage1.{c}.ari', '')}" for c in chans
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    if rows and "stage1.paper_kinds" in rows[0]:
+        hits = sum(bool(r["stage1.paper_kinds"]) for r in rows)
+        lines += ["", f"Primitives of exactly the paper's four kinds: {hits} of {len(rows)} runs."]
+    return "\n".join(lines) + "\n"

@@ -139,6 +139,7 @@ def test_sweep_runs_every_point_and_writes_one_csv(first_run, tmp_path):
     first = _read(out, "summary.json")
     assert int(rows[0]["stage1.n_primitives"]) == first["n_primitives"]  # the same run
     assert {"stage1.compact.ari", "stage1.dtw.clusters", "stage1.paper_kinds"} <= set(rows[0])
+    assert "| merged |" in (tmp_path / "out" / "report.md").read_text()
     merged = json.loads(
         (tmp_path / "out" / rows[1]["run"] / "stage1" / "primitives.json").read_text()
     )
