@@ -1,0 +1,72 @@
+"""Wall time of ``devjax run`` per stage, from a cold and from a warm compilation cache.
+
+  python benchmarks/bench_pipeline.py [--config configs/paper.yaml] [--stages 1]
+      [--set key=value ...]
+
+Runs ``devjax run CONFIG`` twice as a fresh process (so that nothing is compiled in
+memory), each time into a new run directory: first with an empty JAX compilation cache
+(cold), then with the cache the first run filled (warm). Per stage, the seconds the
+orchestrator recorded in the stage's ``done.json``; per run, the process's wall time
+(interpreter start and imports included). Writes benchmarks/results/bench_pipeline-*.json
+and rows of RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import _results
+
+
+def one_run(config: str, out: Path, cache: Path, stages: str, sets: list[str]) -> dict:
+    env = {**os.environ, "DEVJAX_JAX_CACHE": str(cache)}
+    cmd = [sys.executable, "-m", "devjax.cli", "run", config, "--out", str(out), "--stages",
+           stages, "--quiet", *sets]  # fmt: skip
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"devjax run failed:\n{proc.stdout}\n{proc.stderr}")
+    per_stage = {}
+    for d in sorted(out.glob("stage*")):
+        per_stage[d.name] = json.loads((d / "done.json").read_text())["seconds"]
+    return {"wall_s": wall, "stages_s": per_stage}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--config", default="configs/paper.yaml")
+    p.add_argument("--stages", default="1")
+    p.add_argument("--set", action="append", default=[], help="override key=value")
+    p.add_argument("--no-write", action="store_true")
+    args = p.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        cold = one_run(args.config, tmp / "cold", tmp / "cache", args.stages, args.set)
+        warm = one_run(args.config, tmp / "warm", tmp / "cache", args.stages, args.set)
+    res = {"config": args.config, "stages": args.stages, "set": args.set, "cold": cold,
+           "warm": warm}  # fmt: skip
+    for name, r in (("cold", cold), ("warm", warm)):
+        stages = ", ".join(f"{k} {v:.1f} s" for k, v in r["stages_s"].items())
+        print(f"{name} cache: {r['wall_s']:.1f} s wall ({stages})")
+    label = args.config + (" " + " ".join(args.set) if args.set else "")
+    rows = []
+    for name, r in (("cold", cold), ("warm", warm)):
+        rows.append((f"devjax run {label}, {name} compilation cache, wall s", f"{r['wall_s']:.1f}",
+                     "-"))  # fmt: skip
+        for stage, s in r["stages_s"].items():
+            rows.append((f"devjax run {label}, {name} cache, {stage} s", f"{s:.1f}", "-"))
+    if not args.no_write:
+        path = _results.write("bench_pipeline", res, rows, title="Pipeline")
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
