@@ -178,7 +178,15 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    # Overrides may come anywhere among the options (argparse's intermixed parsing does not
+    # work with subcommands): take the leftover key=value words as overrides.
+    args, rest = parser.parse_known_args(argv)
+    extra = [w for w in rest if "=" in w and not w.startswith("-")]
+    if len(extra) != len(rest) or (extra and not hasattr(args, "overrides")):
+        parser.error(f"unrecognized arguments: {' '.join(w for w in rest if w not in extra)}")
+    if extra:
+        args.overrides = [*args.overrides, *extra]
     _enable_compilation_cache()
     return args.func(args)
 

@@ -176,3 +176,14 @@ def test_shipped_sweeps_are_valid():
         for p in sweep.points(spec, str(f)):
             over = [f"{k}={sweep._as_text(v)}" for k, v in p.items()]
             config.from_dict(RunConfig, config.apply_overrides(base, over))
+
+
+def test_cli_overrides_may_follow_the_options(tmp_path, capsys):
+    spec = tmp_path / "s.yaml"
+    spec.write_text("grid: {seed: [0]}\n")
+    args = ["sweep", str(spec), "--out", str(tmp_path / "o"), "--stages", "1"]
+    assert main([*args, "backend=cpu", "stage1.n=oops", "--quiet"]) == 2
+    assert "stage1.n: expected an integer" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main([*args, "--bogus"])
+    assert "unrecognized arguments: --bogus" in capsys.readouterr().err
