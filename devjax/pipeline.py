@@ -137,14 +137,17 @@ def _stage1_report(d: Path) -> list[str]:
         f"physics: {pats}.",
         "",
         "Clusters per channel (X-means, BIC; DTW: k-medoids, k by silhouette) and the "
-        "adjusted Rand index against the physics' contact pattern:",
+        "adjusted Rand index and purity (the share of executions in a cluster whose most "
+        "common pattern is theirs) against the physics' contact pattern:",
         "",
-        "| channel | executions | clusters | ARI |",
-        "| --- | --- | --- | --- |",
+        "| channel | executions | clusters | ARI | purity |",
+        "| --- | --- | --- | --- | --- |",
     ]
     for name in ("visibility", "position", "raw", "compact", "dtw"):
         c = channels[name]
-        lines.append(f"| {name} | {c['n']} | {c['n_clusters']} | {c['ari']:.3f} |")
+        lines.append(
+            f"| {name} | {c['n']} | {c['n_clusters']} | {c['ari']:.3f} | {c['purity']:.3f} |"
+        )
     lines += [
         "",
         f"Primitives from the `{channels['primitive_channel']}` clusters (Table I analogue; "

@@ -80,6 +80,8 @@ def metrics(summaries: dict[int, dict]) -> dict[str, object]:
         for ch, c in s1["channels"].items():
             out[f"stage1.{ch}.clusters"] = c["n_clusters"]
             out[f"stage1.{ch}.ari"] = round(c["ari"], 4)
+            if "purity" in c:
+                out[f"stage1.{ch}.purity"] = round(c["purity"], 4)
     return out
 
 

@@ -45,6 +45,14 @@ def test_names_come_from_the_signature(sig, name):
     assert name_from_signature(sig) == name
 
 
+def test_purity_ignores_splits_but_not_mixing():
+    from devjax.stages.stage1 import purity
+
+    truth = np.array([0, 0, 0, 1, 1, 1])
+    assert purity(truth, np.array([0, 1, 2, 3, 3, 3])) == 1.0  # split, still pure
+    assert purity(truth, np.array([0, 0, 1, 1, 1, 1])) == pytest.approx(5 / 6)
+
+
 def test_time_parameter_is_the_mean_of_those_that_did_it_if_most_did():
     assert _time_param(np.array([0.2, 0.4, -1.0])) == pytest.approx(0.3)
     assert _time_param(np.array([0.2, -1.0, -1.0])) == -1.0

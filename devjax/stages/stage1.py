@@ -14,8 +14,9 @@
    - ``compact``: the run-length encoding (tactile.py);
    - ``dtw``: k-medoids on DTW distances of the raw trajectories, k by silhouette (on the
      first ``dtw_max_samples`` executions).
-   Each channel's clusters are scored by the adjusted Rand index against the contact
-   pattern the physics produced (no touch, push, grasp, release: tactile.contact_pattern).
+   Each channel's clusters are scored by the adjusted Rand index (and the purity) against
+   the contact pattern the physics produced (no touch, push, grasp, release:
+   tactile.contact_pattern).
    Diverged executions are left out of everything.
 3. **Primitives** from the clusters of ``stage1.channel`` (compact by default), largest
    first: the signature of eq. (2), the mean raw tactile trajectory of the members (and
@@ -90,11 +91,21 @@ def _dense(labels: np.ndarray) -> np.ndarray:
     return order[inv].astype(np.int32)
 
 
+def purity(truth: np.ndarray, labels: np.ndarray) -> float:
+    """The fraction of executions whose cluster's most common physics pattern is their own:
+    1 when every cluster is of one pattern, however many clusters a pattern is split into
+    (the ARI falls with such splits; purity does not)."""
+    hit = 0
+    for c in np.unique(labels):
+        hit += np.bincount(truth[labels == c]).max()
+    return float(hit / max(len(labels), 1))
+
+
 def cluster_channels(
     arrays: dict[str, np.ndarray], cfg: RunConfig, log: Callable[[str], None] = lambda s: None
 ) -> dict[str, dict]:
     """Per channel: ``rows`` (indices into the dataset), ``labels``, ``n_clusters`` and
-    ``ari`` against the physics' contact pattern."""
+    ``ari`` and ``purity`` against the physics' contact pattern."""
     from kernels import dtw_cluster, dtw_matrix, xmeans
 
     s = cfg.stage1
@@ -112,6 +123,7 @@ def cluster_channels(
             "labels": labels,
             "n_clusters": int(labels.max()) + 1,
             "ari": float(adjusted_rand_score(truth[ok], labels)),
+            "purity": purity(truth[ok], labels),
         }
         log(
             f"stage 1: {name:10s} {out[name]['n_clusters']:2d} clusters, ARI {out[name]['ari']:.3f}"
@@ -126,6 +138,7 @@ def cluster_channels(
         "labels": labels,
         "n_clusters": int(labels.max()) + 1,
         "ari": float(adjusted_rand_score(truth[sub], labels)),
+        "purity": purity(truth[sub], labels),
     }
     log(f"stage 1: {'dtw':10s} {out['dtw']['n_clusters']:2d} clusters, ARI {out['dtw']['ari']:.3f}")
     return out
@@ -204,7 +217,12 @@ def run_stage1(cfg: RunConfig, log: Callable[[str], None] = print, progress: boo
     prims = form_primitives(arrays, clusters[cfg.stage1.channel], cfg.stage1.zones)
     result = {
         "channels": {
-            k: {"n_clusters": v["n_clusters"], "ari": v["ari"], "n": int(len(v["rows"]))}
+            k: {
+                "n_clusters": v["n_clusters"],
+                "ari": v["ari"],
+                "purity": v["purity"],
+                "n": int(len(v["rows"])),
+            }
             for k, v in clusters.items()
         },
         "primitive_channel": cfg.stage1.channel,
