@@ -144,6 +144,9 @@ def _stage1_report(d: Path) -> list[str]:
         "| --- | --- | --- | --- | --- |",
     ]
     for name in ("visibility", "position", "raw", "compact", "dtw"):
+        if name not in channels:
+            lines.append(f"| {name} | - | - | - | - |")
+            continue
         c = channels[name]
         lines.append(
             f"| {name} | {c['n']} | {c['n_clusters']} | {c['ari']:.3f} | {c['purity']:.3f} |"

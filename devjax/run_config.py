@@ -36,6 +36,8 @@ class Stage1Config:
         distance matrix grows as N^2 T^2.
       settle_steps: control intervals the scene settles after a swipe.
       batch: worlds per engine call (None: the engine's default).
+      perceive: run the camera (False leaves out the visibility and position channels: on
+        a CPU the camera costs ~10x the physics, so large-N tactile studies turn it off).
     """
 
     n: int = 64
@@ -49,6 +51,7 @@ class Stage1Config:
     dtw_max_samples: int = 512
     settle_steps: int = 25
     batch: int | None = None
+    perceive: bool = True
     sampler: Stage1Sampler = dataclasses.field(default_factory=Stage1Sampler)
 
     def __post_init__(self) -> None:
@@ -57,6 +60,8 @@ class Stage1Config:
         get_object(self.object)
         if self.channel not in CHANNELS:
             raise ValueError(f"channel must be one of {list(CHANNELS)}, got {self.channel!r}")
+        if not self.perceive and self.channel in ("visibility", "position"):
+            raise ValueError(f"channel {self.channel!r} needs perceive: true")
         if self.zones not in ZONES:
             raise ValueError(f"zones must be one of {list(ZONES)}, got {self.zones!r}")
         if self.kmax < 2 or self.dtw_kmax < 2:

@@ -48,12 +48,18 @@ def test_round_trip_through_a_plain_mapping():
         ("stage1.channel=smell", r"stage1: channel must be one of"),
         ("stage1.object=teapot", r"stage1: unknown object 'teapot'"),
         ("backend=gpu", r"RunConfig: backend must be one of"),
+        ("stage1.perceive=false", None),
         ("stage1.kmax=null", r"stage1\.kmax: expected an integer, got None"),
         ("stage1", r"not of the form key.path=value"),
         ("seed.x=1", r"seed: expected an integer, got \{'x': 1\}"),
     ],
 )
 def test_bad_values_name_the_key_path(override, match):
+    if match is None:  # fine on its own; with a channel that needs the camera, an error
+        config.load(RunConfig, None, [override])
+        with pytest.raises(ConfigError, match="channel 'visibility' needs perceive: true"):
+            config.load(RunConfig, None, [override, "stage1.channel=visibility"])
+        return
     with pytest.raises(ConfigError, match=match):
         config.load(RunConfig, None, [override])
 

@@ -187,3 +187,10 @@ def test_cli_overrides_may_follow_the_options(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main([*args, "--bogus"])
     assert "unrecognized arguments: --bogus" in capsys.readouterr().err
+
+
+def test_stage1_without_the_camera_skips_its_channels(tmp_path):
+    pipeline.run(tiny("stage1.perceive=false"), tmp_path, stages=[1], log=lambda s: None)
+    channels = _read(tmp_path, "channels.json")
+    assert "visibility" not in channels and "compact" in channels
+    assert "| visibility | - |" in (tmp_path / "report.md").read_text()

@@ -53,6 +53,7 @@ def explore_config(cfg: RunConfig) -> ExploreConfig:
         backend=cfg.backend,
         batch=s.batch,
         settle_steps=s.settle_steps,
+        perceive=s.perceive,
         world=cfg.world,
         sampler=s.sampler,
         camera=cfg.camera,
@@ -67,21 +68,21 @@ def zone_tactile(tactile: np.ndarray, zones: str) -> np.ndarray:
 
 
 def channels(arrays: dict[str, np.ndarray], zones: str) -> dict[str, np.ndarray]:
-    """The X-means inputs (N rows each, float32): visibility (T), position (3), raw
-    (T * Z) and compact (8 Z) tactile."""
+    """The X-means inputs (N rows each, float32): visibility (T) and position (3) when the
+    dataset was perceived, raw (T * Z) and compact (8 Z) tactile."""
     tac = zone_tactile(arrays["tactile"], zones)
     if zones == "separate":
         comp = arrays["tactile_compact"]
     else:
         comp = np.asarray(compact_batch(np.repeat(tac, 2, -1), 4))[:, :8]
-    return {
-        "visibility": arrays["visible"].astype(np.float32),
-        "position": (arrays["feat_after"][:, 1:4] - arrays["feat_before"][:, 1:4]).astype(
-            np.float32
-        ),
-        "raw": tac.reshape(len(tac), -1).astype(np.float32),
-        "compact": np.asarray(comp, np.float32),
-    }
+    out = {}
+    if "visible" in arrays:
+        out["visibility"] = arrays["visible"].astype(np.float32)
+        effect = arrays["feat_after"][:, 1:4] - arrays["feat_before"][:, 1:4]
+        out["position"] = effect.astype(np.float32)
+    out["raw"] = tac.reshape(len(tac), -1).astype(np.float32)
+    out["compact"] = np.asarray(comp, np.float32)
+    return out
 
 
 def _dense(labels: np.ndarray) -> np.ndarray:
