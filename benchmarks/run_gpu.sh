@@ -9,7 +9,9 @@
 #     bash benchmarks/run_gpu.sh [STEP ...]
 #
 # Steps: parity rollout xmeans svm perception (default: all, in that order; the limits add up to more than
-# one call's 600 s, so run them as two calls: rollout parity xmeans, then svm perception).
+# one call's 600 s, so run them as two calls: rollout parity xmeans, then svm perception;
+# or all five in one call with the short forms: rollout-short parity-short xmeans-short
+# svm-short perception-short).
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH="${PYTHONPATH:-$PWD}:$PWD/benchmarks"
 OUT="${OUT:-/tmp/out}"
@@ -41,6 +43,17 @@ for s in "${steps[@]}"; do
     perception) [[ -f benchmarks/bench_perception.py ]] && \
       step perception 200 python3 benchmarks/bench_perception.py --backend mjx \
       --batch 1024 --swipes 4096 ;;
+    # Short forms that fit all five figures into one 600 s call (smaller sizes, one variant).
+    rollout-short) step rollout 150 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 4096 16384 ;;
+    parity-short) step parity 130 python3 benchmarks/bench_parity.py --n 1024 \
+      --threads "$(nproc)" --variant "cap16:" ;;
+    xmeans-short) step xmeans 60 python3 benchmarks/bench_xmeans.py --sizes 100000 \
+      --dims 400 16 --skip-sklearn-above 0 ;;
+    svm-short) step svm 100 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
+      --fit-sizes 50000 --skip-sklearn-above 2000 ;;
+    perception-short) step perception 100 python3 benchmarks/bench_perception.py \
+      --backend mjx --batch 512 --swipes 1024 ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done
