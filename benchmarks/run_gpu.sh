@@ -48,11 +48,11 @@ for s in "${steps[@]}"; do
       --batches 4096 16384 ;;
     parity-short) step parity 130 python3 benchmarks/bench_parity.py --n 1024 \
       --threads "$(nproc)" --variant "cap16:" ;;
-    xmeans-short) step xmeans 60 python3 benchmarks/bench_xmeans.py --sizes 100000 \
+    xmeans-short) step xmeans 90 python3 benchmarks/bench_xmeans.py --sizes 100000 \
       --dims 400 16 --skip-sklearn-above 0 ;;
-    svm-short) step svm 100 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
+    svm-short) step svm 90 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
-    perception-short) step perception 100 python3 benchmarks/bench_perception.py \
+    perception-short) step perception 90 python3 benchmarks/bench_perception.py \
       --backend mjx --batch 512 --swipes 1024 ;;
     *) echo "unknown step $s" >&2 ;;
   esac
