@@ -42,7 +42,7 @@ for s in "${steps[@]}"; do
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
     perception) [[ -f benchmarks/bench_perception.py ]] && \
       step perception 200 python3 benchmarks/bench_perception.py --backend mjx \
-      --batch 1024 --swipes 4096 ;;
+      --batch 128 --swipes 4096 ;;
     # Short forms that fit all five figures into one 600 s call (smaller sizes, one variant).
     rollout-short) step rollout 150 python3 benchmarks/bench_rollout.py --backend mjx \
       --batches 4096 16384 ;;
@@ -53,7 +53,7 @@ for s in "${steps[@]}"; do
     svm-short) step svm 90 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
     perception-short) step perception 90 python3 benchmarks/bench_perception.py \
-      --backend mjx --batch 512 --swipes 1024 ;;
+      --backend mjx --batch 128 --swipes 1024 ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done

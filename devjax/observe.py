@@ -163,8 +163,9 @@ class Observer:
       camera, perception: the camera and the image pipeline.
       batch: worlds per jitted call (None: 1024 on an accelerator, 16 on the CPU).
       full_frames_per_step, visibility_frames_per_step: frames rendered at once inside a
-        call (None: 256 and 4096 on an accelerator, 4 and 64 on the CPU); the memory of a
-        call grows with these, not with ``batch``.
+        call (None: 64 and 2048 on an accelerator, 4 and 64 on the CPU); the memory of a
+        call grows with these (every ray is tested against every geom: some GB at these
+        sizes on a GPU), not with ``batch``.
     """
 
     def __init__(
@@ -198,8 +199,8 @@ class Observer:
             mount_qpos=tuple(int(i) for i in idx.mount_qpos),
             flex_qpos=tuple(int(i) for i in idx.flex_qpos),
             object_qpos=idx.object_qpos,
-            full_frames_per_step=int(full_frames_per_step or (4 if on_cpu else 256)),
-            visibility_frames_per_step=int(visibility_frames_per_step or (64 if on_cpu else 4096)),
+            full_frames_per_step=int(full_frames_per_step or (4 if on_cpu else 64)),
+            visibility_frames_per_step=int(visibility_frames_per_step or (64 if on_cpu else 2048)),
         )
 
     def observe(
