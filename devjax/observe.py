@@ -117,7 +117,7 @@ def _observe_chunk(
     B, T = hand.shape[:2]
     traj = _poses(st, qpos_start[:, None, :], hand, flex, obj)
 
-    def frame_of(row, q) -> Frame:
+    def frame_of(row, q):  # -> (mjx.Model, Frame)
         m = gather_model(treedef, varying, shared, stacked, row)
         d = mjx.kinematics(m, data.replace(qpos=jnp.nan_to_num(q).astype(data.qpos.dtype)))
         return m, Frame(d.geom_xpos, d.geom_xmat)
