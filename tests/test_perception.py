@@ -234,3 +234,26 @@ def test_shape_features_tell_four_shapes_apart():
         for k, t in enumerate(test)
     )
     assert right / sum(len(t) for t in test) >= 0.90
+
+
+def test_distance_to_robot_shapes():
+    from devjax.camera import distance_to_geoms
+
+    G = mujoco.mjtGeom
+    types = np.array([G.mjGEOM_BOX, G.mjGEOM_CAPSULE, G.mjGEOM_SPHERE])
+    sizes = jnp.array([[1.0, 2.0, 3.0], [0.5, 1.0, 0.0], [1.0, 0.0, 0.0]])
+    pos = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [0.0, 10.0, 0.0]])
+    frame = Frame(jnp.asarray(pos), jnp.asarray(np.tile(np.eye(3), (3, 1, 1))))
+
+    def one(g, p):
+        return float(distance_to_geoms(jnp.array([p]), frame, np.array([g]), types[[g]],
+                                       sizes[np.array([g])])[0])  # fmt: skip
+
+    assert one(0, (2.0, 0.0, 0.0)) == pytest.approx(1.0)  # outside a box face
+    assert one(0, (0.0, 0.0, 0.0)) == pytest.approx(-1.0)  # inside: to the nearest face
+    assert one(0, (2.0, 3.0, 0.0)) == pytest.approx(np.sqrt(2.0))  # off an edge
+    assert one(1, (10.0, 0.0, 3.0)) == pytest.approx(1.5)  # beyond the capsule's end
+    assert one(1, (11.0, 0.0, 0.5)) == pytest.approx(0.5)  # beside its segment
+    assert one(2, (3.0, 10.0, 0.0)) == pytest.approx(2.0)  # a sphere
+    both = distance_to_geoms(jnp.array([[2.0, 0.0, 0.0]]), frame, np.arange(3), types, sizes)
+    assert float(both[0]) == pytest.approx(1.0)  # the nearest of several
