@@ -49,6 +49,22 @@ def test_final_positions_match_where_the_swipe_is_not_chaotic(canonical_both):
     assert np.abs(mjx.hand_traj - cpu.hand_traj).max() < 0.01  # the mount tracks alike
 
 
+def test_whole_pose_is_recorded_alike(canonical_both, mjx_engine):
+    """flex_traj and qpos_final (what perception renders from) agree between engines for the
+    swipes that are not chaotic, and qpos_final holds obj_final."""
+    rows, mjx, cpu = canonical_both
+    idx = mjx_engine.index
+    for r in (mjx, cpu):
+        q = r.qpos_final[:, idx.object_qpos : idx.object_qpos + 7]
+        np.testing.assert_array_equal(q, r.obj_final)
+        assert r.flex_traj.shape == (len(rows), r.tactile.shape[1], len(idx.flex_qpos))
+    for p in (Pattern.NO_TOUCH, Pattern.GRASP):
+        i = rows[p]
+        assert np.abs(mjx.flex_traj[i] - cpu.flex_traj[i]).max() < 0.05, p  # rad
+        np.testing.assert_allclose(mjx.qpos_final[i, idx.mount_qpos],
+                                   cpu.qpos_final[i, idx.mount_qpos], atol=0.01)  # fmt: skip
+
+
 def test_new_batch_same_shape_no_recompile_and_diverged_world_quarantined(
     mjx_engine, canonical_both
 ):
