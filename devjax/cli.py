@@ -123,6 +123,16 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_options(p: argparse.ArgumentParser, out_help: str) -> None:
+    """The options ``run`` and ``sweep`` share."""
+    p.add_argument("overrides", nargs="*", help="key.path=value config overrides")
+    p.add_argument("--out", default=None, help=out_help)
+    p.add_argument("--stages", default="1,2,3", help="stages to run, e.g. 1 or 1,2")
+    p.add_argument("--resume", action="store_true", help="skip stages already complete")
+    p.add_argument("--force", action="store_true", help="replace another config's run")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="devjax", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -157,22 +167,12 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument(
         "config", nargs="?", default=None, help="YAML config (default: configs/paper.yaml)"
     )
-    r.add_argument("overrides", nargs="*", help="key.path=value overrides of the config")
-    r.add_argument("--out", default=None, help="run directory (default: runs/<config name>)")
-    r.add_argument("--stages", default="1,2,3", help="stages to run, e.g. 1 or 1,2")
-    r.add_argument("--resume", action="store_true", help="skip stages already complete")
-    r.add_argument("--force", action="store_true", help="replace another config's run")
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    _run_options(r, "run directory (default: runs/<config name>)")
     r.set_defaults(func=_run)
 
     w = sub.add_parser("sweep", help="one run per point of a grid of overrides, one CSV")
     w.add_argument("sweep", help="sweep YAML (base, set, grid or points)")
-    w.add_argument("overrides", nargs="*", help="key.path=value overrides for every point")
-    w.add_argument("--out", default=None, help="sweep directory (default: runs/<sweep name>)")
-    w.add_argument("--stages", default="1,2,3", help="stages to run at every point")
-    w.add_argument("--resume", action="store_true", help="skip stages already complete")
-    w.add_argument("--force", action="store_true", help="replace other configs' runs")
-    w.add_argument("--quiet", action="store_true", help="no progress bar")
+    _run_options(w, "sweep directory (default: runs/<sweep name>)")
     w.set_defaults(func=_sweep)
     return p
 
