@@ -67,21 +67,25 @@ def zone_tactile(tactile: np.ndarray, zones: str) -> np.ndarray:
     return t if zones == "separate" else t.any(-1, keepdims=True)
 
 
+def compact_tactile(arrays: dict[str, np.ndarray], zones: str) -> np.ndarray:
+    """(N, 8 Z) float32 run-length encoding of the zones Stage I sees."""
+    if zones == "separate":
+        return np.asarray(arrays["tactile_compact"], np.float32)
+    merged = zone_tactile(arrays["tactile"], zones)
+    return np.asarray(compact_batch(np.repeat(merged, 2, -1), 4), np.float32)[:, :8]
+
+
 def channels(arrays: dict[str, np.ndarray], zones: str) -> dict[str, np.ndarray]:
     """The X-means inputs (N rows each, float32): visibility (T) and position (3) when the
     dataset was perceived, raw (T * Z) and compact (8 Z) tactile."""
     tac = zone_tactile(arrays["tactile"], zones)
-    if zones == "separate":
-        comp = arrays["tactile_compact"]
-    else:
-        comp = np.asarray(compact_batch(np.repeat(tac, 2, -1), 4))[:, :8]
     out = {}
     if "visible" in arrays:
         out["visibility"] = arrays["visible"].astype(np.float32)
         effect = arrays["feat_after"][:, 1:4] - arrays["feat_before"][:, 1:4]
         out["position"] = effect.astype(np.float32)
     out["raw"] = tac.reshape(len(tac), -1).astype(np.float32)
-    out["compact"] = np.asarray(comp, np.float32)
+    out["compact"] = compact_tactile(arrays, zones)
     return out
 
 
@@ -174,7 +178,7 @@ def form_primitives(arrays: dict[str, np.ndarray], clusters: dict, zones: str) -
     """The primitives of one channel's clusters, largest first (see the module docstring)."""
     rows, labels = clusters["rows"], clusters["labels"]
     tac = zone_tactile(arrays["tactile"], zones).astype(np.float32)
-    comp = channels(arrays, zones)["compact"]
+    comp = compact_tactile(arrays, zones)
     sizes = np.bincount(labels)
     prims, seen = [], {}
     for c in np.argsort(-sizes, kind="stable"):
