@@ -16,6 +16,7 @@ WorldConfig, CameraConfig, ...); a YAML file states only what differs from them.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import types
 import typing
@@ -143,7 +144,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
 
 def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict:
     """A copy of the nested mapping ``data`` with each ``a.b=value`` set."""
-    out = _copy(data)
+    out = copy.deepcopy(dict(data))
     for text in overrides:
         keys, value = parse_override(text)
         node = out
@@ -156,12 +157,6 @@ def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict:
             node = nxt
         node[keys[-1]] = value
     return out
-
-
-def _copy(data):
-    if isinstance(data, Mapping):
-        return {k: _copy(v) for k, v in data.items()}
-    return data
 
 
 def read_yaml(path: str | Path) -> dict:
