@@ -51,7 +51,8 @@ class Observation(NamedTuple):
     """What the camera saw of N swipes (numpy arrays).
 
     Fields:
-      visible: (N, T) bool the object is visible after each control interval.
+      visible: (N, T) bool the object is visible after each control interval (None when the
+        observer was asked for the features alone).
       feat_before: (N, 43) float32 features at the start pose.
       feat_after: (N, 43) float32 features after the settling time.
     """
@@ -73,6 +74,7 @@ class _Static:
     object_qpos: int
     full_frames_per_step: int
     visibility_frames_per_step: int
+    visibility: bool = True  # render the T visibility frames (Stage II needs only f before/after)
 
 
 def _poses(st: _Static, qpos0: Array, hand: Array, flex: Array, obj: Array) -> Array:
@@ -110,7 +112,8 @@ def _observe_chunk(
       keys: (B,) PRNG keys.
 
     Returns:
-      visible (B, T) bool, feat_before (B, 43), feat_after (B, 43).
+      visible (B, T) bool (all False when ``st.visibility`` is off), feat_before (B, 43),
+      feat_after (B, 43).
     """
     from mujoco import mjx
 
@@ -146,6 +149,8 @@ def _observe_chunk(
     feats = jax.lax.map(
         full, (rows2, q2, frame_keys[:, :2].reshape(2 * B)), batch_size=st.full_frames_per_step
     ).reshape(B, 2, N_FEATURES)
+    if not st.visibility:
+        return jnp.zeros((B, T), bool), feats[:, 0], feats[:, 1]
     visible = jax.lax.map(
         seen,
         (jnp.repeat(member, T), traj.reshape(B * T, -1), frame_keys[:, 2:].reshape(B * T)),
@@ -166,6 +171,8 @@ class Observer:
         call (None: 64 and 2048 on an accelerator, 4 and 64 on the CPU); the memory of a
         call grows with these (every ray is tested against every geom: some GB at these
         sizes on a GPU), not with ``batch``.
+      visibility: render the T visibility frames of every swipe; False gives the features
+        before and after alone (``visible`` None), at 2 frames a swipe instead of T + 2.
     """
 
     def __init__(
@@ -178,6 +185,7 @@ class Observer:
         batch: int | None = None,
         full_frames_per_step: int | None = None,
         visibility_frames_per_step: int | None = None,
+        visibility: bool = True,
     ):
         if not objects:
             raise ValueError("the observer needs at least one object")
@@ -201,6 +209,7 @@ class Observer:
             object_qpos=idx.object_qpos,
             full_frames_per_step=int(full_frames_per_step or (4 if on_cpu else 64)),
             visibility_frames_per_step=int(visibility_frames_per_step or (64 if on_cpu else 2048)),
+            visibility=bool(visibility),
         )
 
     def observe(
@@ -238,7 +247,7 @@ class Observer:
         out.visible[bad] = False
         out.feat_before[bad] = np.nan
         out.feat_after[bad] = np.nan
-        return out
+        return out if self._static.visibility else out._replace(visible=None)
 
     def _chunk(self, object_index, qpos_start, rollouts, keys, rows, out) -> None:
         groups = self._table.group_of[object_index[rows]]

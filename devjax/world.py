@@ -206,10 +206,10 @@ def _object_xml(obj: ObjectSpec, cfg: WorldConfig) -> tuple[str, str]:
         f'condim="4" rgba="0.85 0.45 0.15 1"'
     )
     asset = ""
+    quat = f' quat="{_v(*obj.quat)}"' if obj.quat != (1.0, 0.0, 0.0, 0.0) else ""
     if obj.shape == "box":
-        geom = (
-            f'<geom name="object" type="box" size="{_v(*(0.5 * s for s in obj.size))}" {common}/>'
-        )
+        half = _v(*(0.5 * s for s in obj.size))
+        geom = f'<geom name="object" type="box" size="{half}"{quat} {common}/>'
     elif obj.shape == "sphere":
         geom = f'<geom name="object" type="sphere" size="{0.5 * obj.size[0]:.9g}" {common}/>'
     else:
@@ -221,7 +221,6 @@ def _object_xml(obj: ObjectSpec, cfg: WorldConfig) -> tuple[str, str]:
         ring = np.stack([rc * np.cos(ang), rc * np.sin(ang)], axis=1)
         verts = np.concatenate([np.c_[ring, np.full(len(k), -h)], np.c_[ring, np.full(len(k), h)]])
         asset = f'<mesh name="object_mesh" vertex="{_v(*verts.reshape(-1))}"/>'
-        quat = ' quat="0.70710678 0.70710678 0 0"' if obj.pose == "lying" else ""
         geom = f'<geom name="object" type="mesh" mesh="object_mesh"{quat} {common}/>'
     z = cfg.table_top + obj.half_height
     body = f'<body name="object" pos="0 0 {z:.9g}"><freejoint name="object"/>{geom}</body>'

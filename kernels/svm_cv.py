@@ -112,10 +112,10 @@ def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_cla
         K = kernel_matrix(kernel, X, X, g)
 
         def problem(bi, ki, ci, ei):
-            y, fold = Y[bi], folds[bi]
-            train = mask & (fold != ki)
+            y, fold, m = Y[bi], folds[bi], mask[bi]
+            train = m & (fold != ki)
             dual, rho = _fit(K, y, Cs[ci], epsilons[ei], train, task, n_classes, tol, max_iter)
-            return _score(K, y, dual, rho, mask & (fold == ki), task, scoring, n_classes)
+            return _score(K, y, dual, rho, m & (fold == ki), task, scoring, n_classes)
 
         return jax.vmap(problem)(b, k, c, e).reshape(B, n_splits, nC, nE)
 
@@ -126,11 +126,11 @@ def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_cla
     best = jnp.stack(jnp.unravel_index(flat, mean.shape[1:]), axis=1).astype(jnp.int32)
     best_C, best_g, best_e = Cs[best[:, 0]], gammas[best[:, 1]], epsilons[best[:, 2]]
 
-    def refit(y, C, g, eps):
+    def refit(y, m, C, g, eps):
         K = kernel_matrix(kernel, X, X, g)
-        return _fit(K, y, C, eps, mask, task, n_classes, tol, max_iter)
+        return _fit(K, y, C, eps, m, task, n_classes, tol, max_iter)
 
-    dual, rho = jax.vmap(refit)(Y, best_C, best_g, best_e)
+    dual, rho = jax.vmap(refit)(Y, mask, best_C, best_g, best_e)
     return GridSearchResult(scores, mean, best, best_C, best_g, best_e, dual, rho)
 
 
@@ -150,12 +150,16 @@ def _check(X, Y, task, n_classes, n_splits, mask, scoring):
         raise ValueError(f"y must have shape (N,) or (B, N) with N = {x.shape[0]}, got {y.shape}")
     if not np.isfinite(x).all() or not np.isfinite(y).all():
         raise ValueError("X and y must not contain NaN or inf")
+    rows = np.atleast_2d(y)
     m = np.ones(x.shape[0], bool) if mask is None else np.asarray(mask, bool)
-    if m.sum() < n_splits:
-        raise ValueError(f"{int(m.sum())} samples cannot be split into {n_splits} folds")
+    if m.shape not in ((x.shape[0],), rows.shape):
+        raise ValueError(f"mask must have shape ({x.shape[0]},) or {rows.shape}, got {m.shape}")
+    m = np.broadcast_to(m, rows.shape)
+    if m.sum(1).min() < n_splits:
+        raise ValueError(f"{int(m.sum(1).min())} samples cannot be split into {n_splits} folds")
     if task == "svc":
-        for row in np.atleast_2d(y):
-            present = np.unique(row[m])
+        for row, mr in zip(rows, m, strict=True):
+            present = np.unique(row[mr])
             if not np.array_equal(present, np.round(present)) or present.min() < 0:
                 raise ValueError("SVC labels must be class indices 0..n_classes-1")
             if present.max() >= n_classes:
@@ -200,7 +204,9 @@ def grid_search_cv(
       key: PRNG key for the fold assignment (stratified by class for SVC); default key 0.
       folds: (N,) or (B, N) int fold of each sample, overriding ``key`` (to reproduce a
         split made elsewhere, scikit-learn's say).
-      mask: (N,) bool samples in the problem (default all): growing datasets at one shape.
+      mask: (N,) or (B, N) bool samples in the problem (default all), shared by the label
+        sets or one per label set: growing datasets, or the training subsets of a
+        learning curve, at one shape.
       scoring: "accuracy" (SVC, the default), "r2" (SVR default, scikit-learn's
         ``SVR.score``) or "neg_mean_squared_error".
       tol, max_iter: SMO stopping tolerance and iteration cap per problem.
@@ -213,14 +219,14 @@ def grid_search_cv(
     X = jnp.asarray(X, jnp.float32)
     Y = jnp.atleast_2d(jnp.asarray(y, jnp.int32 if task == "svc" else jnp.float32))
     n = X.shape[0]
-    mask = jnp.ones(n, bool) if mask is None else jnp.asarray(mask, bool)
+    mask = jnp.broadcast_to(jnp.ones(n, bool) if mask is None else jnp.asarray(mask, bool), Y.shape)
     if folds is None:
         key = jax.random.key(0) if key is None else key
         keys = jax.random.split(key, Y.shape[0])
         if task == "svc":
             # Samples outside the mask sort last (label n_classes) and so never unbalance
             # the folds of the samples inside it.
-            labels = jnp.where(mask[None], Y, n_classes)
+            labels = jnp.where(mask, Y, n_classes)
             folds = jax.vmap(stratified_assignment, (0, 0, None))(keys, labels, n_splits)
         else:
             folds = jax.vmap(kfold_assignment, (0, None, None))(keys, n, n_splits)

@@ -128,6 +128,29 @@ def test_a_mask_is_the_subset_and_new_grid_values_do_not_recompile(affordance):
     assert again.scores.shape == masked.scores.shape
 
 
+def test_one_mask_per_label_set_is_each_subset_on_its_own(affordance):
+    """A learning curve's training subsets as (B, N) masks in one call equal one call per
+    subset: scores, chosen parameters and refitted predictions."""
+    X, Y = affordance
+    rng = np.random.default_rng(3)
+    masks = np.stack([rng.random(90) < p for p in (0.4, 0.7, 1.0)])
+    folds = np.arange(90) % 3
+    labels = np.stack([Y[0], Y[1], Y[0]])
+    both = grid_search_cv(X, labels, Cs=CS, gammas=GAMMAS, n_splits=3, folds=folds, mask=masks)
+    pred = np.asarray(cv_predict(both, X, X))
+    for b in range(3):
+        one = grid_search_cv(X, labels[b], Cs=CS, gammas=GAMMAS, n_splits=3, folds=folds,
+                             mask=masks[b])  # fmt: skip
+        np.testing.assert_allclose(np.asarray(both.scores[b]), np.asarray(one.scores[0]),
+                                   atol=SCORE_TOL)  # fmt: skip
+        np.testing.assert_array_equal(np.asarray(both.best_index[b]), np.asarray(one.best_index[0]))
+        assert (pred[b] == np.asarray(cv_predict(one, X, X))[0]).mean() >= 0.99
+    with pytest.raises(ValueError, match="mask must have shape"):
+        grid_search_cv(X, labels, n_splits=3, mask=masks[:2])
+    with pytest.raises(ValueError, match="greater than one"):
+        grid_search_cv(X, labels, n_splits=3, mask=masks & (labels == 1))
+
+
 def test_bad_input_is_a_clear_error(affordance):
     X, Y = affordance
     with pytest.raises(ValueError, match="greater than one"):
