@@ -79,11 +79,8 @@ class CpuEngine:
         self.batch = int(batch)
         self.models = [build_model(cfg, o) for o in self.objects]
         self.index = WorldIndex.of(self.models[0], cfg)
-        # One MjData per thread for each model signature (see ``run``).
-        self._datas = {}
-        for m in self.models:
-            if m.signature not in self._datas:
-                self._datas[m.signature] = [mujoco.MjData(m) for _ in range(self.nthread)]
+        # One MjData per thread for each object's model (see ``run``).
+        self._datas = [[mujoco.MjData(m) for _ in range(self.nthread)] for m in self.models]
         self._scratch = [mujoco.MjData(m) for m in self.models]  # for building states
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
         self._ccfg = controller_config(cfg)
@@ -171,12 +168,13 @@ class CpuEngine:
         m0 = self.models[0]
         t_off, q_off, v_off = _state_offsets(m0)
         # rollout takes one MjData per thread, which must suit every model it steps: worlds
-        # are grouped by model signature (a box and a sphere share one, a prism mesh does
-        # not), one rollout call per group and control interval.
+        # are grouped by object, one rollout call per object and control interval. (Grouping
+        # by model signature, which a box and a turned box share, is not enough: MuJoCo
+        # 3.17's rollout stepped a turned box with a plain box's MjData to NaN at once.)
         groups = []
-        for sig in dict.fromkeys(self.models[i].signature for i in object_index):
-            rows = np.flatnonzero([self.models[i].signature == sig for i in object_index])
-            groups.append((rows, [self.models[i] for i in object_index[rows]], self._datas[sig]))
+        for oi in dict.fromkeys(object_index.tolist()):
+            rows = np.flatnonzero(object_index == oi)
+            groups.append((rows, [self.models[oi]] * len(rows), self._datas[oi]))
 
         state = self._initial_states(object_index, qpos)
         nstate = state.shape[1]

@@ -122,19 +122,22 @@ def test_mixed_objects_in_one_batch_match_single_object_batches(world_cfg):
     from devjax.engine_cpu import CpuEngine
     from devjax.objects import get_object
 
-    objs = [get_object(n) for n in ("box5", "cyl5_up", "sphere5")]
+    # box5_yaw45 shares box5's model signature but not its MjData (engine_cpu.run).
+    objs = [get_object(n) for n in ("box5", "cyl5_up", "sphere5", "box5_yaw45")]
     target = CANONICAL[Pattern.GRASP][0]
     origin = np.array([[0.0, 0.0, o.half_height] for o in objs])
+    n = len(objs)
     params = as_swipe_params(
-        np.tile(INIT, (3, 1)),
-        np.tile(target, (3, 1)),
-        np.tile(INIT, (3, 1)),
-        -np.ones(3),
-        -np.ones(3),
+        np.tile(INIT, (n, 1)),
+        np.tile(target, (n, 1)),
+        np.tile(INIT, (n, 1)),
+        -np.ones(n),
+        -np.ones(n),
     )
     with CpuEngine(world_cfg, objs, nthread=2) as engine:
-        mixed = engine.run(np.arange(3), params, origin, settle_steps=0)
-        for i in range(3):
+        mixed = engine.run(np.arange(n), params, origin, settle_steps=0)
+        assert not mixed.diverged.any()
+        for i in range(n):
             alone = engine.run(
                 np.array([i]),
                 as_swipe_params(INIT, target, INIT, -1, -1),
