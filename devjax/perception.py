@@ -145,8 +145,20 @@ def median_filter(depth: Array, size: int) -> Array:
     No-data neighbours count as +inf, so a pixel with fewer than half its window valid
     becomes no-data: edges shrink rather than invent depths."""
     win = _windows(jnp.where(depth > 0, depth, jnp.inf), size, jnp.inf)
-    med = jnp.median(win, axis=-1)  # the largest cost of a frame on the CPU (a sort of 25)
+    med = window_median(win)
     return jnp.where((depth > 0) & jnp.isfinite(med), med, -1.0)
+
+
+def window_median(win: Array) -> Array:
+    """(...,) the middle value of each window (..., n), n odd: the value whose rank is
+    n // 2, ties ranked by position. Counting ranks (n^2 comparisons a pixel, vectorised)
+    is exact and was 3-4x faster on the CPU than ``jnp.median``'s sort, which took half of
+    a full frame's features."""
+    n = win.shape[-1]
+    earlier = jnp.tril(jnp.ones((n, n), bool), -1)  # earlier[i, j]: j comes before i
+    a, b = win[..., :, None], win[..., None, :]
+    rank = ((b < a) | ((b == a) & earlier)).sum(-1)
+    return jnp.max(jnp.where(rank == n // 2, win, -jnp.inf), axis=-1)
 
 
 def label_components(mask: Array, right_ok: Array, down_ok: Array) -> Array:

@@ -12,7 +12,13 @@ from mujoco import mjx
 
 from devjax.camera import CameraConfig, Frame, RangeCamera
 from devjax.objects import ObjectSpec
-from devjax.perception import PerceptionConfig, image_features, label_components
+from devjax.perception import (
+    PerceptionConfig,
+    image_features,
+    label_components,
+    median_filter,
+    window_median,
+)
 from devjax.world import WorldConfig, build_model
 
 WORLD = WorldConfig()
@@ -257,3 +263,22 @@ def test_distance_to_robot_shapes():
     assert one(2, (3.0, 10.0, 0.0)) == pytest.approx(2.0)  # a sphere
     both = distance_to_geoms(jnp.array([[2.0, 0.0, 0.0]]), frame, np.arange(3), types, sizes)
     assert float(both[0]) == pytest.approx(1.0)  # the nearest of several
+
+
+def test_median_filter_matches_numpy_and_keeps_no_data():
+    """The rank-counting median equals NumPy's median on windows with ties and no-data, and
+    the filter leaves no-data pixels no-data (scipy's median_filter has no no-data rule, so
+    the reference is NumPy on the same windows)."""
+    rng = np.random.default_rng(4)
+    win = np.round(rng.random((30, 25)), 1).astype(np.float32)  # many ties
+    win[rng.random(win.shape) < 0.3] = np.inf
+    np.testing.assert_array_equal(np.asarray(window_median(jnp.asarray(win))),
+                                  np.median(win, axis=-1))  # fmt: skip
+    depth = rng.uniform(0.5, 1.5, (12, 14)).astype(np.float32)
+    depth[rng.random(depth.shape) < 0.2] = -1.0
+    out = np.asarray(median_filter(jnp.asarray(depth), 3))
+    pad = np.pad(np.where(depth > 0, depth, np.inf), 1, constant_values=np.inf)
+    ref = np.median(np.stack([pad[i : i + 12, j : j + 14] for i in range(3) for j in range(3)],
+                             -1), -1)  # fmt: skip
+    ref = np.where((depth > 0) & np.isfinite(ref), ref, -1.0)
+    np.testing.assert_allclose(out, ref)
