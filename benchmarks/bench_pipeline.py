@@ -7,8 +7,11 @@ Runs ``devjax run CONFIG`` twice as a fresh process (so that nothing is compiled
 memory), each time into a new run directory: first with an empty JAX compilation cache
 (cold), then with the cache the first run filled (warm). Per stage, the seconds the
 orchestrator recorded in the stage's ``done.json``; per run, the process's wall time
-(interpreter start and imports included). Writes benchmarks/results/bench_pipeline-*.json
-and rows of RESULTS.md.
+(interpreter start and imports included). With Stage II, also its parts (executions,
+learning curves, final models, the Fig. 13 study, the backend comparison) and, with
+``--sklearn``, a third warm run with ``ml.backend=sklearn`` (``ml.compare=false``): Stage
+II's learning on the jitted kernels against scikit-learn in the same benchmark. Writes
+benchmarks/results/bench_pipeline-*.json and rows of RESULTS.md.
 """
 
 from __future__ import annotations
@@ -37,7 +40,16 @@ def one_run(config: str, out: Path, cache: Path, stages: str, sets: list[str]) -
     per_stage = {}
     for d in sorted(out.glob("stage*")):
         per_stage[d.name] = json.loads((d / "done.json").read_text())["seconds"]
-    return {"wall_s": wall, "stages_s": per_stage}
+    parts = {}
+    if (out / "stage2" / "summary.json").exists():
+        parts = json.loads((out / "stage2" / "summary.json").read_text())["seconds"]
+    return {"wall_s": wall, "stages_s": per_stage, "stage2_parts_s": parts}
+
+
+def learning_s(r: dict) -> float:
+    """Stage II's learning: the curves and the final models (not executions or study)."""
+    p = r["stage2_parts_s"]
+    return p.get("curves_s", 0.0) + p.get("models_s", 0.0)
 
 
 def main() -> None:
@@ -45,14 +57,20 @@ def main() -> None:
     p.add_argument("--config", default="configs/paper.yaml")
     p.add_argument("--stages", default="1")
     p.add_argument("--set", action="append", default=[], help="override key=value")
+    p.add_argument("--sklearn", action="store_true",
+                   help="a third, warm run with ml.backend=sklearn (Stage II)")  # fmt: skip
     p.add_argument("--no-write", action="store_true")
     args = p.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         cold = one_run(args.config, tmp / "cold", tmp / "cache", args.stages, args.set)
         warm = one_run(args.config, tmp / "warm", tmp / "cache", args.stages, args.set)
+        ref = None
+        if args.sklearn:
+            sets = [*args.set, "ml.backend=sklearn", "ml.compare=false"]
+            ref = one_run(args.config, tmp / "sklearn", tmp / "cache", args.stages, sets)
     res = {"config": args.config, "stages": args.stages, "set": args.set, "cold": cold,
-           "warm": warm}  # fmt: skip
+           "warm": warm, "sklearn": ref}  # fmt: skip
     for name, r in (("cold", cold), ("warm", warm)):
         stages = ", ".join(f"{k} {v:.1f} s" for k, v in r["stages_s"].items())
         print(f"{name} cache: {r['wall_s']:.1f} s wall ({stages})")
@@ -63,6 +81,19 @@ def main() -> None:
                      "-"))  # fmt: skip
         for stage, s in r["stages_s"].items():
             rows.append((f"devjax run {label}, {name} cache, {stage} s", f"{s:.1f}", "-"))
+        for part, s in r["stage2_parts_s"].items():
+            rows.append((f"devjax run {label}, {name} cache, stage2 {part}", f"{s:.1f}", "-"))
+    if ref is not None:
+        jax_s, sk_s = learning_s(warm), learning_s(ref)
+        print(f"stage 2 learning: jax {jax_s:.1f} s, sklearn {sk_s:.1f} s")
+        rows.append((f"devjax run {label}, stage2 learning (curves + models), jax, warm s",
+                     f"{jax_s:.1f}", "-"))  # fmt: skip
+        rows.append((f"devjax run {label}, stage2 learning, sklearn / jax time ratio",
+                     f"{sk_s / max(jax_s, 1e-9):.2f}", "-"))  # fmt: skip
+        rows.append((f"devjax run {label}, stage2 learning (curves + models), sklearn s",
+                     f"{sk_s:.1f}", "-"))  # fmt: skip
+        rows.append((f"devjax run {label}, ml.backend=sklearn, stage2 s",
+                     f"{ref['stages_s'].get('stage2', 0.0):.1f}", "-"))  # fmt: skip
     if not args.no_write:
         path = _results.write("bench_pipeline", res, rows, title="Pipeline")
         print(f"wrote {path}")

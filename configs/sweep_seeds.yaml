@@ -1,3 +1,4 @@
+# A Stage I study: run it with --stages 1 (the default runs Stage II at every point too).
 # The issue's check of Stage I: the four primitives from the compact tactile channel across
 # ten seeds at the paper's N = 64. (At N = 10,000 add stage1.n=10000 on the command line; on
 # a CPU the camera pass dominates, so run that on a GPU.)

@@ -1,4 +1,4 @@
-"""The report's figures (matplotlib, PNG): the analogues of the paper's Figs. 7 and 8.
+"""The report's figures (matplotlib, PNG): the analogues of the paper's Figs. 7, 8 and 11-13.
 
 matplotlib is imported inside each function with the non-interactive Agg backend, so that
 importing devjax never opens a display or costs matplotlib's start-up.
@@ -90,6 +90,65 @@ def hand_trajectories(
         ax.tick_params(labelsize=6)
     fig.suptitle("Hand paths by primitive (side view, from the object); red palm, blue finger "
                  "contact", fontsize=9)  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def learning_curves(curves: dict, path: Path, ylabel: str, title: str, percent: bool) -> Path:
+    """Figs. 11 and 12 analogues: per primitive, the mean (bars) and standard deviation
+    (error bars) over the splits against the number of training objects."""
+    plt = _pyplot()
+    names = [b for b, c in curves.items() if c["points"]]
+    fig, axes = plt.subplots(1, max(1, len(names)), figsize=(3.6 * max(1, len(names)), 3.0),
+                             squeeze=False)  # fmt: skip
+    scale = 100.0 if percent else 1.0
+    for ax, b in zip(axes[0], names, strict=False):
+        pts = curves[b]["points"]
+        x = np.arange(len(pts))
+        ax.bar(x, [scale * p["mean"] for p in pts], yerr=[scale * p["std"] for p in pts],
+               color="#4a78b0", capsize=3)  # fmt: skip
+        ax.set_xticks(x, [str(p["train_objects"]) for p in pts])
+        ax.set_xlabel("training objects")
+        ax.set_ylabel(ylabel)
+        ax.set_title(b, fontsize=10)
+        if percent:
+            ax.set_ylim(0, 100)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def effect_study(study: dict, path: Path) -> Path:
+    """Fig. 13 analogue: for each studied primitive, the object's start (red o), the
+    predicted final positions (x) with the end offset drawn to each (arrows, scaled by
+    1/2), and what the physics did (gray dots), top view in metres from the start."""
+    plt = _pyplot()
+    names = list(study)
+    fig, axes = plt.subplots(1, max(1, len(names)), figsize=(4.2 * max(1, len(names)), 4.0),
+                             squeeze=False)  # fmt: skip
+    for ax, b in zip(axes[0], names, strict=False):
+        s = study[b]
+        pred = np.asarray(s["predicted"])[:, :2]
+        meas = np.asarray(s["measured"], float)[:, :2]
+        end = np.asarray(s["end_offset"])
+        ax.plot(0, 0, "o", color="red", ms=9, mfc="none", mew=2)
+        ax.plot(meas[:, 0], meas[:, 1], ".", color="0.6", ms=6, label="physics")
+        ax.plot(pred[:, 0], pred[:, 1], "x", color="#1f4e8c", ms=6, label="predicted")
+        tail = pred - 0.5 * end
+        ax.quiver(tail[:, 0], tail[:, 1], 0.5 * end[:, 0], 0.5 * end[:, 1], angles="xy",
+                  scale_units="xy", scale=1, color="#d07020", width=0.004)  # fmt: skip
+        ax.set_aspect("equal")
+        lim = max(0.1, float(np.nanmax(np.abs(np.r_[pred.ravel(), meas.ravel(), 0.0]))) + 0.03)
+        ax.set_xlim(-lim, lim)
+        ax.set_ylim(-lim, lim)
+        ax.set_title(f"{b}: predicted displacement by end direction", fontsize=9)
+        ax.set_xlabel("dx (m)")
+        ax.set_ylabel("dy (m)")
+        ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

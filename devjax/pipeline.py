@@ -67,7 +67,47 @@ def stage1(cfg: RunConfig, run: RunDir, out: Path, log: Log, progress: bool) -> 
     return summary
 
 
-STAGES: dict[int, tuple[str, Callable]] = {1: ("stage1", stage1)}
+def stage2(cfg: RunConfig, run: RunDir, out: Path, log: Log, progress: bool) -> dict:
+    """Stage II into ``out``: affordance.npz and effect.npz (the executions), curves.json
+    (Figs. 11, 12), models.npz + models.json (predictors.load_predictors), study.json
+    (Fig. 13), objects.json, ml_comparison.json (when ``ml.compare``), fig11-13.png and
+    summary.json (``affordance_accuracy`` and ``effect_error_cm`` per primitive, with all
+    training objects)."""
+    from devjax import figures
+    from devjax.predictors import save_predictors
+    from devjax.stages.stage2 import run_stage2
+
+    if not run.is_complete("stage1"):
+        raise ValueError(
+            f"stage 2 needs stage 1's primitives in {run.path}; run stages 1 and 2 together "
+            "(--stages 1,2) or stage 1 first"
+        )
+    primitives = json.loads((run.stage_dir("stage1") / "primitives.json").read_text())
+    res = run_stage2(cfg, primitives, log, progress)
+    for name, arrays in res["data"].items():
+        np.savez_compressed(out / f"{name}.npz", **arrays)
+    curves = {"affordance": res["affordance_curves"], "effect": res["effect_curves"]}
+    _write_json(out / "curves.json", curves)
+    save_predictors(out, res["predictors"])
+    _write_json(out / "study.json", res["study"])
+    _write_json(out / "objects.json", res["objects"])
+    _write_json(out / "executed.json", [
+        {k: p[k] for k in ("name", "stage1_name", "size", "params")} for p in res["executed"]
+    ])  # fmt: skip
+    if res["comparison"] is not None:
+        _write_json(out / "ml_comparison.json", res["comparison"])
+    figures.learning_curves(res["affordance_curves"], out / "fig11.png", "accuracy (%)",
+                            "Affordance detection on unseen objects", percent=True)  # fmt: skip
+    figures.learning_curves(res["effect_curves"], out / "fig12.png", "error (cm)",
+                            "Effect prediction error on unseen objects", percent=False)  # fmt: skip
+    if res["study"]:
+        figures.effect_study(res["study"], out / "fig13.png")
+    summary = res["summary"]
+    _write_json(out / "summary.json", summary)
+    return summary
+
+
+STAGES: dict[int, tuple[str, Callable]] = {1: ("stage1", stage1), 2: ("stage2", stage2)}
 
 
 def run(
@@ -112,6 +152,8 @@ def report(cfg: RunConfig, rd: RunDir) -> str:
         lines += _stage1_report(rd.stage_dir("stage1"))
     else:
         lines += ["Stage I has not run in this directory.", ""]
+    if rd.is_complete("stage2"):
+        lines += _stage2_report(rd.stage_dir("stage2"))
     return "\n".join(lines) + "\n"
 
 
@@ -177,4 +219,107 @@ def _stage1_report(d: Path) -> list[str]:
         "![Fig. 8 analogue: hand paths by primitive](stage1/fig8.png)",
         "",
     ]
+    return lines
+
+
+def _pct(v) -> str:
+    return "-" if v is None else f"{100 * v:.0f} %"
+
+
+def _stage2_report(d: Path) -> list[str]:
+    summary = json.loads((d / "summary.json").read_text())
+    curves = json.loads((d / "curves.json").read_text())
+    executed = json.loads((d / "executed.json").read_text())
+    objects = json.loads((d / "objects.json").read_text())
+    study = json.loads((d / "study.json").read_text())
+    done = json.loads((d / "done.json").read_text())
+    names = summary["primitives"]
+    ex = summary["executions"]
+    run_of = ", ".join(f"{p['name']} (from {p['stage1_name']})" for p in executed)
+    lines = [
+        "## Stage II: affordances and effects",
+        "",
+        "Executed primitives (the largest Stage I primitive of each kind): "
+        f"{run_of}. "
+        f"{ex['affordance']} executions for affordances, {ex['effect']} with random ends, "
+        f"on {len(objects)} objects; stage time {done['seconds']:.1f} s "
+        f"(ML backend {summary['ml_backend']}).",
+        "",
+        f"With {summary['train_objects']} training objects, on {summary['test_objects']} "
+        f"unseen objects, mean over {summary['splits']} splits:",
+        "",
+        "| primitive | affordance accuracy | majority-class accuracy | effect error (cm) | "
+        "no-motion error (cm) | visibility accuracy |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for b in names:
+        a = curves["affordance"].get(b, {}).get("points") or [{}]
+        e = curves["effect"].get(b, {}).get("points") or [{}]
+        a, e = a[-1], e[-1]
+        lines.append(
+            f"| {b} | {_pct(a.get('mean'))} | {_pct(a.get('base'))} | "
+            f"{e['mean']:.2f} +- {e['std']:.2f} | {e['no_motion_cm']:.2f} | "
+            f"{_pct(e['visibility_accuracy'])} |"
+            if "mean" in e
+            else f"| {b} | {_pct(a.get('mean'))} | {_pct(a.get('base'))} | - | - | - |"
+        )
+    lines += ["", "Learning curves (mean over the splits; training objects in brackets):", ""]
+    for kind, unit in (("affordance", "%"), ("effect", "cm")):
+        for b, c in curves[kind].items():
+            pts = ", ".join(
+                f"[{p['train_objects']}] {100 * p['mean'] if unit == '%' else p['mean']:.1f}"
+                for p in c["points"]
+            )
+            lines.append(f"- {kind} {b} ({unit}): {pts}")
+    lines += ["", "![Fig. 11 analogue](stage2/fig11.png)", "",
+              "![Fig. 12 analogue](stage2/fig12.png)", ""]  # fmt: skip
+    if study:
+        lines += ["Fig. 13 study: the predicted (and the simulated) displacement for ends all "
+                  "around; about its mean over the ends, the cosine of each displacement with "
+                  "its end offset (1: carried along the end) and the gain (displacement over "
+                  "offset; 0: the same whatever the end):", "",
+                  "| primitive | predicted cos | predicted gain | simulated cos | simulated gain "
+                  "| mean predicted displacement (m) |",
+                  "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+        for b, s in study.items():
+            p, m = s["predicted_follow"], s["measured_follow"] or {}
+            lines.append(
+                f"| {b} | {p['cos']:.2f} | {p['gain']:.2f} | {m.get('cos', float('nan')):.2f} "
+                f"| {m.get('gain', float('nan')):.2f} | {_fmt(p['mean'])} |"
+            )
+        lines += ["", "![Fig. 13 analogue](stage2/fig13.png)", ""]
+    if (d / "ml_comparison.json").exists():
+        cmp_ = json.loads((d / "ml_comparison.json").read_text())
+        lines += [
+            f"Jitted kernels against scikit-learn, {cmp_['train_objects']} training objects, "
+            f"{cmp_['splits']} splits, the same folds and grid:",
+            "",
+            "| backend | "
+            + " | ".join(f"{b} accuracy" for b in names)
+            + " | "
+            + " | ".join(f"{b} error (cm)" for b in names)
+            + " | fit time (s) |",
+            "| --- " * (2 * len(names) + 2) + "|",
+        ]
+        for be in ("jax", "sklearn"):
+            r = cmp_[be]
+            acc = " | ".join(_pct(r["affordance_accuracy"].get(b)) for b in names)
+            err = " | ".join(
+                f"{r['effect_error_cm'][b]:.2f}" if b in r["effect_error_cm"] else "-"
+                for b in names
+            )
+            lines.append(f"| {be} | {acc} | {err} | {r['seconds']:.1f} |")
+        lines.append("")
+    head = "| object | " + " | ".join(f"{b} success | {b} moved (cm)" for b in names)
+    lines += ["Per object (Stage II.a success; mean horizontal displacement over all "
+              "executions; fell off the table):", "",
+              head + " | fell off |", "| --- " * (2 * len(names) + 2) + "|"]  # fmt: skip
+    for row in objects:
+        cells = " | ".join(
+            f"{_pct(row[f'{b}_success'])} | "
+            + ("-" if row[f"{b}_moved_cm"] is None else f"{row[f'{b}_moved_cm']:.1f}")
+            for b in names
+        )
+        lines.append(f"| {row['object']} | {cells} | {_pct(row['fell_off'])} |")
+    lines.append("")
     return lines

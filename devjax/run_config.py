@@ -10,13 +10,15 @@ import dataclasses
 
 from devjax.camera import CameraConfig
 from devjax.engine import BACKENDS
-from devjax.objects import get_object
+from devjax.objects import STAGE2_OBJECTS, get_object
 from devjax.perception import PerceptionConfig
 from devjax.sampler import Stage1Sampler
 from devjax.world import WorldConfig
 
 CHANNELS = ("visibility", "position", "raw", "compact", "dtw")
 ZONES = ("separate", "merged")
+ML_BACKENDS = ("jax", "sklearn")
+SIGNATURE_SETS = ("all", "representatives")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,6 +79,131 @@ class Stage1Config:
 
 
 @dataclasses.dataclass(frozen=True)
+class Stage2Config:
+    """Stage II: the primitives on many objects; affordance detectors and effect predictors.
+
+    Attributes:
+      objects: the object set (library names), at least ``test_objects + 2``.
+      affordance_trials: executions of each primitive on each object (Stage II.a), each at
+        a random placement, with the primitive's Stage I parameters.
+      effect_trials: executions of each primitive on each object with a random ``end``
+        (Stage II.b).
+      end_reach: (min, max) length in metres of the end's horizontal offset from the
+        target; its direction is uniform all around (the end's height is the primitive's).
+      test_objects: objects held out of training in every learning-curve split.
+      train_sizes: numbers of training objects of the curves (None: 2, 5, 10, ... up to
+        every object that is not a test object).
+      splits: random object splits per curve point (the paper: 50).
+      signatures: the signatures success is judged against: ``all`` primitives of Stage I
+        (success: the nearest one is of the executed primitive's kind) or one
+        ``representatives`` per kind (the executed ones and no-touch).
+      self_padding: the camera's self-filter padding in Stage II (None: the run's camera):
+        a tight filter, so that an object held in the hand is seen where it was carried.
+      study_object: the object of the Fig. 13 study (end directions all around).
+      study_directions, study_reaches: the study's end directions and lengths (m).
+      batch: worlds per engine call (None: the engine's default).
+    """
+
+    objects: tuple[str, ...] = STAGE2_OBJECTS
+    affordance_trials: int = 5
+    effect_trials: int = 6
+    end_reach: tuple[float, float] = (0.03, 0.15)
+    test_objects: int = 6
+    train_sizes: tuple[int, ...] | None = None
+    splits: int = 50
+    signatures: str = "all"
+    self_padding: float | None = 0.005
+    study_object: str = "box6"
+    study_directions: int = 16
+    study_reaches: tuple[float, ...] = (0.06, 0.12)
+    batch: int | None = None
+
+    def __post_init__(self) -> None:
+        if len(set(self.objects)) != len(self.objects):
+            raise ValueError("objects must not repeat a name")
+        for name in (*self.objects, self.study_object):
+            get_object(name)
+        if self.test_objects < 1 or len(self.objects) < self.test_objects + 2:
+            raise ValueError(
+                f"need test_objects >= 1 and at least test_objects + 2 objects, got "
+                f"{self.test_objects} test objects of {len(self.objects)}"
+            )
+        if self.affordance_trials < 1 or self.effect_trials < 1:
+            raise ValueError("affordance_trials and effect_trials must be >= 1")
+        lo, hi = self.end_reach
+        if not 0 <= lo <= hi <= 0.3:
+            raise ValueError(f"end_reach must be 0 <= min <= max <= 0.3 m, got {self.end_reach}")
+        most = len(self.objects) - self.test_objects
+        if self.train_sizes is not None and (
+            not self.train_sizes or min(self.train_sizes) < 1 or max(self.train_sizes) > most
+        ):
+            raise ValueError(f"train_sizes must lie in 1..{most} (objects - test_objects)")
+        if self.splits < 1:
+            raise ValueError("splits must be >= 1")
+        if self.signatures not in SIGNATURE_SETS:
+            raise ValueError(f"signatures must be one of {list(SIGNATURE_SETS)}")
+        if self.self_padding is not None and not self.self_padding >= 0:
+            raise ValueError("self_padding must be null or >= 0")
+        if self.study_directions < 3 or not self.study_reaches:
+            raise ValueError("the study needs study_directions >= 3 and one reach at least")
+        if not all(0 < r <= 0.3 for r in self.study_reaches):
+            raise ValueError("study_reaches must lie in (0, 0.3] m")
+        if self.batch is not None and self.batch < 1:
+            raise ValueError("batch must be null or >= 1")
+
+    @property
+    def sizes(self) -> tuple[int, ...]:
+        """The learning curves' numbers of training objects."""
+        if self.train_sizes is not None:
+            return tuple(sorted(set(self.train_sizes)))
+        most = len(self.objects) - self.test_objects
+        return tuple(sorted({2, *range(5, most + 1, 5), most}))
+
+
+@dataclasses.dataclass(frozen=True)
+class MLConfig:
+    """The learners of Stage II: RBF C-SVC (affordance) and epsilon-SVR (effect), with
+    (C, gamma[, epsilon]) chosen by cross-validation grouped by object.
+
+    Inputs are standardised with the training rows' mean and deviation, and SVR targets
+    too, so gammas are for unit-variance features and epsilons in target deviations.
+
+    Attributes:
+      backend: ``jax`` (the jitted kernels, every split of a curve point in one call) or
+        ``sklearn`` (scikit-learn's SVC, SVR and GridSearchCV: the reference).
+      compare: also fit both backends at the largest curve point on its first
+        ``compare_splits`` splits and report accuracy, error and time of each (with as many
+        splits as the curves, the jitted fits are already compiled: their time is warm).
+      Cs, gammas, epsilons: the grid.
+      folds: cross-validation folds (objects are dealt to folds).
+      tol: the solvers' stopping tolerance (libsvm's default 1e-3).
+    """
+
+    backend: str = "jax"
+    compare: bool = True
+    compare_splits: int = 50
+    Cs: tuple[float, ...] = (1.0, 10.0, 100.0)
+    gammas: tuple[float, ...] = (0.01, 0.05)
+    epsilons: tuple[float, ...] = (0.1,)
+    folds: int = 5
+    tol: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if self.backend not in ML_BACKENDS:
+            raise ValueError(f"backend must be one of {list(ML_BACKENDS)}, got {self.backend!r}")
+        if self.compare_splits < 1:
+            raise ValueError("compare_splits must be >= 1")
+        for name in ("Cs", "gammas", "epsilons"):
+            values = getattr(self, name)
+            if not values or not all(v > 0 for v in values):
+                raise ValueError(f"{name} must be a non-empty list of values > 0")
+        if self.folds < 2:
+            raise ValueError("folds must be >= 2")
+        if not 0 < self.tol < 1:
+            raise ValueError("tol must be in (0, 1)")
+
+
+@dataclasses.dataclass(frozen=True)
 class RunConfig:
     """One run of the stages. ``seed`` is the only source of randomness."""
 
@@ -86,6 +213,8 @@ class RunConfig:
     camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
     perception: PerceptionConfig = dataclasses.field(default_factory=PerceptionConfig)
     stage1: Stage1Config = dataclasses.field(default_factory=Stage1Config)
+    stage2: Stage2Config = dataclasses.field(default_factory=Stage2Config)
+    ml: MLConfig = dataclasses.field(default_factory=MLConfig)
 
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:

@@ -82,6 +82,12 @@ def metrics(summaries: dict[int, dict]) -> dict[str, object]:
             out[f"stage1.{ch}.ari"] = round(c["ari"], 4)
             if "purity" in c:
                 out[f"stage1.{ch}.purity"] = round(c["purity"], 4)
+    s2 = summaries.get(2)
+    if s2:
+        for b, v in s2["affordance_accuracy"].items():
+            out[f"stage2.{b}.affordance_accuracy"] = round(v, 4)
+        for b, v in s2["effect_error_cm"].items():
+            out[f"stage2.{b}.effect_error_cm"] = round(v, 3)
     return out
 
 

@@ -102,3 +102,17 @@ def test_bad_world_configs():
         WorldConfig(timestep=0.003)
     with pytest.raises(ValueError, match="tilt_deg"):
         HandConfig(tilt_deg=120.0)
+
+
+def test_yaw_turns_the_object_in_its_resting_pose(world_cfg):
+    box = get_object("box5_yaw45")
+    assert box.extents[0] == pytest.approx(0.05 * 2**0.5) and box.extents[2] == 0.05
+    for name, axis in (("cyl5_lying", [0, 1, 0]), ("cyl5_lying_yaw90", [1, 0, 0])):
+        model = build_model(world_cfg, get_object(name))
+        d = mujoco.MjData(model)
+        mujoco.mj_forward(model, d)
+        along = d.geom("object").xmat.reshape(3, 3)[:, 2]  # the prism's axis
+        np.testing.assert_allclose(np.abs(along), axis, atol=1e-9)
+        assert d.geom("object").xpos[2] == pytest.approx(get_object(name).half_height)
+    with pytest.raises(ValueError, match="yaw"):
+        ObjectSpec("bad", "box", (0.05, 0.05, 0.05), yaw=400.0)

@@ -1,0 +1,105 @@
+"""Stage II's learners: the jitted and the scikit-learn backends fit the same problems to
+the same predictions (the SVM kernel's parity bounds), the kept models predict what the
+fits predicted, one-class training sets give a constant classifier, bad input is an error."""
+
+import numpy as np
+import pytest
+
+from devjax.learners import fit_curve_point, fit_models, grouped_folds
+from devjax.predictors import svm_output
+from devjax.run_config import MLConfig
+
+AGREE = 0.995  # share of equal class predictions (tests/test_svm.py's parity bound)
+DECISION_RTOL = 1e-3  # |f - f_ref| <= 1e-3 max |f_ref| (the same bound, for SVR outputs)
+ML = MLConfig(Cs=(1.0, 10.0), gammas=(0.02, 0.1), epsilons=(0.1,), folds=3)
+
+
+@pytest.fixture(scope="module")
+def objects_data():
+    """12 objects x 6 executions: a label that depends on the object's features (and a
+    little noise), two regression targets, object-grouped splits."""
+    rng = np.random.default_rng(0)
+    n_obj, per = 12, 6
+    groups = np.repeat(np.arange(n_obj), per)
+    centre = rng.normal(size=(n_obj, 5))
+    X = centre[groups] + 0.2 * rng.normal(size=(len(groups), 5))
+    y = (X[:, 0] + 0.5 * X[:, 1] > 0).astype(int)
+    Y = np.stack([0.1 * X[:, 0] - 0.05 * X[:, 2], np.sin(X[:, 1])])
+    orders = np.stack([rng.permutation(n_obj) for _ in range(4)])
+    train = np.stack([np.isin(groups, o[3:]) for o in orders])
+    folds = np.stack([grouped_folds(groups, o[3:], ML.folds) for o in orders])
+    return X, y, Y, groups, train, folds
+
+
+@pytest.fixture(scope="module")
+def svc_fits(objects_data):
+    X, y, _, _, train, folds = objects_data
+    return {b: fit_curve_point("svc", X, y[None], train[:, None], folds, ML, b)
+            for b in ("jax", "sklearn")}  # fmt: skip
+
+
+def test_grouped_folds_keep_objects_together():
+    groups = np.array([0, 0, 1, 1, 2, 2, 3])
+    f = grouped_folds(groups, np.array([2, 0, 3]), 2)
+    np.testing.assert_array_equal(f, [1, 1, -1, -1, 0, 0, 0])
+
+
+def test_backends_agree_on_classification(objects_data, svc_fits):
+    X, y, _, _, train, _ = objects_data
+    j, s = svc_fits["jax"], svc_fits["sklearn"]
+    assert j.pred.shape == (4, 1, len(y))
+    assert (j.pred == s.pred).mean() >= AGREE
+    np.testing.assert_array_equal(j.best, s.best)
+    fit = ((j.pred[:, 0] == y) & train).sum() / train.sum()
+    assert fit > 0.9  # the label follows the features: the fit is not a coin
+
+
+def test_backends_agree_on_regression(objects_data):
+    X, _, Y, _, train, folds = objects_data
+    masks = np.repeat(train[:, None], 2, 1)
+    j = fit_curve_point("svr", X, Y, masks, folds, ML, "jax")
+    s = fit_curve_point("svr", X, Y, masks, folds, ML, "sklearn")
+    scale = np.abs(s.pred).max(-1, keepdims=True)
+    assert (np.abs(j.pred - s.pred) <= 10 * DECISION_RTOL * scale).mean() >= AGREE
+    np.testing.assert_array_equal(j.best, s.best)
+
+
+def test_kept_models_predict_what_the_fit_did(objects_data):
+    X, y, Y, groups, _, _ = objects_data
+    everything = np.ones((1, len(y)), bool)
+    folds = grouped_folds(groups, np.arange(12), ML.folds)
+    for backend in ("jax", "sklearn"):
+        model, best, _ = fit_models("svc", X, y[None], everything, folds, ML, backend)
+        curve = fit_curve_point("svc", X, y[None], everything[None], folds[None], ML, backend)
+        yes = np.asarray(svm_output(model, X.astype(np.float32)))[:, 0] > 0
+        assert (yes == curve.pred[0, 0].astype(bool)).mean() >= AGREE
+        np.testing.assert_array_equal(best, curve.best[0])
+        masks = np.ones((2, len(y)), bool)
+        model, _, _ = fit_models("svr", X, Y, masks, folds, ML, backend)
+        curve = fit_curve_point("svr", X, Y, masks[None], folds[None], ML, backend)
+        out = np.asarray(svm_output(model, X.astype(np.float32))).T
+        np.testing.assert_allclose(out, curve.pred[0], atol=2e-3 * np.abs(Y).max())
+
+
+def test_one_class_training_set_is_a_constant_classifier(objects_data):
+    X, _, _, groups, _, _ = objects_data
+    y = np.ones(len(X), int)
+    masks = np.ones((1, 1, len(X)), bool)
+    folds = grouped_folds(groups, np.arange(12), ML.folds)[None]
+    for backend in ("jax", "sklearn"):
+        fit = fit_curve_point("svc", X, y[None], masks, folds, ML, backend)
+        assert (fit.pred == 1).all() and (fit.best == -1).all()
+    model, _, _ = fit_models("svc", X, y[None], masks[0], folds[0], ML)
+    assert (np.asarray(svm_output(model, X.astype(np.float32))) > 0).all()
+
+
+def test_bad_input_is_a_clear_error(objects_data):
+    X, y, _, _, train, folds = objects_data
+    with pytest.raises(ValueError, match="task"):
+        fit_curve_point("nusvr", X, y[None], train[:, None], folds, ML)
+    with pytest.raises(ValueError, match="shapes disagree"):
+        fit_curve_point("svc", X[:-1], y[None], train[:, None], folds, ML)
+    with pytest.raises(ValueError, match="at least one training row"):
+        fit_curve_point("svc", X, y[None], np.zeros_like(train[:, None]), folds, ML)
+    with pytest.raises(ValueError, match="backend"):
+        fit_curve_point("svc", X, y[None], train[:, None], folds, ML, "torch")

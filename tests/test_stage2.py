@@ -1,0 +1,163 @@
+"""Stage II on a tiny run (4 boxes, 1 s swipes, the CPU engine): the artifacts and the
+predictors API, the same curves for the same seed, resume across the stage boundary, the
+paper's result rule, and the errors of a stage that cannot run."""
+
+import json
+
+import numpy as np
+import pytest
+
+from devjax import config, pipeline
+from devjax.predictors import apply_effect, load_predictors
+from devjax.run_config import RunConfig
+from devjax.stages.stage2 import executed_primitives, judge_success, kind_of, signature_set
+
+TINY = [
+    "backend=cpu",
+    "world.duration=1.0",
+    "stage1.n=8",
+    "stage1.kmax=4",
+    "stage1.dtw_kmax=3",
+    "stage2.objects=[box4,box5,box6,box8]",
+    "stage2.study_object=box5",
+    "stage2.test_objects=1",
+    "stage2.affordance_trials=2",
+    "stage2.effect_trials=2",
+    "stage2.splits=3",
+    "stage2.train_sizes=[2,3]",
+    "stage2.study_directions=3",
+    "stage2.study_reaches=[0.06]",
+    "ml.compare_splits=3",
+]
+
+
+def tiny(*more):
+    return config.load(RunConfig, None, [*TINY, *more])
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run2")
+    pipeline.run(tiny(), out, stages=[1, 2], log=lambda s: None)
+    return out
+
+
+def _read(d, name):
+    return json.loads((d / "stage2" / name).read_text())
+
+
+def test_stage2_artifacts_and_summary(run_dir):
+    for name in ("affordance.npz", "effect.npz", "curves.json", "models.npz", "models.json",
+                 "study.json", "objects.json", "ml_comparison.json", "fig11.png", "fig12.png",
+                 "summary.json", "done.json"):  # fmt: skip
+        assert (run_dir / "stage2" / name).exists(), name
+    summary = _read(run_dir, "summary.json")
+    names = summary["primitives"]
+    assert names and "no-touch" not in names
+    assert set(summary["affordance_accuracy"]) == set(names)
+    assert all(0.0 <= v <= 1.0 for v in summary["affordance_accuracy"].values())
+    assert all(v >= 0 for v in summary["effect_error_cm"].values())
+    curves = _read(run_dir, "curves.json")
+    for b in names:
+        pts = curves["affordance"][b]["points"]
+        assert [p["train_objects"] for p in pts] == [2, 3]
+        assert all(len(p["per_split"]) == 3 for p in pts)
+    with np.load(run_dir / "stage2" / "affordance.npz") as z:
+        assert z["feat_before"].shape == (4 * len(names) * 2, 43)
+        assert z["success"].dtype == bool
+    report = (run_dir / "report.md").read_text()
+    assert "## Stage II" in report and "stage2/fig11.png" in report
+    cmp_ = _read(run_dir, "ml_comparison.json")
+    assert set(cmp_) >= {"jax", "sklearn", "splits"}
+
+
+def test_predictors_load_and_predict_batched(run_dir):
+    pred = load_predictors(run_dir)
+    with np.load(run_dir / "stage2" / "effect.npz") as z:
+        f = np.nan_to_num(z["feat_before"][:5])
+        end = z["end"][:5]
+    for b in pred.primitives:
+        yes = np.asarray(pred.aff(b, f))
+        assert yes.shape == (5,) and yes.dtype == bool
+        assert np.asarray(pred.aff(b, f[0])).shape == ()
+    for b in pred.effect:
+        e = np.asarray(pred.eff(b, f, end))
+        assert e.shape == (5, 4) and np.isfinite(e).all()
+        assert np.asarray(pred.eff(b, f[0], end[0])).shape == (4,)
+        after = np.asarray(apply_effect(f, e))
+        np.testing.assert_allclose(after[:, 4:], f[:, 4:])
+        np.testing.assert_allclose(after[:, :4], f[:, :4] + e, atol=1e-6)
+    with pytest.raises(ValueError, match="no affordance model"):
+        pred.aff("juggle", f)
+    with pytest.raises(ValueError, match="shape"):
+        pred.aff(pred.primitives[0], f[:, :40])
+
+
+def test_same_seed_same_curves_and_resume_across_the_stage_boundary(run_dir, tmp_path):
+    # Stage I alone, then Stage II resumed from its artifacts, equals one run of both.
+    pipeline.run(tiny(), tmp_path, stages=[1], log=lambda s: None)
+    logs = []
+    pipeline.run(tiny(), tmp_path, stages=[1, 2], resume=True, log=logs.append)
+    assert any("stage 1: complete, skipped" in line for line in logs)
+    for name in ("curves.json", "summary.json", "study.json"):
+        assert _untimed(_read(tmp_path, name)) == _untimed(_read(run_dir, name)), name
+
+
+def _untimed(obj):
+    """The JSON without its wall times (the only part that may differ between runs)."""
+    if isinstance(obj, dict):
+        return {k: _untimed(v) for k, v in obj.items() if k != "seconds"}
+    if isinstance(obj, list):
+        return [_untimed(v) for v in obj]
+    return obj
+
+
+def test_stage2_needs_stage1(tmp_path):
+    with pytest.raises(ValueError, match="stage 2 needs stage 1"):
+        pipeline.run(tiny(), tmp_path, stages=[2], log=lambda s: None)
+
+
+def _prim(name, size, sig):
+    return {"name": name, "size": size, "signature": sig.tolist(), "params": {}}
+
+
+def test_result_rule_and_executed_primitives():
+    T = 10
+    none = np.zeros((T, 2))
+    push = np.zeros((T, 2))
+    push[3:6, 1] = 1
+    grasp = np.zeros((T, 2))
+    grasp[4:, :] = 1
+    release = grasp.copy()
+    release[8:] = 0
+    prims = [_prim("release", 9, release), _prim("no-touch", 8, none), _prim("grasp", 5, grasp),
+             _prim("push", 4, push), _prim("grasp-2", 3, grasp * 0.9)]  # fmt: skip
+    ex = executed_primitives(prims)
+    assert [p["name"] for p in ex] == ["release", "grasp", "push"]
+    assert ex[1]["stage1_name"] == "grasp" and kind_of("grasp-2") == "grasp"
+    sigs, kinds = signature_set(prims, "all")
+    assert sigs.shape == (5, T, 2) and kinds.count("grasp") == 2
+    tac = np.stack([grasp, release, push, none]).astype(bool)
+    ok = judge_success(tac, np.array(["grasp", "grasp", "push", "push"]), sigs, kinds)
+    np.testing.assert_array_equal(ok, [True, False, True, False])
+    sigs, kinds = signature_set(prims, "representatives")
+    assert kinds == ["release", "no-touch", "grasp", "push"]
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("stage2.test_objects=30", "test_objects"),
+        ("stage2.objects=[box5,teapot]", "unknown object"),
+        ("stage2.objects=[box5,box5,box6]", "repeat"),
+        ("stage2.train_sizes=[0]", "train_sizes"),
+        ("stage2.signatures=nearest", "signatures"),
+        ("stage2.end_reach=[0.2,0.1]", "end_reach"),
+        ("ml.backend=torch", "backend"),
+        ("ml.Cs=[]", "Cs"),
+        ("ml.folds=1", "folds"),
+    ],
+)
+def test_stage2_config_errors_name_the_key(override, message):
+    with pytest.raises(config.ConfigError, match=message):
+        config.load(RunConfig, None, [override])
