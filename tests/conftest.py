@@ -14,6 +14,16 @@ jax.config.update(
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_functions():
+    """Drop each module's compiled executables when it ends. One process compiles several
+    hundred over the suite; with all of them kept, jaxlib 0.10.2 segfaulted (twice, at the
+    same test) while writing the next one to the persistent cache. Later modules reload
+    what they share from that cache."""
+    yield
+    jax.clear_caches()
+
+
 @pytest.fixture(scope="session")
 def world_cfg():
     from devjax.world import WorldConfig
