@@ -217,13 +217,18 @@ def _quiet_sklearn():
 
 
 def _sklearn_search(est, param_grid: dict, X, y, folds):
-    """(fitted estimator, chosen parameters): GridSearchCV over the predefined folds, or,
-    when the training rows fill fewer than two folds (one object), the first grid point
-    (there is nothing to cross-validate; the jitted path's CV is degenerate there too)."""
+    """(fitted estimator, chosen parameters): GridSearchCV over the predefined folds, or the
+    first grid point when there is nothing to cross-validate: the training rows fill fewer
+    than two folds (one object), or every fold's training part is of one class (two
+    objects of different classes). The jitted path's CV ties every grid point there and
+    so picks the first as well."""
     from sklearn.base import clone
     from sklearn.model_selection import GridSearchCV, PredefinedSplit
+    from sklearn.svm import SVC
 
-    if len(np.unique(folds)) < 2:
+    ids = np.unique(folds)
+    one_class = isinstance(est, SVC) and all(len(np.unique(y[folds != k])) < 2 for k in ids)
+    if len(ids) < 2 or one_class:
         first = {k: v[0] for k, v in param_grid.items()}
         return clone(est).set_params(**first).fit(X, y), first
     search = GridSearchCV(est, param_grid, cv=PredefinedSplit(folds), error_score=0.0)

@@ -93,6 +93,19 @@ def test_one_class_training_set_is_a_constant_classifier(objects_data):
     assert (np.asarray(svm_output(model, X.astype(np.float32))) > 0).all()
 
 
+def test_two_objects_of_two_classes_fit_at_the_first_grid_point(objects_data):
+    """Every CV fold then trains on one class: nothing to cross-validate (scikit-learn's
+    GridSearchCV would fail every fit); both backends take the first grid point."""
+    X, _, _, groups, _, _ = objects_data
+    two = np.isin(groups, [0, 1])
+    y = (groups == 1).astype(int)
+    folds = grouped_folds(groups, np.array([0, 1]), ML.folds)[None]
+    for backend in ("jax", "sklearn"):
+        fit = fit_curve_point("svc", X, y[None], two[None, None], folds, ML, backend)
+        np.testing.assert_array_equal(fit.best[0, 0], [0, 0, 0])
+        assert (fit.pred[0, 0][two] == y[two]).mean() >= 0.9
+
+
 def test_bad_input_is_a_clear_error(objects_data):
     X, y, _, _, train, folds = objects_data
     with pytest.raises(ValueError, match="task"):
