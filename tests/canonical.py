@@ -55,3 +55,13 @@ def poison_object_z(object_qpos, world):
         return qpos
 
     return hook
+
+
+# The tiny run of the orchestrator tests: 8 swipes of 1 s on the CPU engine, small k.
+TINY_RUN = [
+    "backend=cpu",
+    "world.duration=1.0",
+    "stage1.n=8",
+    "stage1.kmax=4",
+    "stage1.dtw_kmax=3",
+]

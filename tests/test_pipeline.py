@@ -6,18 +6,13 @@ import json
 
 import pytest
 
+from canonical import TINY_RUN
 from devjax import config, figures, pipeline
 from devjax.cli import main
 from devjax.run_config import RunConfig
 from devjax.rundir import RunDirError
 
-TINY = [
-    "backend=cpu",
-    "world.duration=1.0",
-    "stage1.n=8",
-    "stage1.kmax=4",
-    "stage1.dtw_kmax=3",
-]
+TINY = TINY_RUN
 
 
 def tiny(*more):

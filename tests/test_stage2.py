@@ -7,17 +7,14 @@ import json
 import numpy as np
 import pytest
 
+from canonical import TINY_RUN
 from devjax import config, pipeline
 from devjax.predictors import apply_effect, load_predictors
 from devjax.run_config import RunConfig
 from devjax.stages.stage2 import executed_primitives, judge_success, kind_of, signature_set
 
 TINY = [
-    "backend=cpu",
-    "world.duration=1.0",
-    "stage1.n=8",
-    "stage1.kmax=4",
-    "stage1.dtw_kmax=3",
+    *TINY_RUN,
     "stage2.objects=[box4,box5,box6,box8]",
     "stage2.study_object=box5",
     "stage2.test_objects=1",
