@@ -154,6 +154,23 @@ def _grid(task: str, ml: MLConfig) -> dict:
     return {"Cs": ml.Cs, "gammas": ml.gammas, "epsilons": eps}
 
 
+def _sklearn_grid(task: str, grid: dict) -> dict:
+    """scikit-learn's param_grid of the grid."""
+    out = {"C": list(grid["Cs"]), "gamma": list(grid["gammas"])}
+    if task == "svr":
+        out["epsilon"] = list(grid["epsilons"])
+    return out
+
+
+def _grid_index(task: str, grid: dict, params: dict) -> tuple[int, int, int]:
+    """(C, gamma, epsilon) indices of scikit-learn's chosen params in the grid."""
+    return (
+        grid["Cs"].index(params["C"]),
+        grid["gammas"].index(params["gamma"]),
+        grid["epsilons"].index(params["epsilon"]) if task == "svr" else 0,
+    )
+
+
 @partial(jax.jit, static_argnames=("task", "n_folds"))
 def _jax_curve_point(Xs, Ys, masks, folds, Cs, gammas, epsilons, tol, *, task, n_folds):
     """Every split's grid search and predictions in one call: Xs (S, N, D), Ys and masks
@@ -192,9 +209,7 @@ def _fit_jax(task, Xs, Ys, masks, folds, ml) -> tuple[np.ndarray, np.ndarray]:
 
 def _fit_sklearn(task, Xs, Ys, masks, folds, ml) -> tuple[np.ndarray, np.ndarray]:
     grid = _grid(task, ml)
-    param_grid = {"C": list(grid["Cs"]), "gamma": list(grid["gammas"])}
-    if task == "svr":
-        param_grid["epsilon"] = list(grid["epsilons"])
+    param_grid = _sklearn_grid(task, grid)
     S, B, N = masks.shape
     pred = np.zeros((S, B, N))
     best = np.zeros((S, B, 3), np.int32)
@@ -249,11 +264,7 @@ def _sklearn_loop(task, Xs, Ys, masks, folds, ml, grid, param_grid, pred, best) 
             est = SVC(kernel="rbf", tol=ml.tol) if task == "svc" else SVR(kernel="rbf", tol=ml.tol)
             model, p = _sklearn_search(est, param_grid, Xs[s, rows], y, folds[s, rows])
             pred[s, b] = model.predict(Xs[s])
-            best[s, b] = (
-                grid["Cs"].index(p["C"]),
-                grid["gammas"].index(p["gamma"]),
-                grid["epsilons"].index(p["epsilon"]) if task == "svr" else 0,
-            )
+            best[s, b] = _grid_index(task, grid, p)
 
 
 def fit_models(
@@ -316,9 +327,7 @@ def fit_models(
     elif len(fit) and backend == "sklearn":
         from sklearn.svm import SVC, SVR
 
-        param_grid = {"C": list(grid["Cs"]), "gamma": list(grid["gammas"])}
-        if task == "svr":
-            param_grid["epsilon"] = list(grid["epsilons"])
+        param_grid = _sklearn_grid(task, grid)
         for b in fit:
             idx = np.flatnonzero(mr[b])
             est = SVC(kernel="rbf", tol=ml.tol) if task == "svc" else SVR(kernel="rbf", tol=ml.tol)
@@ -327,11 +336,7 @@ def fit_models(
             coef[b, idx[m.support_]] = m.dual_coef_[0]
             bias[b] = m.intercept_[0]
             gamma[b] = p["gamma"]
-            best[b] = (
-                grid["Cs"].index(p["C"]),
-                grid["gammas"].index(p["gamma"]),
-                grid["epsilons"].index(p["epsilon"]) if task == "svr" else 0,
-            )
+            best[b] = _grid_index(task, grid, p)
     elif len(fit):
         raise ValueError(f"backend must be 'jax' or 'sklearn', got {backend!r}")
     seconds = time.perf_counter() - t0
