@@ -7,7 +7,10 @@ meshes) and keeps the rest as arrays. Objects are grouped by the structure of th
 objects (sizes, masses, inertias, friction, bounding volumes, ...) are stacked along a
 leading object axis and each world gathers its object's row (``gather_model``), so all
 boxes of the library (any size, mass, friction) share one compiled function, all spheres
-another, and each prism-mesh cylinder has its own (mesh vertices are static in MJX). The
+another, and each prism-mesh cylinder has its own (mesh vertices are static in MJX). An
+object turned in its body (a yawed box, a lying cylinder) has its inertia off the body's
+axes, which changes the sparsity of MuJoCo's mass matrix (``nC``): turned boxes are one more
+structure, and a mesh upright and lying are two. The
 rollout engine (engine_mjx.py) and the perception pass (observe.py) both use it.
 """
 

@@ -11,6 +11,8 @@ import dataclasses
 import math
 from typing import Literal
 
+import numpy as np
+
 Shape = Literal["box", "sphere", "cylinder"]
 Pose = Literal["upright", "lying"]
 
@@ -155,3 +157,59 @@ def get_object(name: str) -> ObjectSpec:
         raise ValueError(
             f"unknown object {name!r}; the library has: {', '.join(sorted(LIBRARY))}"
         ) from None
+
+
+# Random objects' cylinders take one of the library's cylinder meshes, (diameter, length):
+# MJX compiles one function per mesh (its vertices are static), so a continuum of
+# cylinders would compile once per object; boxes and spheres share one compile at any size.
+CYLINDER_MESHES: tuple[tuple[float, float], ...] = tuple(
+    sorted({o.size for o in LIBRARY.values() if o.shape == "cylinder"})
+)
+RANDOM_PREFIX = "rand"
+_SHAPE_FAMILIES = (("box", "upright", 0.4), ("sphere", "upright", 0.2),
+                   ("cylinder", "upright", 0.2), ("cylinder", "lying", 0.2))  # fmt: skip
+
+
+def random_objects(n: int, seed: int = 0) -> tuple[ObjectSpec, ...]:
+    """``n`` objects drawn from the library's span, reproducibly from ``seed``.
+
+    Families: boxes 40 %, spheres 20 %, upright and lying cylinders 20 % each. Box sides:
+    a base edge uniform in 3.5-14 cm times a factor in 0.5-1.5 per side (clipped to
+    2.5-16 cm); sphere diameters uniform in 3.5-14 cm; cylinders one of CYLINDER_MESHES.
+    Boxes and lying cylinders are turned by a yaw uniform in [-90, 90) degrees. Mass is a
+    density uniform in 300-800 kg/m^3 times the volume (clipped to 0.03-0.6 kg), friction
+    uniform in 0.7-1.3: both invisible to the camera, as on a real table.
+
+    Names are ``rand{i:03d}-{shape}`` (``-lying`` for a lying cylinder): distinct from the
+    library's, so both can be mixed in one object set.
+    """
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
+        raise ValueError(f"the number of random objects must be an int >= 0, got {n!r}")
+    rng = np.random.default_rng([int(seed), 0x0B1EC7])
+    probs = np.array([f[2] for f in _SHAPE_FAMILIES])
+    out = []
+    for i in range(n):
+        shape, pose, _ = _SHAPE_FAMILIES[rng.choice(len(probs), p=probs)]
+        yaw = 0.0
+        if shape == "box":
+            base = rng.uniform(0.035, 0.14)
+            size = tuple(float(np.clip(base * rng.uniform(0.5, 1.5), 0.025, 0.16))
+                         for _ in range(3))  # fmt: skip
+            volume = size[0] * size[1] * size[2]
+            yaw = float(rng.uniform(-90.0, 90.0))
+        elif shape == "sphere":
+            size = (float(rng.uniform(0.035, 0.14)),)
+            volume = math.pi / 6 * size[0] ** 3
+        else:
+            size = CYLINDER_MESHES[rng.integers(len(CYLINDER_MESHES))]
+            volume = math.pi / 4 * size[0] ** 2 * size[1]
+            if pose == "lying":
+                yaw = float(rng.uniform(-90.0, 90.0))
+        mass = float(np.clip(rng.uniform(300.0, 800.0) * volume, 0.03, 0.6))
+        friction = float(rng.uniform(0.7, 1.3))
+        name = f"{RANDOM_PREFIX}{i:03d}-{shape}" + ("-lying" if pose == "lying" else "")
+        size = tuple(round(s, 4) for s in size)
+        out.append(
+            ObjectSpec(name, shape, size, pose, round(mass, 4), round(friction, 3), round(yaw, 2))
+        )
+    return tuple(out)

@@ -222,6 +222,9 @@ def _stage1_report(d: Path) -> list[str]:
     return lines
 
 
+REPORT_OBJECTS = 40  # rows of the report's per-object table (objects.json has them all)
+
+
 def _pct(v) -> str:
     return "-" if v is None else f"{100 * v:.0f} %"
 
@@ -314,12 +317,16 @@ def _stage2_report(d: Path) -> list[str]:
     lines += ["Per object (Stage II.a success; mean horizontal displacement over all "
               "executions; fell off the table):", "",
               head + " | fell off |", "| --- " * (2 * len(names) + 2) + "|"]  # fmt: skip
-    for row in objects:
+    shown = objects[:REPORT_OBJECTS]
+    for row in shown:
         cells = " | ".join(
             f"{_pct(row[f'{b}_success'])} | "
             + ("-" if row[f"{b}_moved_cm"] is None else f"{row[f'{b}_moved_cm']:.1f}")
             for b in names
         )
         lines.append(f"| {row['object']} | {cells} | {_pct(row['fell_off'])} |")
+    if len(objects) > len(shown):
+        lines += ["", f"(the first {len(shown)} of {len(objects)} objects; all of them, with "
+                  "their specs, in stage2/objects.json)"]  # fmt: skip
     lines.append("")
     return lines

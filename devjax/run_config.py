@@ -10,7 +10,7 @@ import dataclasses
 
 from devjax.camera import CameraConfig
 from devjax.engine import BACKENDS
-from devjax.objects import STAGE2_OBJECTS, get_object
+from devjax.objects import STAGE2_OBJECTS, ObjectSpec, get_object, random_objects
 from devjax.perception import PerceptionConfig
 from devjax.sampler import Stage1Sampler
 from devjax.world import WorldConfig
@@ -83,7 +83,12 @@ class Stage2Config:
     """Stage II: the primitives on many objects; affordance detectors and effect predictors.
 
     Attributes:
-      objects: the object set (library names), at least ``test_objects + 2``.
+      objects: library objects of the set (names).
+      random_objects: further objects drawn from the library's span (objects.random_objects:
+        random box and sphere sizes, cylinders, yaws, masses), after the library ones; the
+        set needs at least ``test_objects + 2`` objects in all.
+      object_seed: the seed of the random objects (its own, so that runs of different
+        seeds can share one object set).
       affordance_trials: executions of each primitive on each object (Stage II.a), each at
         a random placement, with the primitive's Stage I parameters.
       effect_trials: executions of each primitive on each object with a random ``end``
@@ -91,8 +96,8 @@ class Stage2Config:
       end_reach: (min, max) length in metres of the end's horizontal offset from the
         target; its direction is uniform all around (the end's height is the primitive's).
       test_objects: objects held out of training in every learning-curve split.
-      train_sizes: numbers of training objects of the curves (None: 2, 5, 10, ... up to
-        every object that is not a test object).
+      train_sizes: numbers of training objects of the curves (None: 2, 5, 10, 15, 20, then
+        50, 100, 200, 500, ..., and every object that is not a test object).
       splits: random object splits per curve point (the paper: 50).
       signatures: the signatures success is judged against: ``all`` primitives of Stage I
         (success: the nearest one is of the executed primitive's kind) or one
@@ -105,6 +110,8 @@ class Stage2Config:
     """
 
     objects: tuple[str, ...] = STAGE2_OBJECTS
+    random_objects: int = 0
+    object_seed: int = 0
     affordance_trials: int = 5
     effect_trials: int = 6
     end_reach: tuple[float, float] = (0.03, 0.15)
@@ -123,17 +130,19 @@ class Stage2Config:
             raise ValueError("objects must not repeat a name")
         for name in (*self.objects, self.study_object):
             get_object(name)
-        if self.test_objects < 1 or len(self.objects) < self.test_objects + 2:
+        if isinstance(self.random_objects, bool) or self.random_objects < 0:
+            raise ValueError(f"random_objects must be >= 0, got {self.random_objects}")
+        if self.test_objects < 1 or self.n_objects < self.test_objects + 2:
             raise ValueError(
                 f"need test_objects >= 1 and at least test_objects + 2 objects, got "
-                f"{self.test_objects} test objects of {len(self.objects)}"
+                f"{self.test_objects} test objects of {self.n_objects}"
             )
         if self.affordance_trials < 1 or self.effect_trials < 1:
             raise ValueError("affordance_trials and effect_trials must be >= 1")
         lo, hi = self.end_reach
         if not 0 <= lo <= hi <= 0.3:
             raise ValueError(f"end_reach must be 0 <= min <= max <= 0.3 m, got {self.end_reach}")
-        most = len(self.objects) - self.test_objects
+        most = self.n_objects - self.test_objects
         if self.train_sizes is not None and (
             not self.train_sizes or min(self.train_sizes) < 1 or max(self.train_sizes) > most
         ):
@@ -152,12 +161,24 @@ class Stage2Config:
             raise ValueError("batch must be null or >= 1")
 
     @property
+    def n_objects(self) -> int:
+        """Objects in the set: the library ones and the random ones."""
+        return len(self.objects) + self.random_objects
+
+    def object_specs(self) -> tuple[ObjectSpec, ...]:
+        """The object set: the library objects named, then the random ones."""
+        specs = tuple(get_object(n) for n in self.objects)
+        return specs + random_objects(self.random_objects, self.object_seed)
+
+    @property
     def sizes(self) -> tuple[int, ...]:
         """The learning curves' numbers of training objects."""
         if self.train_sizes is not None:
             return tuple(sorted(set(self.train_sizes)))
-        most = len(self.objects) - self.test_objects
-        return tuple(sorted({2, *range(5, most + 1, 5), most}))
+        most = self.n_objects - self.test_objects
+        # steps of 5 up to 20 (the paper's range), then 50, 100, 200, 500, ...
+        steps = {2, 5, 10, 15, 20} | {m * 10**k for k in range(1, 7) for m in (5, 10, 20)}
+        return tuple(sorted({m for m in steps if m < most} | {most}))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -236,7 +236,7 @@ def _usable(arrays: dict) -> np.ndarray:
 def affordance_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) -> dict:
     """Per primitive: accuracy on held-out objects for each number of training objects."""
     s2, ml = cfg.stage2, cfg.ml
-    orders = curve_splits(cfg, len(s2.objects)) if orders is None else orders
+    orders = curve_splits(cfg, s2.n_objects) if orders is None else orders
     out = {}
     for b, p in enumerate(executed):
         rows = np.flatnonzero(_usable(arrays) & (arrays["primitive"] == b))
@@ -262,7 +262,7 @@ def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) 
     """Per primitive: error (cm) between predicted and measured final position on held-out
     objects, and the visibility prediction accuracy, for each number of training objects."""
     s2, ml = cfg.stage2, cfg.ml
-    orders = curve_splits(cfg, len(s2.objects)) if orders is None else orders
+    orders = curve_splits(cfg, s2.n_objects) if orders is None else orders
     out = {}
     for b, p in enumerate(executed):
         rows = np.flatnonzero(_usable(arrays) & arrays["success"] & (arrays["primitive"] == b))
@@ -317,7 +317,7 @@ def fit_predictors(aff_arrays, eff_arrays, executed, cfg, backend=None) -> tuple
     """aff_b and eff_b of every executed primitive on every object (hyper-parameters by
     object-grouped CV); (predictors, the grid points chosen and fit times)."""
     ml = cfg.ml
-    order = np.random.default_rng([cfg.seed, _STREAM_FOLDS]).permutation(len(cfg.stage2.objects))
+    order = np.random.default_rng([cfg.seed, _STREAM_FOLDS]).permutation(cfg.stage2.n_objects)
     aff, eff, info = {}, {}, {}
     for b, p in enumerate(executed):
         rows = np.flatnonzero(_usable(aff_arrays) & (aff_arrays["primitive"] == b))
@@ -404,11 +404,11 @@ def follow_end(moves: np.ndarray, offset: np.ndarray) -> dict | None:
 
 
 def object_table(aff: dict, eff: dict, executed: list[dict], objects: list[ObjectSpec], world):
-    """Per object: success rate of each primitive (II.a), how far each moved it on average,
-    and how often it fell off the table (II.a and II.b together)."""
+    """Per object: its spec, the success rate of each primitive (II.a), how far each moved
+    it on average, and how often it fell off the table (II.a and II.b together)."""
     rows = []
     for o, spec in enumerate(objects):
-        row = {"object": spec.name}
+        row = {"object": spec.name, "spec": spec.to_json()}
         for b, p in enumerate(executed):
             a = (aff["object"] == o) & (aff["primitive"] == b) & ~aff["diverged"]
             row[f"{p['name']}_success"] = float(aff["success"][a].mean()) if a.any() else None
@@ -430,7 +430,7 @@ def run_stage2(
     """Everything of Stage II from Stage I's primitives; a dict of arrays and JSON-ready
     results (see pipeline.stage2 for what is written)."""
     s2 = cfg.stage2
-    objects = [get_object(n) for n in s2.objects]
+    objects = list(s2.object_specs())
     executed = executed_primitives(primitives)
     if not executed:
         raise ValueError("Stage I found no primitive but no-touch: nothing to run in Stage II")
