@@ -14,8 +14,9 @@ the rows of its training objects. For every (split, label set) the learner:
    (accuracy; R^2 for regression), ties to the first grid point as scikit-learn does;
 3. refits at that point on all the training rows and predicts every row.
 
-A training set with one class only gives a constant classifier (both backends: libsvm
-refuses such a problem).
+Constant models, on both backends: a training set of one class is that class (libsvm
+refuses such a problem); one of fewer rows than ``ml.folds`` cannot be cross-validated and
+is its majority class (ties: 0) or, for regression, the mean of its targets.
 
 Backends: ``jax`` runs all S x B problems of a curve point, every fold and grid point, as
 one jitted call (``kernels.grid_search_cv`` under ``jax.vmap`` over the splits); ``sklearn``
@@ -76,11 +77,18 @@ def _moments(A: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, np.where(std > 1e-12, std, 1.0)
 
 
-def _constant_class(Y: np.ndarray, masks: np.ndarray) -> np.ndarray:
-    """(S, B) the only class of a one-class training set, or -1."""
-    ones = np.where(masks, Y == 1, False).sum(-1)
+def _constant_models(task: str, Y: np.ndarray, masks: np.ndarray, n_folds: int) -> np.ndarray:
+    """(...) for problems Y, masks (..., N): the constant each problem's model is, or -1
+    where it is fitted. A classifier of one class is that class; a problem of fewer
+    training rows than folds is its majority class (ties: 0), or for regression 0 (the
+    mean of its standardised targets)."""
     n = masks.sum(-1)
-    return np.where(ones == n, 1, np.where(ones == 0, 0, -1))
+    small = n < n_folds
+    if task == "svr":
+        return np.where(small, 0, -1)
+    ones = np.where(masks, Y == 1, False).sum(-1)
+    only = np.where(ones == n, 1, np.where(ones == 0, 0, -1))
+    return np.where(only >= 0, only, np.where(small, (2 * ones > n).astype(int), -1))
 
 
 def fit_curve_point(
@@ -140,12 +148,11 @@ def fit_curve_point(
     else:
         raise ValueError(f"backend must be 'jax' or 'sklearn', got {backend!r}")
     seconds = time.perf_counter() - t0
+    const = _constant_models(task, Ys, masks, ml.folds)
+    pred = np.where(const[..., None] >= 0, const[..., None], pred)
+    best = np.where(const[..., None] >= 0, -1, best)
     if task == "svr":
         pred = pred * y_std[..., None] + y_mean[..., None]
-    else:
-        const = _constant_class(Ys, masks)
-        pred = np.where(const[..., None] >= 0, const[..., None], pred)
-        best = np.where(const[..., None] >= 0, -1, best)
     return CurveFit(pred.astype(np.float32), best.astype(np.int32), seconds)
 
 
@@ -189,8 +196,8 @@ def _fit_jax(task, Xs, Ys, masks, folds, ml) -> tuple[np.ndarray, np.ndarray]:
     grid = _grid(task, ml)
     S, B, N = masks.shape
     # Rows outside the training objects (fold -1) are masked out of every problem, so the
-    # fold they are given does not matter. A one-class training set is solved as a
-    # degenerate problem and overwritten by the caller.
+    # fold they are given does not matter. A constant model's problem (one class, too few
+    # rows) is solved as a degenerate problem and overwritten by the caller.
     f = np.broadcast_to(np.maximum(folds, 0)[:, None, :], (S, B, N))
     pred, best = _jax_curve_point(
         jnp.asarray(Xs, jnp.float32),
@@ -259,8 +266,8 @@ def _sklearn_loop(task, Xs, Ys, masks, folds, ml, grid, param_grid, pred, best) 
         for b in range(B):
             rows = masks[s, b]
             y = Ys[s, b, rows]
-            if task == "svc" and len(np.unique(y)) < 2:
-                continue  # constant classifier, set by the caller
+            if (task == "svc" and len(np.unique(y)) < 2) or rows.sum() < ml.folds:
+                continue  # a constant model, set by the caller
             est = SVC(kernel="rbf", tol=ml.tol) if task == "svc" else SVR(kernel="rbf", tol=ml.tol)
             model, p = _sklearn_search(est, param_grid, Xs[s, rows], y, folds[s, rows])
             pred[s, b] = model.predict(Xs[s])
@@ -308,8 +315,9 @@ def fit_models(
     bias = np.zeros(B)
     gamma = np.full(B, grid["gammas"][0], np.float64)
     best = np.full((B, 3), -1, np.int32)
-    const = _constant_class(Yn[None], mr[None])[0] if task == "svc" else np.full(B, -1)
-    bias[const >= 0] = np.where(const[const >= 0] == 1, 1.0, -1.0)
+    const = _constant_models(task, Yn, mr, ml.folds)
+    if task == "svc":  # the decision's sign is the class; an SVR's bias 0 is the mean
+        bias[const >= 0] = np.where(const[const >= 0] == 1, 1.0, -1.0)
     fit = np.flatnonzero(const < 0)
     t0 = time.perf_counter()
     if len(fit) and backend == "jax":

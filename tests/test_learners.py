@@ -1,6 +1,9 @@
 """Stage II's learners: the jitted and the scikit-learn backends fit the same problems to
 the same predictions (the SVM kernel's parity bounds), the kept models predict what the
-fits predicted, one-class training sets give a constant classifier, bad input is an error."""
+fits predicted, one-class and too-small training sets give constant models, bad input is an
+error."""
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -91,6 +94,32 @@ def test_one_class_training_set_is_a_constant_classifier(objects_data):
         assert (fit.pred == 1).all() and (fit.best == -1).all()
     model, _, _ = fit_models("svc", X, y[None], masks[0], folds[0], ML)
     assert (np.asarray(svm_output(model, X.astype(np.float32))) > 0).all()
+
+
+def test_fewer_rows_than_folds_give_a_constant_model(objects_data):
+    """A problem of fewer training rows than folds cannot be cross-validated (a Stage II
+    effect target measured on 2 successful executions): the majority class, or the mean
+    target; the kept models (fit_models) too, on both backends."""
+    X, y, Y, groups, _, _ = objects_data
+    few = np.zeros(len(X), bool)
+    few[[0, 1, 6]] = True  # three rows of two objects, fewer than the 4 folds
+    ml = dataclasses.replace(ML, folds=4)
+    folds = grouped_folds(groups, np.arange(12), ml.folds)
+    labels = np.zeros(len(X), int)
+    labels[[0, 1]] = 1  # two of the three rows are of class 1
+    for backend in ("jax", "sklearn"):
+        fit = fit_curve_point("svc", X, labels[None], few[None, None], folds[None], ml, backend)
+        assert (fit.pred == 1).all() and (fit.best == -1).all()
+        model, _, _ = fit_models("svc", X, labels[None], few[None], folds, ml, backend)
+        assert (np.asarray(svm_output(model, X.astype(np.float32))) > 0).all()
+        masks = np.stack([few, np.ones(len(X), bool)])  # a few rows, and all of them
+        fit = fit_curve_point("svr", X, Y, masks[None], folds[None], ml, backend)
+        np.testing.assert_allclose(fit.pred[0, 0], Y[0, few].mean(), rtol=1e-5)
+        assert (fit.best[0, 0] == -1).all() and (fit.best[0, 1] >= 0).all()
+        model, _, _ = fit_models("svr", X, Y, masks, folds, ml, backend)
+        out = np.asarray(svm_output(model, X.astype(np.float32)))
+        np.testing.assert_allclose(out[:, 0], Y[0, few].mean(), rtol=1e-5)
+        np.testing.assert_allclose(out[:, 1], fit.pred[0, 1], atol=2e-3 * np.abs(Y).max())
 
 
 def test_two_objects_of_two_classes_fit_at_the_first_grid_point(objects_data):
