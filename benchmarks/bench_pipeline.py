@@ -1,7 +1,7 @@
 """Wall time of ``devjax run`` per stage, from a cold and from a warm compilation cache.
 
   python benchmarks/bench_pipeline.py [--config configs/paper.yaml] [--stages 1]
-      [--set key=value ...]
+      [--set key=value ...] [--sklearn] [--cold-only]
 
 Runs ``devjax run CONFIG`` twice as a fresh process (so that nothing is compiled in
 memory), each time into a new run directory: first with an empty JAX compilation cache
@@ -10,8 +10,10 @@ orchestrator recorded in the stage's ``done.json``; per run, the process's wall 
 (interpreter start and imports included). With Stage II, also its parts (executions,
 learning curves, final models, the Fig. 13 study, the backend comparison) and, with
 ``--sklearn``, a third warm run with ``ml.backend=sklearn`` (``ml.compare=false``): Stage
-II's learning on the jitted kernels against scikit-learn in the same benchmark. Writes
-benchmarks/results/bench_pipeline-*.json and rows of RESULTS.md.
+II's learning on the jitted kernels against scikit-learn in the same benchmark.
+``--cold-only`` skips the warm run (a large one-off, such as Stage I at N = 1e5 on the GPU).
+What Stage I found (executions, primitives, compact k and ARI) is reported beside its time.
+Writes benchmarks/results/bench_pipeline-*.json and rows of RESULTS.md.
 """
 
 from __future__ import annotations
@@ -40,10 +42,19 @@ def one_run(config: str, out: Path, cache: Path, stages: str, sets: list[str]) -
     per_stage = {}
     for d in sorted(out.glob("stage*")):
         per_stage[d.name] = json.loads((d / "done.json").read_text())["seconds"]
-    parts = {}
+    parts, stage1 = {}, None
     if (out / "stage2" / "summary.json").exists():
         parts = json.loads((out / "stage2" / "summary.json").read_text())["seconds"]
-    return {"wall_s": wall, "stages_s": per_stage, "stage2_parts_s": parts}
+    if (out / "stage1" / "summary.json").exists():  # what the run found, beside its time
+        stage1 = json.loads((out / "stage1" / "summary.json").read_text())
+    return {"wall_s": wall, "stages_s": per_stage, "stage2_parts_s": parts,
+            "stage1_summary": stage1}  # fmt: skip
+
+
+def _kinds(stage1_summary: dict) -> set[str]:
+    """The primitive kinds among a Stage I summary's names (``grasp-2`` is a grasp)."""
+    return {n.rsplit("-", 1)[0] if n.rsplit("-", 1)[-1].isdigit() else n
+            for n in stage1_summary["primitive_names"]}  # fmt: skip
 
 
 def learning_s(r: dict) -> float:
@@ -59,30 +70,44 @@ def main() -> None:
     p.add_argument("--set", action="append", default=[], help="override key=value")
     p.add_argument("--sklearn", action="store_true",
                    help="a third, warm run with ml.backend=sklearn (Stage II)")  # fmt: skip
+    p.add_argument("--cold-only", action="store_true",
+                   help="the cold run only (a large one-off, e.g. Stage I at N = 1e5)")  # fmt: skip
     p.add_argument("--no-write", action="store_true")
     args = p.parse_args()
+    if args.cold_only and args.sklearn:
+        p.error("--sklearn needs the warm run: drop --cold-only")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         cold = one_run(args.config, tmp / "cold", tmp / "cache", args.stages, args.set)
-        warm = one_run(args.config, tmp / "warm", tmp / "cache", args.stages, args.set)
+        warm = None
+        if not args.cold_only:
+            warm = one_run(args.config, tmp / "warm", tmp / "cache", args.stages, args.set)
         ref = None
         if args.sklearn:
             sets = [*args.set, "ml.backend=sklearn", "ml.compare=false"]
             ref = one_run(args.config, tmp / "sklearn", tmp / "cache", args.stages, sets)
     res = {"config": args.config, "stages": args.stages, "set": args.set, "cold": cold,
            "warm": warm, "sklearn": ref}  # fmt: skip
-    for name, r in (("cold", cold), ("warm", warm)):
+    runs = [("cold", cold)] + ([("warm", warm)] if warm is not None else [])
+    for name, r in runs:
         stages = ", ".join(f"{k} {v:.1f} s" for k, v in r["stages_s"].items())
         print(f"{name} cache: {r['wall_s']:.1f} s wall ({stages})")
     label = args.config + (" " + " ".join(args.set) if args.set else "")
     rows = []
-    for name, r in (("cold", cold), ("warm", warm)):
+    for name, r in runs:
         rows.append((f"devjax run {label}, {name} compilation cache, wall s", f"{r['wall_s']:.1f}",
                      "-"))  # fmt: skip
         for stage, s in r["stages_s"].items():
             rows.append((f"devjax run {label}, {name} cache, {stage} s", f"{s:.1f}", "-"))
         for part, s in r["stage2_parts_s"].items():
             rows.append((f"devjax run {label}, {name} cache, stage2 {part}", f"{s:.1f}", "-"))
+    s1 = cold["stage1_summary"]
+    if s1 is not None:
+        ex, ch = s1["exploration"], s1["channels"].get("compact")
+        found = f"{s1['n_primitives']} primitives of kinds {sorted(_kinds(s1))}" + (
+            f", compact k {ch['n_clusters']} ARI {ch['ari']:.3f}" if ch else "")  # fmt: skip
+        rows.append((f"devjax run {label}, stage1 executions ({s1['backend']}); {found}",
+                     str(ex["executions"]), "-"))  # fmt: skip
     if ref is not None:
         jax_s, sk_s = learning_s(warm), learning_s(ref)
         print(f"stage 2 learning: jax {jax_s:.1f} s, sklearn {sk_s:.1f} s")

@@ -11,7 +11,7 @@
 # Steps: parity rollout xmeans svm perception (default: all, in that order; the limits add up to more than
 # one call's 600 s, so run them as two calls: rollout parity xmeans, then svm perception;
 # or all five in one call with the short forms: rollout-short parity-short xmeans-short
-# svm-short perception-short).
+# svm-short perception-short). The pipeline steps stage1-1e5 and stage2 take a call each.
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH="${PYTHONPATH:-$PWD}:$PWD/benchmarks"
 OUT="${OUT:-/tmp/out}"
@@ -54,6 +54,13 @@ for s in "${steps[@]}"; do
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
     perception-short) step perception 90 python3 benchmarks/bench_perception.py \
       --backend mjx --batch 128 --swipes 1024 ;;
+    # The pipeline on the card (each about one call's 600 s): Stage I at N = 1e5, tactile
+    # only (issue 7), and the paper configuration's Stages I and II (issue 8; ml.compare
+    # fits the jitted kernels and scikit-learn in the same run).
+    stage1-1e5) step stage1-1e5 560 python3 benchmarks/bench_pipeline.py --stages 1 \
+      --cold-only --set backend=mjx --set stage1.n=100000 --set stage1.perceive=false ;;
+    stage2) step stage2 560 python3 benchmarks/bench_pipeline.py --stages 1,2 --cold-only \
+      --set backend=mjx ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done
