@@ -153,6 +153,9 @@ def test_result_rule_and_executed_primitives():
         ("stage2.train_sizes=[0]", "train_sizes"),
         ("stage2.signatures=nearest", "signatures"),
         ("stage2.end_reach=[0.2,0.1]", "end_reach"),
+        ("stage2.random_objects=-1", "random_objects"),
+        ("stage2.random_objects=many", "stage2.random_objects: expected an integer"),
+        ("stage2.objects=[box5] stage2.random_objects=2", "test_objects"),
         ("ml.backend=torch", "backend"),
         ("ml.Cs=[]", "Cs"),
         ("ml.folds=1", "folds"),
@@ -160,4 +163,4 @@ def test_result_rule_and_executed_primitives():
 )
 def test_stage2_config_errors_name_the_key(override, message):
     with pytest.raises(config.ConfigError, match=message):
-        config.load(RunConfig, None, [override])
+        config.load(RunConfig, None, override.split())
