@@ -248,6 +248,13 @@ def _stage2_report(d: Path) -> list[str]:
         f"on {len(objects)} objects; stage time {done['seconds']:.1f} s "
         f"(ML backend {summary['ml_backend']}).",
         "",
+        "Where the time went (s): "
+        + ", ".join(
+            f"{k.removesuffix('_s').replace('_', ' ')} {v:.1f}"
+            for k, v in summary["seconds"].items()
+        )
+        + ".",
+        "",
         f"With {summary['train_objects']} training objects, on {summary['test_objects']} "
         f"unseen objects, mean over {summary['splits']} splits:",
         "",

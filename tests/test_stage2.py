@@ -64,6 +64,8 @@ def test_stage2_artifacts_and_summary(run_dir):
         assert z["success"].dtype == bool
     report = (run_dir / "report.md").read_text()
     assert "## Stage II" in report and "stage2/fig11.png" in report
+    assert "Where the time went (s): affordance executions" in report
+    assert {"affordance_rollout_s", "effect_perception_s"} <= set(summary["seconds"])
     objects = _read(run_dir, "objects.json")
     assert [r["object"] for r in objects] == ["box4", "box5", "box6", "box8"]
     assert objects[0]["spec"]["size"] == [0.04, 0.04, 0.04]  # enough to rebuild each object

@@ -157,9 +157,13 @@ def execute(
     origin: np.ndarray,
     key,
     progress: bool = False,
+    seconds: dict[str, float] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Run and perceive the executions; the arrays of a Stage II dataset."""
+    """Run and perceive the executions; the arrays of a Stage II dataset. ``seconds``, when
+    given, gets the wall time of the rollouts (``rollout_s``, engine build and compilation
+    included) and of the perception (``perception_s``)."""
     backend, _ = resolve_backend(cfg.backend)
+    t0 = time.perf_counter()
     bar = None
     if progress:
         from tqdm import tqdm
@@ -172,9 +176,13 @@ def execute(
         )  # fmt: skip
     if bar is not None:
         bar.close()
+    t1 = time.perf_counter()
     seen = Observer(cfg.world, objects, camera_of(cfg), cfg.perception, visibility=False).observe(
         obj, params, origin, rolls, key
     )
+    if seconds is not None:
+        seconds["rollout_s"] = t1 - t0
+        seconds["perception_s"] = time.perf_counter() - t1
     return {
         "object": obj,
         "primitive": prim,
@@ -444,11 +452,13 @@ def run_stage2(
         t0 = time.perf_counter()
         k = jax.random.fold_in(key, stream)
         obj, prim, params, origin = plan_trials(cfg, executed, objects, trials, k, random_end)
+        parts = {}
         arrays = execute(cfg, objects, obj, prim, params, origin,
-                         jax.random.fold_in(k, _STREAM_PERCEPTION), progress)  # fmt: skip
+                         jax.random.fold_in(k, _STREAM_PERCEPTION), progress, parts)  # fmt: skip
         _label(arrays, executed, primitives, cfg)
         data[name] = arrays
         timings[f"{name}_executions_s"] = time.perf_counter() - t0
+        timings.update({f"{name}_{part}": v for part, v in parts.items()})
         rates = {p["name"]: float(arrays["success"][arrays["primitive"] == b].mean())
                  for b, p in enumerate(executed)}  # fmt: skip
         log(f"stage 2: {name}: {len(obj)} executions in {timings[f'{name}_executions_s']:.1f} s; "
