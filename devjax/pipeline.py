@@ -280,6 +280,11 @@ def _stage2_report(d: Path) -> list[str]:
                 f"[{p['train_objects']}] {100 * p['mean'] if unit == '%' else p['mean']:.1f}"
                 for p in c["points"]
             )
+            if not c["points"] and "objects" in c:
+                pts = (
+                    f"none: {c['n']} successful executions on {c['objects']} objects, fewer "
+                    f"than the {summary['test_objects'] + 1} objects a split needs"
+                )
             lines.append(f"- {kind} {b} ({unit}): {pts}")
     lines += ["", "![Fig. 11 analogue](stage2/fig11.png)", "",
               "![Fig. 12 analogue](stage2/fig12.png)", ""]  # fmt: skip

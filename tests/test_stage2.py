@@ -3,6 +3,7 @@ predictors API, the same curves for the same seed, resume across the stage bound
 paper's result rule, and the errors of a stage that cannot run."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -11,7 +12,13 @@ from canonical import TINY_RUN
 from devjax import config, pipeline
 from devjax.predictors import apply_effect, load_predictors
 from devjax.run_config import RunConfig
-from devjax.stages.stage2 import executed_primitives, judge_success, kind_of, signature_set
+from devjax.stages.stage2 import (
+    effect_curves,
+    executed_primitives,
+    judge_success,
+    kind_of,
+    signature_set,
+)
 
 TINY = [
     *TINY_RUN,
@@ -112,6 +119,32 @@ def _untimed(obj):
     if isinstance(obj, list):
         return [_untimed(v) for v in obj]
     return obj
+
+
+def test_too_few_successful_objects_give_no_effect_curve_and_the_report_says_why(run_dir, tmp_path):
+    # One primitive succeeded on one object only: with one test object a split has nothing
+    # to train on, so the curve is empty and the report names the counts.
+    cfg = tiny()
+    n = 8
+    arrays = {
+        "diverged": np.zeros(n, bool),
+        "feat_before": np.ones((n, 43), np.float32),
+        "feat_after": np.ones((n, 43), np.float32),
+        "end": np.zeros((n, 3), np.float32),
+        "primitive": np.zeros(n, int),
+        "object": np.repeat(np.arange(4), 2),
+        "success": np.r_[True, True, np.zeros(n - 2, bool)],
+    }
+    out = effect_curves(arrays, [{"name": "push"}], cfg)
+    assert out["push"] == {"points": [], "seconds": 0.0, "n": 2, "objects": 1}
+    d = tmp_path / "stage2"
+    shutil.copytree(run_dir / "stage2", d)
+    curves = _read(tmp_path, "curves.json")
+    b = next(iter(curves["effect"]))
+    curves["effect"][b] = out["push"]
+    (d / "curves.json").write_text(json.dumps(curves))
+    report = "\n".join(pipeline._stage2_report(d))
+    assert f"- effect {b} (cm): none: 2 successful executions on 1 objects" in report
 
 
 def test_stage2_needs_stage1(tmp_path):

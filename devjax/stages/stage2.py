@@ -274,8 +274,9 @@ def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) 
     out = {}
     for b, p in enumerate(executed):
         rows = np.flatnonzero(_usable(arrays) & arrays["success"] & (arrays["primitive"] == b))
-        if len(np.unique(arrays["object"][rows])) < s2.test_objects + 1:
-            out[p["name"]] = {"points": [], "seconds": 0.0, "n": int(len(rows))}
+        n_obj = len(np.unique(arrays["object"][rows]))
+        if n_obj < s2.test_objects + 1:  # no split could hold out test objects and train
+            out[p["name"]] = {"points": [], "seconds": 0.0, "n": int(len(rows)), "objects": n_obj}
             continue
         X, Y, measured = _effect_targets(arrays, rows)
         groups = arrays["object"][rows]
