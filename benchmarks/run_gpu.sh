@@ -19,7 +19,11 @@ mkdir -p "$OUT/b"
 nvidia-smi --query-gpu=name,memory.total --format=csv | tee "$OUT/card.txt"
 python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
 
-save() { cp -r benchmarks/results benchmarks/RESULTS.md "$OUT/b/" 2>/dev/null || true; }
+# Only this call's result files: the device returns at most 8 files from $OUT.
+save() {
+  cp benchmarks/RESULTS.md "$OUT/b/" 2>/dev/null
+  find benchmarks/results -name '*.json' -newer "$OUT/card.txt" -exec cp {} "$OUT/b/" \; 2>/dev/null || true
+}
 step() {  # step NAME SECONDS COMMAND...
   local name=$1 limit=$2
   shift 2
@@ -44,8 +48,9 @@ for s in "${steps[@]}"; do
       step perception 200 python3 benchmarks/bench_perception.py --backend mjx \
       --batch 128 --swipes 4096 ;;
     # Short forms that fit all five figures into one 600 s call (smaller sizes, one variant).
-    rollout-short) step rollout 150 python3 benchmarks/bench_rollout.py --backend mjx \
-      --batches 4096 16384 ;;
+    # (on the H100: compile 36 s a batch size; 4,096 worlds 73 s a run, warm-up and timed)
+    rollout-short) step rollout 200 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 4096 ;;
     parity-short) step parity 130 python3 benchmarks/bench_parity.py --n 1024 \
       --threads "$(nproc)" --variant "cap16:" ;;
     xmeans-short) step xmeans 90 python3 benchmarks/bench_xmeans.py --sizes 100000 \
