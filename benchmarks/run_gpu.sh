@@ -10,8 +10,10 @@
 #
 # Steps: parity rollout xmeans svm perception (default: all, in that order; the limits add up to more than
 # one call's 600 s, so run them as two calls: rollout parity xmeans, then svm perception;
-# or all five in one call with the short forms: rollout-short parity-short xmeans-short
-# svm-short perception-short). The pipeline steps stage1-1e5 and stage2 take a call each.
+# or the short forms in one call: rollout-short parity-short xmeans-short svm-short
+# perception-short, whose limits add up to 570 s; on the H100 (2026-12-15) parity and
+# perception did not finish inside theirs, so give them a call of their own with the long
+# forms). The pipeline steps stage1-1e5 and stage2 take a call each.
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH="${PYTHONPATH:-$PWD}:$PWD/benchmarks"
 OUT="${OUT:-/tmp/out}"
@@ -47,17 +49,17 @@ for s in "${steps[@]}"; do
     perception) [[ -f benchmarks/bench_perception.py ]] && \
       step perception 200 python3 benchmarks/bench_perception.py --backend mjx \
       --batch 128 --swipes 4096 ;;
-    # Short forms that fit all five figures into one 600 s call (smaller sizes, one variant).
+    # Short forms for one 600 s call (smaller sizes, one variant; limits sum to 570 s).
     # (on the H100: compile 36 s a batch size; 4,096 worlds 73 s a run, warm-up and timed)
     rollout-short) step rollout 200 python3 benchmarks/bench_rollout.py --backend mjx \
       --batches 4096 ;;
     parity-short) step parity 130 python3 benchmarks/bench_parity.py --n 1024 \
       --threads "$(nproc)" --variant "cap16:" ;;
-    xmeans-short) step xmeans 90 python3 benchmarks/bench_xmeans.py --sizes 100000 \
+    xmeans-short) step xmeans 70 python3 benchmarks/bench_xmeans.py --sizes 100000 \
       --dims 400 16 --skip-sklearn-above 0 ;;
     svm-short) step svm 90 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
-    perception-short) step perception 90 python3 benchmarks/bench_perception.py \
+    perception-short) step perception 80 python3 benchmarks/bench_perception.py \
       --backend mjx --batch 128 --swipes 1024 ;;
     # The pipeline on the card (each about one call's 600 s): Stage I at N = 1e5, tactile
     # only (issue 7), and the paper configuration's Stages I and II (issue 8; ml.compare
