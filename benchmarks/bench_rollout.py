@@ -105,7 +105,8 @@ def bench(backend: str, batches: list[int], threads: int, settle: int, obj: str,
             f"{backend:4s} batch {n:6d}  {n / wall:8.1f} swipes/s  {steps / wall / 1e3:9.1f} k "
             f"steps/s  compile {compile_s:6.2f} s"
             + (f"  {per_k / 2**20:.0f} MiB/1k worlds" if per_k else "")
-            + (f"  ({threads} threads)" if backend == "cpu" else ""),
+            + (f"  ({threads} threads)" if backend == "cpu" else "")
+            + f"  patterns {row['patterns']}  diverged {row['diverged']}",
             flush=True,
         )
     return {
