@@ -23,9 +23,9 @@ import time
 from functools import partial
 
 import jax
-import numpy as np
 import jax.numpy as jnp
 import mujoco
+import numpy as np
 from mujoco import mjx
 
 import _results
