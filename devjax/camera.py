@@ -32,6 +32,7 @@ from jax import Array
 from mujoco import mjx
 
 from devjax.world import WorldConfig
+from kernels.precision import PRECISION
 
 NO_HIT = -1.0
 
@@ -131,7 +132,10 @@ def distance_to_geoms(points: Array, frame: Frame, geoms: np.ndarray, types: np.
     inside), for boxes, capsules and spheres of the given ``types`` (G',) and ``sizes``
     (G', 3), posed as in ``frame``."""
     local = jnp.einsum(
-        "pgi,gij->pgj", points[:, None, :] - frame.geom_xpos[geoms], frame.geom_xmat[geoms]
+        "pgi,gij->pgj",
+        points[:, None, :] - frame.geom_xpos[geoms],
+        frame.geom_xmat[geoms],
+        precision=PRECISION,  # TF32 on a GPU would move points by ~1 mm (kernels/precision.py)
     )
     q = jnp.abs(local) - sizes[:, :3]
     box = jnp.linalg.norm(jnp.maximum(q, 0.0), axis=-1) + jnp.minimum(q.max(-1), 0.0)

@@ -25,6 +25,7 @@ import numpy as np
 from jax import Array
 
 from devjax.perception import N_FEATURES
+from kernels.precision import PRECISION, matmul
 
 EFFECT_FEATURES = (0, 1, 2, 3)  # visibility, position x, y, z
 EFFECT_NAMES = ("visibility", "x", "y", "z")
@@ -62,9 +63,9 @@ def svm_output(model: SVMModel, X: Array) -> Array:
     """(M, B) outputs of the model's B machines for inputs X (M, D)."""
     Z = (X - model.x_mean) / model.x_scale
     S = model.support
-    d = (Z * Z).sum(1)[:, None] - 2.0 * Z @ S.T + (S * S).sum(1)[None, :]  # (M, S)
+    d = (Z * Z).sum(1)[:, None] - 2.0 * matmul(Z, S.T) + (S * S).sum(1)[None, :]  # (M, S)
     K = jnp.exp(-model.gamma[:, None, None] * jnp.maximum(d, 0.0)[None])  # (B, M, S)
-    out = jnp.einsum("bms,bs->mb", K, model.coef) + model.bias
+    out = jnp.einsum("bms,bs->mb", K, model.coef, precision=PRECISION) + model.bias
     return out * model.y_scale + model.y_mean
 
 

@@ -26,6 +26,8 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
+from kernels.precision import matmul
+
 
 def dtw_distance(a: Array, b: Array, band: int | None = None) -> Array:
     """DTW distance between two sequences.
@@ -121,7 +123,7 @@ def kmedoids(D: Array, k: int, key: Array, max_iter: int = 100) -> KMedoidsResul
         labels = assign(medoids)
         member = labels[None, :] == jnp.arange(k)[:, None]  # (k, N)
         # Cost of each point as its cluster's medoid: summed distance to the members.
-        within = member.astype(D.dtype) @ D.T  # (k, N): point p's summed distance to members
+        within = matmul(member.astype(D.dtype), D.T)  # (k, N): point p's summed distance to members
         within = jnp.where(member, within, jnp.inf)
         new = jnp.where(member.any(1), jnp.argmin(within, axis=1), medoids).astype(jnp.int32)
         return new, jnp.any(new != medoids), it + 1
@@ -140,7 +142,7 @@ def silhouette(D: Array, labels: Array, k: int) -> Array:
     points alone in their cluster score 0, as in scikit-learn."""
     onehot = jax.nn.one_hot(labels, k, dtype=D.dtype)  # (N, k)
     size = onehot.sum(0)
-    sums = D @ onehot  # (N, k) summed distance to each cluster
+    sums = matmul(D, onehot)  # (N, k) summed distance to each cluster
     own = size[labels]
     a = jnp.take_along_axis(sums, labels[:, None], 1)[:, 0] / jnp.maximum(own - 1, 1)
     mean_other = sums / jnp.maximum(size, 1)[None, :]

@@ -23,6 +23,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from kernels.checks import checked
+from kernels.precision import matmul
 
 
 class KMeansResult(NamedTuple):
@@ -43,7 +44,7 @@ class KMeansResult(NamedTuple):
 
 def sq_distances(X: Array, C: Array) -> Array:
     """(N, k) squared Euclidean distances, clipped at 0 (the expansion can round below)."""
-    d = (X * X).sum(1)[:, None] - 2.0 * X @ C.T + (C * C).sum(1)[None, :]
+    d = (X * X).sum(1)[:, None] - 2.0 * matmul(X, C.T) + (C * C).sum(1)[None, :]
     return jnp.maximum(d, 0.0)
 
 
@@ -102,7 +103,7 @@ def lloyd(
         d, labels = assign(centers)
         onehot = jax.nn.one_hot(labels, k, dtype=X.dtype) * w[:, None]  # (N, k)
         mass = onehot.sum(0)
-        means = (onehot.T @ X) / jnp.maximum(mass, 1e-30)[:, None]
+        means = matmul(onehot.T, X) / jnp.maximum(mass, 1e-30)[:, None]
         means = jnp.where(active[:, None], means, centers)
         # Empty clusters take the points farthest from their own centres, one each.
         empty = (mass <= 0) & active

@@ -33,6 +33,8 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
+from kernels.precision import matmul
+
 TAU = 1e-12
 
 
@@ -57,14 +59,14 @@ KERNELS = ("rbf", "linear")
 
 def rbf_kernel(A: Array, B: Array, gamma) -> Array:
     """(N, M) exp(-gamma |a - b|^2) for A (N, D), B (M, D)."""
-    d = (A * A).sum(1)[:, None] - 2.0 * A @ B.T + (B * B).sum(1)[None, :]
+    d = (A * A).sum(1)[:, None] - 2.0 * matmul(A, B.T) + (B * B).sum(1)[None, :]
     return jnp.exp(-gamma * jnp.maximum(d, 0.0))
 
 
 def linear_kernel(A: Array, B: Array, gamma=None) -> Array:
     """(N, M) a . b for A (N, D), B (M, D); gamma is ignored (one signature for both)."""
     del gamma
-    return A @ B.T
+    return matmul(A, B.T)
 
 
 def kernel_matrix(kernel: str, A: Array, B: Array, gamma) -> Array:
@@ -139,7 +141,7 @@ def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
 
     # libsvm's rho, from the gradient recomputed exactly: G was updated incrementally in
     # float32 over possibly thousands of steps, and its drift would bias rho.
-    G = y * (K @ (alpha * y)) + p
+    G = y * matmul(K, alpha * y) + p
     yG = y * G
     at_upper = alpha >= C
     at_lower = alpha <= 0
@@ -232,7 +234,7 @@ def pair_signs(labels: Array, n_classes: int, dtype=jnp.float32) -> Array:
 def ovo_predict(K_test_train: Array, labels: Array, sol: SVCSolution, n_classes: int) -> Array:
     """(M,) class by libsvm's vote over the pairs' decisions (ties: the lower class)."""
     y = pair_signs(labels, n_classes, K_test_train.dtype)
-    f = (sol.alpha * y) @ K_test_train.T - sol.rho[:, None]  # (P, M)
+    f = matmul(sol.alpha * y, K_test_train.T) - sol.rho[:, None]  # (P, M)
     return ovo_vote(f, n_classes)
 
 
@@ -280,9 +282,9 @@ def smo_svr(
 
 def svr_predict(K_test_train: Array, sol: SVRSolution) -> Array:
     """(M,) predictions sum_t coef_t K(x, x_t) - rho for the rows of K (M, N)."""
-    return K_test_train @ sol.coef - sol.rho
+    return matmul(K_test_train, sol.coef) - sol.rho
 
 
 def svc_decision(K_test_train: Array, y: Array, sol: SVCSolution) -> Array:
     """(M,) decision values sum_t alpha_t y_t K(x, x_t) - rho for the rows of K (M, N)."""
-    return K_test_train @ (sol.alpha * y.astype(K_test_train.dtype)) - sol.rho
+    return matmul(K_test_train, sol.alpha * y.astype(K_test_train.dtype)) - sol.rho

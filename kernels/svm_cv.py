@@ -25,6 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
+from kernels.precision import matmul
 from kernels.svm import kernel_matrix, ovo_vote, pair_signs, smo_svc_ovo, smo_svr
 
 TASKS = ("svc", "svr")
@@ -84,7 +85,7 @@ def _fit(K, y, C, eps, mask, task, n_classes, tol, max_iter):
 
 def _score(K, y, dual, rho, test, task, scoring, n_classes):
     """Score on the samples in ``test`` of the model (dual, rho) trained on the others."""
-    f = dual @ K - rho[:, None]  # (P, N): K is symmetric, so row t is K(x_t, .)
+    f = matmul(dual, K) - rho[:, None]  # (P, N): K is symmetric, so row t is K(x_t, .)
     n_test = jnp.maximum(test.sum(), 1)
     if task == "svc":
         return jnp.where(test, ovo_vote(f, n_classes) == y, False).sum() / n_test
@@ -257,7 +258,7 @@ def cv_predict(result: GridSearchResult, X_train, X_new, *, task: str = "svc",
     Xn = jnp.asarray(X_new, jnp.float32)
 
     def one(dual, rho, g):
-        f = dual @ kernel_matrix(kernel, Xt, Xn, g) - rho[:, None]  # (P, M)
+        f = matmul(dual, kernel_matrix(kernel, Xt, Xn, g)) - rho[:, None]  # (P, M)
         return ovo_vote(f, n_classes) if task == "svc" else f[0]
 
     return jax.vmap(one)(result.dual_coef, result.rho, result.best_gamma)

@@ -71,6 +71,7 @@ from kernels.kmeans import (
     seeding_uniforms,
     sq_distances,
 )
+from kernels.precision import matmul
 
 CRITERIA = ("bic", "mndl")
 
@@ -192,7 +193,7 @@ def _split_all(X, w, centers, active, labels, key, criterion, alpha, beta, max_i
         own, side = assign(children)
         hit = jax.nn.one_hot(labels * 2 + side, 2 * kmax, dtype=X.dtype) * w[:, None]
         mass = hit.sum(0).reshape(kmax, 2)
-        means = (hit.T @ X).reshape(kmax, 2, dim) / jnp.maximum(mass, 1e-30)[..., None]
+        means = matmul(hit.T, X).reshape(kmax, 2, dim) / jnp.maximum(mass, 1e-30)[..., None]
         # An empty child takes the cluster's point farthest from its own child.
         far = jnp.where(wc > 0, own[jnp.arange(n), side][None, :], -1.0)  # (kmax, N)
         kk = min(2, n)
@@ -216,10 +217,10 @@ def _split_all(X, w, centers, active, labels, key, criterion, alpha, beta, max_i
     children, _, _ = jax.lax.while_loop(cond, body, (children, jnp.zeros(kmax, bool), jnp.int32(0)))
     own, side = assign(children)
     hit = jax.nn.one_hot(side, 2, dtype=X.dtype)  # (N, 2)
-    c_n = wc @ hit  # (kmax, 2)
-    c_sse = wc @ (hit * own)
+    c_n = matmul(wc, hit)  # (kmax, 2)
+    c_sse = matmul(wc, hit * own)
     p_n = wc.sum(1)
-    p_sse = wc @ jnp.take_along_axis(sq_distances(X, centers), labels[:, None], 1)[:, 0]
+    p_sse = matmul(wc, jnp.take_along_axis(sq_distances(X, centers), labels[:, None], 1)[:, 0])
     gain = jax.vmap(lambda ps, pn, cs, cn: _gain(criterion, dim, alpha, beta, (ps, pn), (cs, cn)))(
         p_sse, p_n, c_sse, c_n
     )
