@@ -2,7 +2,7 @@
 (libsvm) on the same machine.
 
   python benchmarks/bench_svm.py [--grid-sizes 500 2000 10000] [--fit-sizes 1000 10000 50000]
-      [--skip-sklearn-above 2000] [--dtype float32]
+      [--skip-sklearn-above 2000] [--dtype float32] [--loop STEPS,GAMMAS ...]
 
 (a) The affordance workload of Stage II: 4 behaviours x 5 folds x an 8 x 8 (C, gamma) grid
     on D = 43 standardised object features, one ``grid_search_cv`` call for all 4
@@ -15,6 +15,8 @@ a noisy non-linear function of a different subset of them (class balance 20-60 %
 compile reported on its own (first call minus a timed call), then one timed call ending in
 ``block_until_ready``; scikit-learn: one timed run. Also reported: the best mean CV
 accuracy each found (same folds for both) and the agreement of predictions in (b).
+``--loop 1,1 --loop 8,8`` times (a) once per setting of SMO steps per while-loop iteration
+and gammas solved together (kernels/svm.py, kernels/svm_cv.py; default: the backend's).
 Writes benchmarks/results/bench_svm-*.json and rows of RESULTS.md.
 """
 
@@ -65,9 +67,10 @@ def folds_for(Y: np.ndarray, seed: int = 0) -> np.ndarray:
     return folds
 
 
-def time_grid_jax(X, Y, folds) -> dict:
+def time_grid_jax(X, Y, folds, steps_per_loop=None, gamma_batch=None) -> dict:
     def run():
-        r = grid_search_cv(X, Y, Cs=CS, gammas=GAMMAS, n_splits=FOLDS, folds=folds)
+        r = grid_search_cv(X, Y, Cs=CS, gammas=GAMMAS, n_splits=FOLDS, folds=folds,
+                           steps_per_loop=steps_per_loop, gamma_batch=gamma_batch)  # fmt: skip
         return jax.block_until_ready(r)
 
     t0 = time.perf_counter()
@@ -77,7 +80,19 @@ def time_grid_jax(X, Y, folds) -> dict:
     r = run()
     wall = time.perf_counter() - t0
     best = np.asarray(r.mean_scores).reshape(BEHAVIOURS, -1).max(1)
-    return {"wall_s": wall, "compile_s": first - wall, "best_cv_accuracy": best.tolist()}
+    return {"wall_s": wall, "compile_s": first - wall, "best_cv_accuracy": best.tolist(),
+            "steps_per_loop": steps_per_loop, "gamma_batch": gamma_batch}  # fmt: skip
+
+
+def parse_loop(spec: str) -> tuple[int | None, int | None]:
+    """ "STEPS,GAMMAS" (either may be "default") into grid_search_cv's two loop settings."""
+    try:
+        a, b = spec.split(",")
+        return tuple(None if v == "default" else int(v) for v in (a, b))
+    except ValueError:
+        raise SystemExit(
+            f"--loop wants STEPS,GAMMAS (integers or 'default'), got {spec!r}"
+        ) from None
 
 
 def time_grid_sklearn(X, Y, folds) -> dict:
@@ -129,29 +144,36 @@ def main() -> None:
     p.add_argument("--skip-sklearn-above", type=int, default=2000, help="(a) only")
     p.add_argument("--skip-sklearn-fit-above", type=int, default=50000, help="(b) only")
     p.add_argument("--dtype", default="float32", choices=["float32", "float64"], help="(b)")
+    p.add_argument("--loop", action="append", default=[], help="(a): STEPS,GAMMAS")
     p.add_argument("--no-write", action="store_true")
     args = p.parse_args()
+    loops = [parse_loop(v) for v in args.loop] or [(None, None)]
     device = jax.devices()[0].device_kind
     grid, fits, rows = [], [], []
     for n in args.grid_sizes:
         X, Y = affordance_data(n)
         folds = folds_for(Y)
-        res = {"n": n, "jax": time_grid_jax(X, Y, folds)}
-        line = f"(a) N {n:6d}  jax {res['jax']['wall_s']:8.2f} s"
+        res = {"n": n, "jax": [time_grid_jax(X, Y, folds, *loop) for loop in loops]}
         if n <= args.skip_sklearn_above:
             res["sklearn"] = time_grid_sklearn(X, Y, folds)
-            ratio = res["sklearn"]["wall_s"] / res["jax"]["wall_s"]
-            res["speedup"] = ratio
-            line += f"  sklearn {res['sklearn']['wall_s']:8.2f} s  x{ratio:.2f}"
-            rows.append((f"SVM grid search speed-up over scikit-learn GridSearchCV(n_jobs=-1, "
-                         f"{os.cpu_count()} cores), 4 x 5 x 8 x 8, D=43", f"{ratio:.2f}",
-                         str(n)))  # fmt: skip
-        rows.append((f"SVM grid search time, JAX on {device} (4 behaviours x 5 folds x 8 x 8 "
-                     "grid, D=43)", f"{res['jax']['wall_s']:.2f} s", str(n)))  # fmt: skip
-        print(line + f"  compile {res['jax']['compile_s']:.1f} s  best acc jax "
-              f"{np.round(res['jax']['best_cv_accuracy'], 3).tolist()}"
-              + (f" sklearn {np.round(res['sklearn']['best_cv_accuracy'], 3).tolist()}"
-                 if "sklearn" in res else ""), flush=True)  # fmt: skip
+        for jx in res["jax"]:
+            loop = ("" if jx["steps_per_loop"] is None and jx["gamma_batch"] is None else
+                    f", {jx['steps_per_loop'] or 'default'} steps per loop, gamma batch "
+                    f"{jx['gamma_batch'] or 'default'}")  # fmt: skip
+            line = f"(a) N {n:6d}{loop}  jax {jx['wall_s']:8.2f} s"
+            if "sklearn" in res:
+                ratio = res["sklearn"]["wall_s"] / jx["wall_s"]
+                jx["speedup"] = ratio
+                line += f"  sklearn {res['sklearn']['wall_s']:8.2f} s  x{ratio:.2f}"
+                rows.append((f"SVM grid search speed-up over scikit-learn GridSearchCV(n_jobs=-1, "
+                             f"{os.cpu_count()} cores), 4 x 5 x 8 x 8, D=43{loop}", f"{ratio:.2f}",
+                             str(n)))  # fmt: skip
+            rows.append((f"SVM grid search time, JAX on {device} (4 behaviours x 5 folds x 8 x 8 "
+                         f"grid, D=43{loop})", f"{jx['wall_s']:.2f} s", str(n)))  # fmt: skip
+            print(line + f"  compile {jx['compile_s']:.1f} s  best acc jax "
+                  f"{np.round(jx['best_cv_accuracy'], 3).tolist()}"
+                  + (f" sklearn {np.round(res['sklearn']['best_cv_accuracy'], 3).tolist()}"
+                     if "sklearn" in res else ""), flush=True)  # fmt: skip
         grid.append(res)
     for n in args.fit_sizes:
         res = time_fit(n, args.dtype, n > args.skip_sklearn_fit_above)

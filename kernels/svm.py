@@ -22,6 +22,13 @@ Fixed shapes: a ``mask`` (N,) takes samples out of the problem (their multiplier
 so that cross-validation folds of one dataset run as one ``jax.vmap``; a sample whose C is 0
 (zero sample weight) is out of the problem too, as libsvm removes it. The kernel matrix is
 computed once per fit (N x N in float32).
+
+Steps per loop iteration: SMO is one ``lax.while_loop`` of tiny steps. On a GPU each
+iteration of a while loop costs a round trip to the host (the loop's predicate is read
+there) and a few kernel launches, far more than the step's arithmetic, so there each
+iteration runs ``steps_per_loop`` SMO steps, every one after convergence (or the cap) a
+no-op: the same steps in the same order, the same solution. On a CPU one step per
+iteration is the cheapest (``default_steps_per_loop``).
 """
 
 from __future__ import annotations
@@ -55,6 +62,12 @@ class SVCSolution(NamedTuple):
 
 
 KERNELS = ("rbf", "linear")
+GPU_STEPS_PER_LOOP = 8
+
+
+def default_steps_per_loop() -> int:
+    """SMO steps per while-loop iteration on JAX's default backend (module docstring)."""
+    return 1 if jax.default_backend() == "cpu" else GPU_STEPS_PER_LOOP
 
 
 def rbf_kernel(A: Array, B: Array, gamma) -> Array:
@@ -90,8 +103,9 @@ def _violations(y, G, alpha, C, mask):
     return up, low, -y * G
 
 
-def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
+def _smo(K, y, p, C, mask, tol, max_iter, steps_per_loop=None) -> SVCSolution:
     """SMO on min 1/2 a^T Q a + p^T a, 0 <= a <= C, y^T a = 0, Q_ij = y_i y_j K_ij."""
+    steps_per_loop = steps_per_loop or default_steps_per_loop()
     n = K.shape[0]
     y = y.astype(K.dtype)
     C = jnp.broadcast_to(jnp.asarray(C, K.dtype), (n,))  # per-sample bounds (sample weights)
@@ -109,7 +123,7 @@ def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
         alpha, G, it, i, gap = carry
         return (gap > tol) & (it < max_iter)
 
-    def body(carry):
+    def step(carry):
         # i was chosen at the end of the previous step, with the stopping test, so each
         # step makes three reductions over N (j, then the next i and gap), not four.
         alpha, G, it, i, _ = carry
@@ -132,6 +146,16 @@ def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
         alpha = alpha.at[i].set(jnp.clip(ai, 0.0, C[i])).at[j].set(jnp.clip(aj, 0.0, C[j]))
         G = G + d * y * (K[i] - K[j])
         return (alpha, G, it + 1, *select_i(alpha, G))
+
+    def guarded(_, carry):  # a step, or nothing once converged or at the cap
+        new = step(carry)
+        go = cond(carry)
+        return jax.tree_util.tree_map(lambda a, b: jnp.where(go, a, b), new, carry)
+
+    def body(carry):
+        if steps_per_loop == 1:
+            return step(carry)
+        return jax.lax.fori_loop(0, steps_per_loop, guarded, carry, unroll=True)
 
     alpha0 = jnp.zeros(n, K.dtype)
     G0 = p.astype(K.dtype)
@@ -157,9 +181,16 @@ def _smo(K, y, p, C, mask, tol, max_iter) -> SVCSolution:
     return SVCSolution(jnp.where(mask, alpha, 0.0), rho, it, gap)
 
 
-@partial(jax.jit, static_argnames=("max_iter",))
+@partial(jax.jit, static_argnames=("max_iter", "steps_per_loop"))
 def smo_svc(
-    K: Array, y: Array, C, *, mask: Array | None = None, tol: float = 1e-3, max_iter: int = 100000
+    K: Array,
+    y: Array,
+    C,
+    *,
+    mask: Array | None = None,
+    tol: float = 1e-3,
+    max_iter: int = 100000,
+    steps_per_loop: int | None = None,
 ) -> SVCSolution:
     """Solve the binary C-SVC dual for a precomputed kernel.
 
@@ -171,10 +202,12 @@ def smo_svc(
       mask: (N,) bool, the samples in the problem (default all).
       tol: stopping tolerance on the maximal violation.
       max_iter: SMO iterations at most (static).
+      steps_per_loop: SMO steps per while-loop iteration (static; None: the backend's
+        ``default_steps_per_loop``); the solution does not depend on it.
     """
     n = K.shape[0]
     mask = jnp.ones(n, bool) if mask is None else mask
-    return _smo(K, y, -jnp.ones(n, K.dtype), C, mask, tol, max_iter)
+    return _smo(K, y, -jnp.ones(n, K.dtype), C, mask, tol, max_iter, steps_per_loop)
 
 
 def class_pairs(n_classes: int) -> tuple[tuple[int, int], ...]:
@@ -182,7 +215,7 @@ def class_pairs(n_classes: int) -> tuple[tuple[int, int], ...]:
     return tuple((a, b) for a in range(n_classes) for b in range(a + 1, n_classes))
 
 
-@partial(jax.jit, static_argnames=("n_classes", "max_iter"))
+@partial(jax.jit, static_argnames=("n_classes", "max_iter", "steps_per_loop"))
 def smo_svc_ovo(
     K: Array,
     labels: Array,
@@ -192,6 +225,7 @@ def smo_svc_ovo(
     mask: Array | None = None,
     tol: float = 1e-3,
     max_iter: int = 100000,
+    steps_per_loop: int | None = None,
 ) -> SVCSolution:
     """Multi-class C-SVC, one-vs-one as libsvm: one binary problem per class pair (a, b),
     a labelled +1 and b -1, the others masked out, all pairs in one ``vmap``.
@@ -211,7 +245,7 @@ def smo_svc_ovo(
         a, b = pair[0], pair[1]
         y = jnp.where(labels == a, 1.0, -1.0).astype(K.dtype)
         m = mask & ((labels == a) | (labels == b))
-        return _smo(K, y, -jnp.ones(n, K.dtype), C, m, tol, max_iter)
+        return _smo(K, y, -jnp.ones(n, K.dtype), C, m, tol, max_iter, steps_per_loop)
 
     return jax.vmap(one)(pairs)
 
@@ -248,7 +282,7 @@ class SVRSolution(NamedTuple):
     gap: Array
 
 
-@partial(jax.jit, static_argnames=("max_iter",))
+@partial(jax.jit, static_argnames=("max_iter", "steps_per_loop"))
 def smo_svr(
     K: Array,
     z: Array,
@@ -258,6 +292,7 @@ def smo_svr(
     mask: Array | None = None,
     tol: float = 1e-3,
     max_iter: int = 100000,
+    steps_per_loop: int | None = None,
 ) -> SVRSolution:
     """Solve the epsilon-SVR dual as libsvm does: 2N multipliers (alpha, alpha*) with
     labels (+1, -1), kernel [[K, K], [K, K]] and linear term (epsilon - z, epsilon + z).
@@ -266,7 +301,7 @@ def smo_svr(
       K: (N, N) kernel matrix; z: (N,) targets.
       C: () or (N,) per-sample bounds, each bounding both of a sample's multipliers.
       epsilon: () tube half-width. C and epsilon are traced.
-      mask, tol, max_iter: as ``smo_svc``.
+      mask, tol, max_iter, steps_per_loop: as ``smo_svc``.
     """
     n = K.shape[0]
     mask = jnp.ones(n, bool) if mask is None else mask
@@ -275,7 +310,16 @@ def smo_svr(
     K2 = jnp.block([[K, K], [K, K]])
     y2 = jnp.concatenate([jnp.ones(n, K.dtype), -jnp.ones(n, K.dtype)])
     p2 = jnp.concatenate([epsilon - z, epsilon + z])
-    sol = _smo(K2, y2, p2, jnp.concatenate([C, C]), jnp.concatenate([mask, mask]), tol, max_iter)
+    sol = _smo(
+        K2,
+        y2,
+        p2,
+        jnp.concatenate([C, C]),
+        jnp.concatenate([mask, mask]),
+        tol,
+        max_iter,
+        steps_per_loop,
+    )
     coef = sol.alpha[:n] - sol.alpha[n:]
     return SVRSolution(coef, sol.rho, sol.n_iter, sol.gap)
 

@@ -74,12 +74,14 @@ def stratified_assignment(key: Array, labels: Array, n_splits: int) -> Array:
     return jnp.zeros(n, jnp.int32).at[order].set(jnp.arange(n, dtype=jnp.int32) % n_splits)
 
 
-def _fit(K, y, C, eps, mask, task, n_classes, tol, max_iter):
+def _fit(K, y, C, eps, mask, task, n_classes, tol, max_iter, steps):
     """(P, N) dual coefficients and (P,) rho of one problem on the samples in ``mask``."""
     if task == "svc":
-        sol = smo_svc_ovo(K, y, C, n_classes, mask=mask, tol=tol, max_iter=max_iter)
+        sol = smo_svc_ovo(
+            K, y, C, n_classes, mask=mask, tol=tol, max_iter=max_iter, steps_per_loop=steps
+        )
         return sol.alpha * pair_signs(y, n_classes, K.dtype), sol.rho
-    sol = smo_svr(K, y, C, eps, mask=mask, tol=tol, max_iter=max_iter)
+    sol = smo_svr(K, y, C, eps, mask=mask, tol=tol, max_iter=max_iter, steps_per_loop=steps)
     return sol.coef[None], sol.rho[None]
 
 
@@ -98,10 +100,14 @@ def _score(K, y, dual, rho, test, task, scoring, n_classes):
 
 
 @partial(
-    jax.jit, static_argnames=("task", "kernel", "n_classes", "n_splits", "scoring", "max_iter")
-)
+    jax.jit,
+    static_argnames=(
+        "task", "kernel", "n_classes", "n_splits", "scoring", "max_iter", "steps_per_loop",
+        "gamma_batch",
+    ),
+)  # fmt: skip
 def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_classes,
-                 n_splits, scoring, tol, max_iter):  # fmt: skip
+                 n_splits, scoring, tol, max_iter, steps_per_loop, gamma_batch):  # fmt: skip
     B = Y.shape[0]
     nC, nE = Cs.shape[0], epsilons.shape[0]
     # Every (label set, fold, C, epsilon) problem, flattened for one vmap.
@@ -115,12 +121,15 @@ def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_cla
         def problem(bi, ki, ci, ei):
             y, fold, m = Y[bi], folds[bi], mask[bi]
             train = m & (fold != ki)
-            dual, rho = _fit(K, y, Cs[ci], epsilons[ei], train, task, n_classes, tol, max_iter)
+            dual, rho = _fit(
+                K, y, Cs[ci], epsilons[ei], train, task, n_classes, tol, max_iter, steps_per_loop
+            )
             return _score(K, y, dual, rho, m & (fold == ki), task, scoring, n_classes)
 
         return jax.vmap(problem)(b, k, c, e).reshape(B, n_splits, nC, nE)
 
-    scores = jax.lax.map(one_gamma, gammas)  # (nG, B, K, nC, nE)
+    # gamma_batch gammas at a time in one vmap (their kernels side by side in memory).
+    scores = jax.lax.map(one_gamma, gammas, batch_size=gamma_batch)  # (nG, B, K, nC, nE)
     scores = scores.transpose(1, 3, 0, 4, 2)  # (B, nC, nG, nE, K)
     mean = scores.mean(-1)
     flat = jnp.argmax(mean.reshape(B, -1), axis=1)  # first maximum: scikit-learn's tie rule
@@ -129,7 +138,7 @@ def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_cla
 
     def refit(y, m, C, g, eps):
         K = kernel_matrix(kernel, X, X, g)
-        return _fit(K, y, C, eps, m, task, n_classes, tol, max_iter)
+        return _fit(K, y, C, eps, m, task, n_classes, tol, max_iter, steps_per_loop)
 
     dual, rho = jax.vmap(refit)(Y, mask, best_C, best_g, best_e)
     return GridSearchResult(scores, mean, best, best_C, best_g, best_e, dual, rho)
@@ -188,6 +197,8 @@ def grid_search_cv(
     scoring: str | None = None,
     tol: float = 1e-3,
     max_iter: int = 100000,
+    steps_per_loop: int | None = None,
+    gamma_batch: int | None = None,
 ) -> GridSearchResult:
     """K-fold cross-validated grid search of C-SVC or epsilon-SVR, batched over label sets,
     folds and the grid; then a refit at the best point of each label set.
@@ -211,6 +222,13 @@ def grid_search_cv(
       scoring: "accuracy" (SVC, the default), "r2" (SVR default, scikit-learn's
         ``SVR.score``) or "neg_mean_squared_error".
       tol, max_iter: SMO stopping tolerance and iteration cap per problem.
+      steps_per_loop: SMO steps per while-loop iteration (kernels/svm.py; None: the
+        backend's default). The scores do not depend on it.
+      gamma_batch: how many gammas are solved together in one vmap (the others follow in
+        sequence). Every problem of a vmapped while loop runs until its slowest is done, so
+        on a CPU, where those idle steps cost arithmetic, one gamma at a time is the
+        cheapest; on a GPU, where a step's cost is its launch and the arithmetic is free,
+        all at once (the default None chooses so). Memory: gamma_batch kernels of N x N.
 
     Returns:
       GridSearchResult (see there); with y of shape (N,), B = 1.
@@ -247,7 +265,18 @@ def grid_search_cv(
         scoring=scoring,
         tol=tol,
         max_iter=max_iter,
+        steps_per_loop=steps_per_loop,
+        gamma_batch=_gamma_batch(gamma_batch, len(np.atleast_1d(gammas))),
     )
+
+
+def _gamma_batch(gamma_batch: int | None, n_gammas: int) -> int | None:
+    """The lax.map batch size for the gammas (None: one at a time)."""
+    if gamma_batch is None:
+        return None if jax.default_backend() == "cpu" else n_gammas
+    if isinstance(gamma_batch, bool) or not isinstance(gamma_batch, int) or gamma_batch < 1:
+        raise ValueError(f"gamma_batch must be an integer >= 1 or None, got {gamma_batch!r}")
+    return None if gamma_batch == 1 else min(gamma_batch, n_gammas)
 
 
 def cv_predict(result: GridSearchResult, X_train, X_new, *, task: str = "svc",

@@ -133,3 +133,18 @@ def test_sample_weights_scale_the_box_as_in_libsvm():
     ref = SVC(C=2.0, gamma=gamma, tol=1e-6, shrinking=False).fit(X, y, sample_weight=w)
     f_ref = ref.decision_function(X)
     assert np.abs(f - f_ref).max() <= DECISION_RTOL * np.abs(f_ref).max()
+
+
+@pytest.mark.parametrize("max_iter", [100000, 37])
+def test_several_steps_per_loop_iteration_take_the_same_steps(max_iter):
+    """The GPU's unrolled loop (kernels/svm.py) is the same sequence of SMO steps: the same
+    multipliers, iteration count and rho, also when the cap stops it mid-unroll."""
+    X, y = _data(300, 10, 1)
+    Xj = jnp.asarray(X, jnp.float32)
+    K = rbf_kernel(Xj, Xj, 0.01)
+    one, eight = (
+        smo_svc(K, jnp.asarray(y), 10.0, max_iter=max_iter, steps_per_loop=s) for s in (1, 8)
+    )
+    np.testing.assert_array_equal(np.asarray(one.alpha), np.asarray(eight.alpha))
+    assert int(one.n_iter) == int(eight.n_iter) <= max_iter
+    assert float(one.rho) == float(eight.rho)

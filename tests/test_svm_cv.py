@@ -151,8 +151,21 @@ def test_one_mask_per_label_set_is_each_subset_on_its_own(affordance):
         grid_search_cv(X, labels, n_splits=3, mask=masks & (labels == 1))
 
 
+def test_gammas_together_or_one_at_a_time_give_the_same_search(affordance):
+    X, Y = affordance
+    runs = [
+        grid_search_cv(X, Y, Cs=CS, gammas=GAMMAS, n_splits=3, gamma_batch=b, steps_per_loop=s)
+        for b, s in ((1, 1), (len(GAMMAS), 8))
+    ]
+    # Accuracies are counts over the same folds: equal up to the division's rounding.
+    np.testing.assert_allclose(np.asarray(runs[0].scores), np.asarray(runs[1].scores), atol=1e-6)
+    np.testing.assert_array_equal(np.asarray(runs[0].best_index), np.asarray(runs[1].best_index))
+
+
 def test_bad_input_is_a_clear_error(affordance):
     X, Y = affordance
+    with pytest.raises(ValueError, match="gamma_batch"):
+        grid_search_cv(X, Y[0], gamma_batch=0)
     with pytest.raises(ValueError, match="greater than one"):
         grid_search_cv(X, np.zeros(90, int))
     Xn = X.copy()
