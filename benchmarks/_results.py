@@ -64,10 +64,14 @@ def _insert_rows(text: str, script: str, rows_md: str, title: str) -> str:
     end = next((i for i in range(head + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
     body = lines[head + 1 : end]
     if not any(ln.startswith("| figure |") for ln in body):
-        body.append("\n" + HEADER)
-    # Rows go after the section's last table row.
-    last = max(i for i, ln in enumerate(body) if ln.startswith("|"))
-    body.insert(last + 1, rows_md)
+        # The section's first table of figures, after its text (and any table of its own).
+        while body and not body[-1].strip():
+            body.pop()
+        body.append("\n" + HEADER + rows_md + "\n")
+    else:
+        # Rows go after the section's last table row.
+        last = max(i for i, ln in enumerate(body) if ln.startswith("|"))
+        body.insert(last + 1, rows_md)
     return "".join(lines[: head + 1] + body + lines[end:])
 
 

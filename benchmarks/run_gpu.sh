@@ -11,9 +11,10 @@
 # Steps: parity rollout xmeans svm perception (default: all, in that order; the limits add up to more than
 # one call's 600 s, so run them as two calls: rollout parity xmeans, then svm perception;
 # or the short forms in one call: rollout-short parity-short xmeans-short svm-short
-# perception-short, whose limits add up to 570 s; on the H100 (2026-12-15) parity and
-# perception did not finish inside theirs, so give them a call of their own with the long
-# forms). The pipeline steps stage1-1e5 and stage2 take a call each.
+# perception-short, whose limits add up to 570 s; on the H100 (2026-12-15), with the old 50
+# and 50 solver iterations, parity and perception did not finish inside theirs; with 6 and 8
+# a 4,096-world rollout takes 15 s, 16,384 30 s, after 38 s of compile). The pipeline steps
+# stage1-1e5 and stage2 take a call each.
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH="${PYTHONPATH:-$PWD}:$PWD/benchmarks"
 OUT="${OUT:-/tmp/out}"
@@ -40,8 +41,11 @@ for s in "${steps[@]}"; do
   case $s in
     parity) step parity 200 python3 benchmarks/bench_parity.py --n 4096 --threads "$(nproc)" \
       --variant "cap16:" --variant "full:max_contact_points=None" ;;
+    # Each rollout step ends with the CPU engine on this host's cores, for the ratio.
     rollout) step rollout 240 python3 benchmarks/bench_rollout.py --backend mjx \
-      --batches 4096 16384 65536 ;;
+      --batches 4096 16384 65536
+      step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
+      --threads "$(nproc)" --tag host ;;
     xmeans) step xmeans 90 python3 benchmarks/bench_xmeans.py --sizes 100000 10000 \
       --dims 400 16 --skip-sklearn-above 0 ;;
     svm) step svm 140 python3 benchmarks/bench_svm.py --grid-sizes 2000 10000 \
@@ -50,9 +54,11 @@ for s in "${steps[@]}"; do
       step perception 200 python3 benchmarks/bench_perception.py --backend mjx \
       --batch 128 --swipes 4096 ;;
     # Short forms for one 600 s call (smaller sizes, one variant; limits sum to 570 s).
-    # (on the H100: compile 36 s a batch size; 4,096 worlds 73 s a run, warm-up and timed)
-    rollout-short) step rollout 200 python3 benchmarks/bench_rollout.py --backend mjx \
-      --batches 4096 ;;
+    # (on the H100: compile 38 s a batch size, then a warm-up and a timed run of each)
+    rollout-short) step rollout 160 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 4096 16384
+      step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
+      --threads "$(nproc)" --tag host ;;
     parity-short) step parity 130 python3 benchmarks/bench_parity.py --n 1024 \
       --threads "$(nproc)" --variant "cap16:" ;;
     xmeans-short) step xmeans 70 python3 benchmarks/bench_xmeans.py --sizes 100000 \

@@ -102,8 +102,15 @@ class WorldConfig:
     duration: float = 4.0
     integrator: str = "implicitfast"
     solver: str = "Newton"
-    iterations: int = 50
-    ls_iterations: int = 50
+    # Solver iterations, chosen by measurement (benchmarks/RESULTS.md, "Solver iterations"):
+    # MJX runs every one of them for every world (its line search is a fixed-length scan, and
+    # a vmapped solver loops until its slowest world is done), MuJoCo C stops early. 6 Newton
+    # and 8 line-search iterations instead of 50 and 50: on one H100 MJX 4.8x faster at 4,096
+    # worlds; on the CPU engine the same patterns (box5, 2,048 swipes: 1128/338/294/288
+    # no-touch/push/grasp/release against 1128/337/297/286) and MJX-CPU agreement 98.4 % on
+    # 128 swipes (96.9 % with 50/50). 4 and 4 changed the CPU engine's grasps by a quarter.
+    iterations: int = 6
+    ls_iterations: int = 8
     # Pyramidal, not elliptic: on the CPU engine both give the same pattern fractions (box5,
     # 384 swipes: 43/13/11/33 % vs 43/12/11/33 %), and MJX's Newton solver builds the elliptic
     # cone Hessian contact by contact, 10-30x slower per step (benchmarks/RESULTS.md).

@@ -266,7 +266,7 @@ def grid_search_cv(
         tol=tol,
         max_iter=max_iter,
         steps_per_loop=steps_per_loop,
-        gamma_batch=_gamma_batch(gamma_batch, len(np.atleast_1d(gammas))),
+        gamma_batch=_gamma_batch(gamma_batch, int(np.prod(np.shape(gammas)))),
     )
 
 

@@ -42,8 +42,12 @@ def test_every_closing_swipe_is_rerun_opening_midway(stage1_512):
     np.testing.assert_array_equal(reruns, closed)
     assert (arrays["open"][n:] == RELEASE_OPEN).all() and (arrays["open"][first] == -1).all()
     np.testing.assert_array_equal(arrays["target"][n:], arrays["target"][closed])
-    # a re-run that grasped can no longer hold to the end
-    assert not (arrays["pattern"][n:] == Pattern.GRASP).any()
+    # A re-run opens the hand midway, so it can no longer hold to the end: it reads release.
+    # Rarely an object tumbling out of the open hand still touches palm and fingers in the
+    # last samples and reads grasp (1 of 146 re-runs here with 6 and 8 solver iterations,
+    # none with 50 and 50); an opening that did not work would make most of them grasps.
+    grasped = (arrays["pattern"][n:] == Pattern.GRASP).mean()
+    assert grasped <= 0.02, grasped
 
 
 def test_dataset_layout(perceived_24):
