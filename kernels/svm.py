@@ -23,11 +23,12 @@ so that cross-validation folds of one dataset run as one ``jax.vmap``; a sample 
 (zero sample weight) is out of the problem too, as libsvm removes it. The kernel matrix is
 computed once per fit (N x N in float32).
 
-Steps per loop iteration: SMO is one ``lax.while_loop`` of tiny steps. On a GPU each
-iteration of a while loop costs a round trip to the host (the loop's predicate is read
-there) and a few kernel launches, far more than the step's arithmetic, so there each
-iteration runs ``steps_per_loop`` SMO steps, every one after convergence (or the cap) a
-no-op: the same steps in the same order, the same solution. On a CPU one step per
+Steps per loop iteration: SMO is one ``lax.while_loop`` of tiny steps. On a GPU an
+iteration of an XLA while loop costs a few kernel launches and a read of its predicate by
+the host, far more than a step's arithmetic, so there each iteration runs
+``steps_per_loop`` SMO steps (GPU_STEPS_PER_LOOP, a first choice: not yet measured on a
+card; ``bench_svm.py --loop 1,1 --loop 8,8`` compares), every one after convergence (or the
+cap) a no-op: the same steps in the same order, the same solution. On a CPU one step per
 iteration is the cheapest (``default_steps_per_loop``).
 """
 
@@ -105,7 +106,14 @@ def _violations(y, G, alpha, C, mask):
 
 def _smo(K, y, p, C, mask, tol, max_iter, steps_per_loop=None) -> SVCSolution:
     """SMO on min 1/2 a^T Q a + p^T a, 0 <= a <= C, y^T a = 0, Q_ij = y_i y_j K_ij."""
-    steps_per_loop = steps_per_loop or default_steps_per_loop()
+    if steps_per_loop is None:
+        steps_per_loop = default_steps_per_loop()
+    if (
+        isinstance(steps_per_loop, bool)
+        or not isinstance(steps_per_loop, int)
+        or steps_per_loop < 1
+    ):
+        raise ValueError(f"steps_per_loop must be an integer >= 1 or None, got {steps_per_loop!r}")
     n = K.shape[0]
     y = y.astype(K.dtype)
     C = jnp.broadcast_to(jnp.asarray(C, K.dtype), (n,))  # per-sample bounds (sample weights)

@@ -227,8 +227,10 @@ def grid_search_cv(
       gamma_batch: how many gammas are solved together in one vmap (the others follow in
         sequence). Every problem of a vmapped while loop runs until its slowest is done, so
         on a CPU, where those idle steps cost arithmetic, one gamma at a time is the
-        cheapest; on a GPU, where a step's cost is its launch and the arithmetic is free,
-        all at once (the default None chooses so). Memory: gamma_batch kernels of N x N.
+        cheapest (all 8 at once took 2.5x longer at N = 500 on the 2-core VM); on a GPU,
+        where a step costs its launches more than its arithmetic, all at once should be
+        (not yet measured on a card). The default None chooses so. Memory: gamma_batch
+        kernels of N x N.
 
     Returns:
       GridSearchResult (see there); with y of shape (N,), B = 1.

@@ -148,3 +148,5 @@ def test_several_steps_per_loop_iteration_take_the_same_steps(max_iter):
     np.testing.assert_array_equal(np.asarray(one.alpha), np.asarray(eight.alpha))
     assert int(one.n_iter) == int(eight.n_iter) <= max_iter
     assert float(one.rho) == float(eight.rho)
+    with pytest.raises(ValueError, match="steps_per_loop"):
+        smo_svc(K, jnp.asarray(y), 10.0, steps_per_loop=0)
