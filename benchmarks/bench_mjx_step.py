@@ -8,7 +8,8 @@ One ``jax.vmap(mjx.step)`` over ``batch`` copies of the swipe world with the pal
 the 5 cm box (6 contacts in MuJoCo C, every candidate evaluated in MJX), each world's palm
 moved by up to 1 cm so that their contacts differ, jitted; compile time on its own, then
 the mean of 20 steps after a warm-up step. Reports the candidate contacts and constraint
-rows MJX allocates per world, and its solver iterations (the most any world took).
+rows MJX allocates per world, and its solver iterations (in the last step, the most any
+world took).
 ``--phases`` also times the step's parts on their own, each jitted and vmapped the same way
 on the stepped state: ``fwd_position`` (kinematics, collision, constraint rows),
 ``collision`` alone, and the constraint ``solve``; what is left of the step (velocities,

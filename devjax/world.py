@@ -103,12 +103,13 @@ class WorldConfig:
     integrator: str = "implicitfast"
     solver: str = "Newton"
     # Solver iterations, chosen by measurement (benchmarks/RESULTS.md, "Solver iterations"):
-    # MJX runs every one of them for every world (its line search is a fixed-length scan, and
-    # a vmapped solver loops until its slowest world is done), MuJoCo C stops early. 6 Newton
-    # and 8 line-search iterations instead of 50 and 50: on one H100 MJX 4.8x faster at 4,096
-    # worlds; on the CPU engine the same patterns (box5, 2,048 swipes: 1128/338/294/288
-    # no-touch/push/grasp/release against 1128/337/297/286) and MJX-CPU agreement 98.4 % on
-    # 128 swipes (96.9 % with 50/50). 4 and 4 changed the CPU engine's grasps by a quarter.
+    # MJX pays every line-search iteration for every world (a fixed-length scan) and its
+    # vmapped Newton loop runs until the slowest world is done; MuJoCo C stops both early.
+    # 6 Newton and 8 line-search iterations instead of 50 and 50: on one H100 MJX 4.8x
+    # faster at 4,096 worlds; on the CPU engine the same patterns (box5, 2,048 swipes:
+    # 1128/338/294/288 no-touch/push/grasp/release against 1128/337/297/286) and MJX-CPU
+    # agreement 98.4 % on 128 swipes (96.9 % with 50/50). 4 and 4 changed the CPU engine's
+    # grasps by a quarter.
     iterations: int = 6
     ls_iterations: int = 8
     # Pyramidal, not elliptic: on the CPU engine both give the same pattern fractions (box5,
