@@ -45,7 +45,10 @@ def time_jax(X: np.ndarray, kmax: int) -> dict:
         jax.block_until_ready(r)
         walls.append(time.perf_counter() - t0)
     wall = float(np.mean(walls))
-    return {"wall_s": wall, "compile_s": first - wall, "k": int(r.n_clusters)}
+    # Improve-structure rounds run (each a local 2-means of every cluster and a Lloyd pass
+    # over all): with the wall time, where the time goes.
+    return {"wall_s": wall, "compile_s": first - wall, "k": int(r.n_clusters),
+            "rounds": int(r.n_rounds)}  # fmt: skip
 
 
 def time_pyclustering(X: np.ndarray, kmax: int) -> dict | None:
@@ -100,7 +103,8 @@ def main() -> None:
             if n <= args.skip_sklearn_above:
                 res["sklearn_bic_sweep"] = time_sklearn(X, args.kmax)
             runs.append(res)
-            line = f"N {n:7d} D {d:4d}  jax {res['jax']['wall_s']:8.3f} s (k={res['jax']['k']})"
+            line = (f"N {n:7d} D {d:4d}  jax {res['jax']['wall_s']:8.3f} s (k={res['jax']['k']}, "
+                    f"{res['jax']['rounds']} rounds)")  # fmt: skip
             pc = res.get("pyclustering")
             if pc:
                 ratio = pc["wall_s"] / res["jax"]["wall_s"]

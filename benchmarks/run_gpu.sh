@@ -8,13 +8,15 @@
 #       --target .site .whl/*.whl && export PYTHONPATH=$PWD/.site:$PWD || exit;
 #     bash benchmarks/run_gpu.sh [STEP ...]
 #
-# Steps: parity rollout xmeans svm perception (default: all, in that order; the limits add up to more than
-# one call's 600 s, so run them as two calls: rollout parity xmeans, then svm perception;
-# or the short forms in one call: rollout-short parity-short xmeans-short svm-short
-# perception-short, whose limits add up to 570 s; on the H100 (2026-12-15), with the old 50
-# and 50 solver iterations, parity and perception did not finish inside theirs; with 6 and 8
-# a 4,096-world rollout takes 15 s, 16,384 30 s, after 38 s of compile). The pipeline steps
-# stage1-1e5 and stage2 take a call each.
+# Steps (default: parity rollout xmeans svm perception, in that order):
+# - Their limits add up to more than one call's 600 s: run "rollout parity xmeans", then
+#   "svm perception"; or the short forms in one call, "rollout-short parity-short
+#   xmeans-short svm-short perception-short" (limits 570 s).
+# - rollout-ls4 and rollout-dt4: faster settings at 65,536 worlds (with the host's CPU engine).
+# - stage1-1e5 and stage2: the pipeline on the card, a call each.
+# Times on the H100 (2026-12-15): compile 38 s a batch size; with 6 and 8 solver iterations a
+# 4,096-world rollout takes 15 s, 16,384 30 s (with the old 50 and 50, 73 s at 4,096: parity
+# and perception did not finish inside their short limits then).
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH="${PYTHONPATH:-$PWD}:$PWD/benchmarks"
 OUT="${OUT:-/tmp/out}"
@@ -55,6 +57,17 @@ for s in "${steps[@]}"; do
       --batch 128 --swipes 4096 ;;
     # Short forms for one 600 s call (smaller sizes, one variant; limits sum to 570 s).
     # (on the H100: compile 38 s a batch size, then a warm-up and a timed run of each)
+    # Settings the CPU engine's patterns allow (bench_settings.py), at the largest batch, with
+    # the CPU engine under the same settings for the ratio.
+    rollout-ls4) step rollout-ls4 200 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 65536 --set ls_iterations=4 --tag ls4
+      step rollout-ls4-host 40 python3 benchmarks/bench_rollout.py --backend cpu \
+      --batches 1024 --threads "$(nproc)" --set ls_iterations=4 --tag ls4-host ;;
+    rollout-dt4) step rollout-dt4 150 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 65536 --set ls_iterations=4 --set timestep=0.004 --tag dt4
+      step rollout-dt4-host 30 python3 benchmarks/bench_rollout.py --backend cpu \
+      --batches 1024 --threads "$(nproc)" --set ls_iterations=4 --set timestep=0.004 \
+      --tag dt4-host ;;
     rollout-short) step rollout 160 python3 benchmarks/bench_rollout.py --backend mjx \
       --batches 4096 16384
       step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
