@@ -9,8 +9,8 @@
 #     bash benchmarks/run_gpu.sh [STEP ...]
 #
 # Steps (default: parity rollout xmeans svm perception, in that order):
-# - Their limits add up to more than one call's 600 s: run "rollout parity xmeans", then
-#   "svm perception"; or the short forms in one call, "rollout-short parity-short
+# - Their limits add up to more than one call's 600 s: run "rollout xmeans svm" (570 s),
+#   then "parity perception" (400 s); or the short forms in one call, "rollout-short parity-short
 #   xmeans-short svm-short perception-short" (limits 570 s).
 # - rollout-ls4 and rollout-dt4: faster settings at 65,536 worlds (with the host's CPU engine).
 # - stage1-1e5 and stage2: the pipeline on the card, a call each.
@@ -44,8 +44,8 @@ for s in "${steps[@]}"; do
     parity) step parity 200 python3 benchmarks/bench_parity.py --n 4096 --threads "$(nproc)" \
       --variant "cap16:" --variant "full:max_contact_points=None" ;;
     # Each rollout step ends with the CPU engine on this host's cores, for the ratio.
-    rollout) step rollout 240 python3 benchmarks/bench_rollout.py --backend mjx \
-      --batches 4096 16384 65536
+    rollout) step rollout 300 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 4096 65536
       step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
       --threads "$(nproc)" --tag host ;;
     xmeans) step xmeans 90 python3 benchmarks/bench_xmeans.py --sizes 100000 10000 \
