@@ -7,7 +7,9 @@ Stage I swipes on the 5 cm box (4 s simulated per swipe plus the settling time a
 For each batch size: compile first (reported on its own: the MJX rollout's ahead-of-time
 build, or the CPU engine's jitted controller), one untimed warm-up run of the same shape,
 then one timed run ending in ``block_until_ready`` (the engines return numpy arrays, which
-waits for the device). ``--set`` overrides WorldConfig fields, for both engines alike.
+waits for the device). ``--no-warmup`` times the first run after the build instead: on MJX
+the ahead-of-time build already holds the whole executable, and at 65,536 worlds a warm-up
+is a minute of a card's time. ``--set`` overrides WorldConfig fields, for both engines alike.
 MJX also reports device memory: the executable's own estimate (arguments + outputs +
 temporaries) and, on GPU, the allocator's peak. Writes benchmarks/results/*.json and rows
 of RESULTS.md.
@@ -70,7 +72,15 @@ def _memory(engine, n: int) -> dict:
     return out
 
 
-def bench(backend: str, batches: list[int], threads: int, settle: int, obj: str, over: dict):
+def bench(
+    backend: str,
+    batches: list[int],
+    threads: int,
+    settle: int,
+    obj: str,
+    over: dict,
+    warmup: bool = True,
+):
     cfg = WorldConfig(**over)
     spec = get_object(obj)
     rows = []
@@ -83,7 +93,8 @@ def bench(backend: str, batches: list[int], threads: int, settle: int, obj: str,
                 compile_s = engine.compile(n, settle_steps=settle)
             else:
                 compile_s = engine.warmup(n)
-            engine.run(objects, params, origin, settle_steps=settle)  # warm-up, same shape
+            if warmup:
+                engine.run(objects, params, origin, settle_steps=settle)  # same shape
             t0 = time.perf_counter()
             out = engine.run(objects, params, origin, settle_steps=settle)
             wall = time.perf_counter() - t0
@@ -93,6 +104,7 @@ def bench(backend: str, batches: list[int], threads: int, settle: int, obj: str,
             "batch": n,
             "wall_s": wall,
             "compile_s": compile_s,
+            "warmed_up": warmup,
             "swipes_per_s": n / wall,
             "steps_per_s": steps / wall,
             "diverged": int(out.diverged.sum()),
@@ -132,10 +144,19 @@ def main() -> None:
     p.add_argument("--object", default="box5")
     p.add_argument("--set", action="append", default=[], help="WorldConfig override key=value")
     p.add_argument("--tag", default="", help="suffix for the results file name")
+    p.add_argument("--no-warmup", action="store_true", help="time the first run after the build")
     p.add_argument("--no-write", action="store_true", help="print only")
     args = p.parse_args()
     over = parse_settings(args.set)
-    res = bench(args.backend, args.batches, args.threads, args.settle_steps, args.object, over)
+    res = bench(
+        args.backend,
+        args.batches,
+        args.threads,
+        args.settle_steps,
+        args.object,
+        over,
+        warmup=not args.no_warmup,
+    )
     if args.no_write:
         return
     label = ", ".join(f"{k}={v}" for k, v in over.items()) or "default settings"

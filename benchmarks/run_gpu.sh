@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks in one call of the device tool (at most 10 minutes a call), most
 # important first, each under its own time limit so that one slow step cannot take the
-# rest with it; results are copied to $OUT after every step.
+# rest with it; logs and results are packed into $OUT/results.tgz after every step.
 #
 #   device run, carry [".whl"], from the repo root:
 #     python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade \
@@ -12,7 +12,9 @@
 # - Their limits add up to more than one call's 600 s: run "rollout xmeans svm" (570 s),
 #   then "parity perception" (400 s); or the short forms in one call, "rollout-short parity-short
 #   xmeans-short svm-short perception-short" (limits 570 s).
-# - rollout-ls4 and rollout-dt4: faster settings at 65,536 worlds (with the host's CPU engine).
+# - Issue 3 in two calls: "parity256 rollout-64k rollout-dt4" (580 s), then
+#   "rollout-small rollout-ls4" with others. rollout-ls4 and rollout-dt4: faster settings at
+#   65,536 worlds and more (with the host's CPU engine under the same settings).
 # - stage1-1e5 and stage2: the pipeline on the card, a call each.
 # Times on the H100 (2026-12-15): compile 38 s a batch size; with 6 and 8 solver iterations a
 # 4,096-world rollout takes 15 s, 16,384 30 s (with the old 50 and 50, 73 s at 4,096: parity
@@ -20,20 +22,24 @@
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH="${PYTHONPATH:-$PWD}:$PWD/benchmarks"
 OUT="${OUT:-/tmp/out}"
-mkdir -p "$OUT/b"
+mkdir -p "$OUT"
 nvidia-smi --query-gpu=name,memory.total --format=csv | tee "$OUT/card.txt"
 python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
 
-# Only this call's result files: the device returns at most 8 files from $OUT.
+# Only this call's result files, as one archive: the device returns at most 8 files from
+# $OUT. Logs, JSON and RESULTS.md are staged outside $OUT and packed after every step (into a
+# temporary name first, so a call cut off mid-pack still leaves the last whole archive).
+STAGE=$(mktemp -d)
 save() {
-  cp benchmarks/RESULTS.md "$OUT/b/" 2>/dev/null
-  find benchmarks/results -name '*.json' -newer "$OUT/card.txt" -exec cp {} "$OUT/b/" \; 2>/dev/null || true
+  cp benchmarks/RESULTS.md "$STAGE/" 2>/dev/null
+  find benchmarks/results -name '*.json' -newer "$OUT/card.txt" -exec cp {} "$STAGE/" \; 2>/dev/null
+  tar czf "$OUT/results.tgz.part" -C "$STAGE" . && mv "$OUT/results.tgz.part" "$OUT/results.tgz"
 }
 step() {  # step NAME SECONDS COMMAND...
   local name=$1 limit=$2
   shift 2
   echo "== $name (limit ${limit} s)"
-  timeout "$limit" "$@" 2>&1 | grep -v "Failed to import" | tee "$OUT/$name.log"
+  timeout "$limit" "$@" 2>&1 | grep -v "Failed to import" | tee "$STAGE/$name.log"
   save
 }
 
@@ -59,12 +65,25 @@ for s in "${steps[@]}"; do
     # (on the H100: compile 38 s a batch size, then a warm-up and a timed run of each)
     # Settings the CPU engine's patterns allow (bench_settings.py), at the largest batch, with
     # the CPU engine under the same settings for the ratio.
-    rollout-ls4) step rollout-ls4 200 python3 benchmarks/bench_rollout.py --backend mjx \
-      --batches 65536 --set ls_iterations=4 --tag ls4
+    # Issue 3's figures: parity on its 256 swipes; the rollout at 1k-16k worlds (warm-up, then
+    # a timed run) and at 65,536 (the first run after the ahead-of-time build is timed: a
+    # warm-up would be another minute); the CPU engine on the host's cores for each ratio.
+    parity256) step parity256 120 python3 benchmarks/bench_parity.py --n 256 \
+      --threads "$(nproc)" --no-warmup ;;
+    rollout-small) step rollout-small 200 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 1024 4096 16384 ;;
+    rollout-64k) step rollout-64k 150 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 65536 --no-warmup
+      step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
+      --threads "$(nproc)" --tag host ;;
+    # Settings the CPU engine's patterns allow (bench_settings.py), at the largest batches,
+    # with the CPU engine under the same settings for the ratio.
+    rollout-ls4) step rollout-ls4 150 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 65536 --no-warmup --set ls_iterations=4 --tag ls4
       step rollout-ls4-host 40 python3 benchmarks/bench_rollout.py --backend cpu \
       --batches 1024 --threads "$(nproc)" --set ls_iterations=4 --tag ls4-host ;;
-    rollout-dt4) step rollout-dt4 150 python3 benchmarks/bench_rollout.py --backend mjx \
-      --batches 65536 --set ls_iterations=4 --set timestep=0.004 --tag dt4
+    rollout-dt4) step rollout-dt4 220 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 65536 131072 --no-warmup --set ls_iterations=4 --set timestep=0.004 --tag dt4
       step rollout-dt4-host 30 python3 benchmarks/bench_rollout.py --backend cpu \
       --batches 1024 --threads "$(nproc)" --set ls_iterations=4 --set timestep=0.004 \
       --tag dt4-host ;;
