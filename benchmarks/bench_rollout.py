@@ -5,11 +5,12 @@
 
 Stage I swipes on the 5 cm box (4 s simulated per swipe plus the settling time after it).
 For each batch size: compile first (reported on its own: the MJX rollout's ahead-of-time
-build, or the CPU engine's jitted controller), one untimed warm-up run of the same shape,
-then one timed run ending in ``block_until_ready`` (the engines return numpy arrays, which
-waits for the device). ``--no-warmup`` times the first run after the build instead: on MJX
-the ahead-of-time build already holds the whole executable, and at 65,536 worlds a warm-up
-is a minute of a card's time. ``--set`` overrides WorldConfig fields, for both engines alike.
+build, or the CPU engine's jitted controller), one warm-up run of the same shape, then one
+timed run ending in ``block_until_ready`` (the engines return numpy arrays, which waits for
+the device); the warm-up's own wall time is kept beside it. ``--no-warmup`` times the first
+run after the build instead: on MJX the ahead-of-time build already holds the whole
+executable, and at 65,536 worlds a warm-up is a minute of a card's time.
+``--set`` overrides WorldConfig fields, for both engines alike.
 MJX also reports device memory: the executable's own estimate (arguments + outputs +
 temporaries) and, on GPU, the allocator's peak. Writes benchmarks/results/*.json and rows
 of RESULTS.md.
@@ -93,8 +94,11 @@ def bench(
                 compile_s = engine.compile(n, settle_steps=settle)
             else:
                 compile_s = engine.warmup(n)
-            if warmup:
-                engine.run(objects, params, origin, settle_steps=settle)  # same shape
+            first_s = None
+            if warmup:  # same shape; timed too, to show what skipping it would have read
+                t0 = time.perf_counter()
+                engine.run(objects, params, origin, settle_steps=settle)
+                first_s = time.perf_counter() - t0
             t0 = time.perf_counter()
             out = engine.run(objects, params, origin, settle_steps=settle)
             wall = time.perf_counter() - t0
@@ -105,6 +109,7 @@ def bench(
             "wall_s": wall,
             "compile_s": compile_s,
             "warmed_up": warmup,
+            "warmup_wall_s": first_s,
             "swipes_per_s": n / wall,
             "steps_per_s": steps / wall,
             "diverged": int(out.diverged.sum()),
@@ -118,7 +123,8 @@ def bench(
             f"steps/s  compile {compile_s:6.2f} s"
             + (f"  {per_k / 2**20:.0f} MiB/1k worlds" if per_k else "")
             + (f"  ({threads} threads)" if backend == "cpu" else "")
-            + f"  patterns {row['patterns']}  diverged {row['diverged']}",
+            + f"  patterns {row['patterns']}  diverged {row['diverged']}"
+            + (f"  (warm-up run {first_s:.1f} s, timed {wall:.1f} s)" if warmup else ""),
             flush=True,
         )
     return {

@@ -13,7 +13,7 @@
 #   then "parity perception" (400 s); or the short forms in one call, "rollout-short parity-short
 #   xmeans-short svm-short perception-short" (limits 570 s).
 # - Issue 3 in two calls: "parity256 rollout-64k rollout-dt4" (580 s), then
-#   "rollout-small rollout-ls4" with others. rollout-ls4 and rollout-dt4: faster settings at
+#   "rollout-small rollout-64k phases64k" (540 s). rollout-ls4 and rollout-dt4: faster settings at
 #   65,536 worlds and more (with the host's CPU engine under the same settings).
 # - stage1-1e5 and stage2: the pipeline on the card, a call each.
 # Times on the H100 (2026-12-15): compile 38 s a batch size; with 6 and 8 solver iterations a
@@ -72,10 +72,13 @@ for s in "${steps[@]}"; do
       --threads "$(nproc)" --no-warmup ;;
     rollout-small) step rollout-small 200 python3 benchmarks/bench_rollout.py --backend mjx \
       --batches 1024 4096 16384 ;;
-    rollout-64k) step rollout-64k 150 python3 benchmarks/bench_rollout.py --backend mjx \
+    rollout-64k) step rollout-64k 180 python3 benchmarks/bench_rollout.py --backend mjx \
       --batches 65536 --no-warmup
       step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
       --threads "$(nproc)" --tag host ;;
+    # Where a step's time goes once the card is full (65,536 worlds), at 6/8 and 6/4.
+    phases64k) step phases64k 130 python3 benchmarks/bench_mjx_step.py --batch 65536 --phases \
+      --variant "i6ls8:" --variant "i6ls4:ls_iterations=4" ;;
     # Settings the CPU engine's patterns allow (bench_settings.py), at the largest batches,
     # with the CPU engine under the same settings for the ratio.
     rollout-ls4) step rollout-ls4 150 python3 benchmarks/bench_rollout.py --backend mjx \
