@@ -154,49 +154,43 @@ def main() -> None:
     p.add_argument("--no-write", action="store_true", help="print only")
     args = p.parse_args()
     over = parse_settings(args.set)
-    res = bench(
-        args.backend,
-        args.batches,
-        args.threads,
-        args.settle_steps,
-        args.object,
-        over,
-        warmup=not args.no_warmup,
-    )
-    if args.no_write:
-        return
     label = ", ".join(f"{k}={v}" for k, v in over.items()) or "default settings"
-    who = f"{res['threads']} threads" if args.backend == "cpu" else res["device"]
-    rows = []
-    for r in res["runs"]:
-        rows.append(
-            (
-                f"{args.backend} swipes/s ({who}, {label})",
-                f"{r['swipes_per_s']:.1f}",
-                str(r["batch"]),
-            )
-        )
-        rows.append(
-            (
-                f"{args.backend} physics steps/s ({who}, {label})",
-                f"{r['steps_per_s']:.3g}",
-                str(r["batch"]),
-            )
-        )
-        rows.append(
-            (f"{args.backend} compile s ({label})", f"{r['compile_s']:.1f}", str(r["batch"]))
-        )
-        if "executable_bytes_per_1k_worlds" in r:
-            rows.append(
-                (
-                    f"mjx device MiB per 1k worlds ({label})",
-                    f"{r['executable_bytes_per_1k_worlds'] / 2**20:.0f}",
-                    str(r["batch"]),
-                )
-            )
     name = f"bench_rollout-{args.backend}" + (f"-{args.tag}" if args.tag else "")
-    path = _results.write(name, res, rows)
-    print(f"wrote {path}")
+    res = None
+    # One batch size at a time, written as soon as it is measured: a run cut off by a time
+    # limit keeps the sizes it finished (the JSON holds all of them so far).
+    for n in args.batches:
+        one = bench(
+            args.backend,
+            [n],
+            args.threads,
+            args.settle_steps,
+            args.object,
+            over,
+            warmup=not args.no_warmup,
+        )
+        if res is None:
+            res = one
+        else:
+            res["runs"] += one["runs"]
+        if not args.no_write:
+            path = _results.write(name, res, _rows(args.backend, res, one["runs"][0], label))
+            print(f"wrote {path}")
+
+
+def _rows(backend: str, res: dict, r: dict, label: str) -> list[tuple[str, str, str]]:
+    """RESULTS.md rows (figure, value, batch) of one batch size's run ``r``."""
+    who = f"{res['threads']} threads" if backend == "cpu" else res["device"]
+    batch = str(r["batch"])
+    rows = [
+        (f"{backend} swipes/s ({who}, {label})", f"{r['swipes_per_s']:.1f}", batch),
+        (f"{backend} physics steps/s ({who}, {label})", f"{r['steps_per_s']:.3g}", batch),
+        (f"{backend} compile s ({label})", f"{r['compile_s']:.1f}", batch),
+    ]
+    if "executable_bytes_per_1k_worlds" in r:
+        per_k = r["executable_bytes_per_1k_worlds"] / 2**20
+        rows.append((f"mjx device MiB per 1k worlds ({label})", f"{per_k:.0f}", batch))
+    return rows
 
 
 if __name__ == "__main__":
