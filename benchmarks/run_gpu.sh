@@ -12,8 +12,8 @@
 # - Their limits add up to more than one call's 600 s: run "rollout xmeans svm" (570 s),
 #   then "parity perception" (400 s); or the short forms in one call, "rollout-short parity-short
 #   xmeans-short svm-short perception-short" (limits 570 s).
-# - Issue 3 in two calls: "parity256 rollout-64k rollout-dt4" (580 s), then
-#   "rollout-small rollout-64k phases64k" (540 s). rollout-ls4 and rollout-dt4: faster settings at
+# - Issue 3: "rollout-table" (550 s: MJX at 1k-64k worlds, 6/4 with dt 4 ms at 64k, the
+#   host's CPU engine for both), "parity256" (120 s), "phases64k" (130 s). rollout-ls4 and rollout-dt4: faster settings at
 #   65,536 worlds and more (with the host's CPU engine under the same settings).
 # - stage1-1e5 and stage2: the pipeline on the card, a call each.
 # Times on the H100 (2026-12-15): compile 38 s a batch size; with 6 and 8 solver iterations a
@@ -70,8 +70,20 @@ for s in "${steps[@]}"; do
     # warm-up would be another minute); the CPU engine on the host's cores for each ratio.
     parity256) step parity256 120 python3 benchmarks/bench_parity.py --n 256 \
       --threads "$(nproc)" --no-warmup ;;
-    rollout-small) step rollout-small 200 python3 benchmarks/bench_rollout.py --backend mjx \
-      --batches 1024 4096 16384 ;;
+    # The whole table on one card, the warm-up kept at the small sizes (a one-off start-up
+    # cost would show there) and skipped at the large ones (after the ahead-of-time build
+    # the first run is already the steady state: 4,096's warm-up run against its timed one says by how much).
+    rollout-table) step rollout-small 130 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 1024 4096 --tag small
+      step rollout-large 240 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 16384 65536 --no-warmup --tag large
+      step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
+      --threads "$(nproc)" --tag host
+      step rollout-dt4 110 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 65536 --no-warmup --set ls_iterations=4 --set timestep=0.004 --tag dt4
+      step rollout-dt4-host 30 python3 benchmarks/bench_rollout.py --backend cpu \
+      --batches 1024 --threads "$(nproc)" --set ls_iterations=4 --set timestep=0.004 \
+      --tag dt4-host ;;
     rollout-64k) step rollout-64k 180 python3 benchmarks/bench_rollout.py --backend mjx \
       --batches 65536 --no-warmup
       step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
@@ -85,8 +97,8 @@ for s in "${steps[@]}"; do
       --batches 65536 --no-warmup --set ls_iterations=4 --tag ls4
       step rollout-ls4-host 40 python3 benchmarks/bench_rollout.py --backend cpu \
       --batches 1024 --threads "$(nproc)" --set ls_iterations=4 --tag ls4-host ;;
-    rollout-dt4) step rollout-dt4 220 python3 benchmarks/bench_rollout.py --backend mjx \
-      --batches 65536 131072 --no-warmup --set ls_iterations=4 --set timestep=0.004 --tag dt4
+    rollout-dt4) step rollout-dt4 110 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 65536 --no-warmup --set ls_iterations=4 --set timestep=0.004 --tag dt4
       step rollout-dt4-host 30 python3 benchmarks/bench_rollout.py --backend cpu \
       --batches 1024 --threads "$(nproc)" --set ls_iterations=4 --set timestep=0.004 \
       --tag dt4-host ;;

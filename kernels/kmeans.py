@@ -107,12 +107,17 @@ def lloyd(
         means = jnp.where(active[:, None], means, centers)
         # Empty clusters take the points farthest from their own centres, one each.
         empty = (mass <= 0) & active
-        far = jnp.where(w > 0, jnp.take_along_axis(d, labels[:, None], 1)[:, 0], -1.0)
-        kk = min(k, X.shape[0])
-        _, order = jax.lax.top_k(far, kk)
-        rank = jnp.cumsum(empty) - 1
-        reseed = X[order[jnp.clip(rank, 0, kk - 1)]]
-        return jnp.where(empty[:, None], reseed, means)
+
+        def reseed(means):
+            far = jnp.where(w > 0, jnp.take_along_axis(d, labels[:, None], 1)[:, 0], -1.0)
+            kk = min(k, X.shape[0])
+            _, order = jax.lax.top_k(far, kk)
+            rank = jnp.cumsum(empty) - 1
+            return jnp.where(empty[:, None], X[order[jnp.clip(rank, 0, kk - 1)]], means)
+
+        # A top-k over all N points is most of an iteration's time on a GPU, and it is
+        # seldom needed: skip it when no cluster is empty (under vmap both branches run).
+        return jax.lax.cond(empty.any(), reseed, lambda m: m, means)
 
     def cond(carry):
         _, shift, it = carry

@@ -194,14 +194,20 @@ def _split_all(X, w, centers, active, labels, key, criterion, alpha, beta, max_i
         hit = jax.nn.one_hot(labels * 2 + side, 2 * kmax, dtype=X.dtype) * w[:, None]
         mass = hit.sum(0).reshape(kmax, 2)
         means = matmul(hit.T, X).reshape(kmax, 2, dim) / jnp.maximum(mass, 1e-30)[..., None]
-        # An empty child takes the cluster's point farthest from its own child.
-        far = jnp.where(wc > 0, own[jnp.arange(n), side][None, :], -1.0)  # (kmax, N)
-        kk = min(2, n)
-        _, order = jax.lax.top_k(far, kk)  # (kmax, kk)
         empty = mass <= 0
-        rank = jnp.clip(jnp.cumsum(empty, axis=1) - 1, 0, kk - 1)
-        reseed = X[jnp.take_along_axis(order, rank, axis=1)]  # (kmax, 2, D)
-        return jnp.where(empty[..., None], reseed, means)
+
+        def reseed(means):
+            # An empty child takes the cluster's point farthest from its own child.
+            far = jnp.where(wc > 0, own[jnp.arange(n), side][None, :], -1.0)  # (kmax, N)
+            kk = min(2, n)
+            _, order = jax.lax.top_k(far, kk)  # (kmax, kk)
+            rank = jnp.clip(jnp.cumsum(empty, axis=1) - 1, 0, kk - 1)
+            reseed = X[jnp.take_along_axis(order, rank, axis=1)]  # (kmax, 2, D)
+            return jnp.where(empty[..., None], reseed, means)
+
+        # Inactive slots are empty too, but never read: only an active one needs the
+        # top-k (as in kmeans.lloyd, skipped when none does).
+        return jax.lax.cond((empty & active[:, None]).any(), reseed, lambda m: m, means)
 
     def cond(carry):
         _, done, it = carry
