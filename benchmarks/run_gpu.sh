@@ -72,7 +72,8 @@ for s in "${steps[@]}"; do
       --threads "$(nproc)" --no-warmup ;;
     # The whole table on one card, the warm-up kept at the small sizes (a one-off start-up
     # cost would show there) and skipped at the large ones (after the ahead-of-time build
-    # the first run is already the steady state: 4,096's warm-up run against its timed one says by how much).
+    # the first run is already the steady state: at 4,096, the warm-up run's time against
+    # the timed one says how far that holds).
     rollout-table) step rollout-small 130 python3 benchmarks/bench_rollout.py --backend mjx \
       --batches 1024 4096 --tag small
       step rollout-large 240 python3 benchmarks/bench_rollout.py --backend mjx \
