@@ -2,28 +2,38 @@
 and scikit-learn KMeans swept over k with BIC.
 
   python benchmarks/bench_xmeans.py [--sizes 1000 10000 100000] [--dims 16 400]
-      [--kmax 20] [--true-k 8] [--skip-sklearn-above 20000]
+      [--kmax 20] [--true-k 8] [--skip-sklearn-above 20000] [--phases]
 
 Data: Gaussian blobs (``--true-k`` centres, unit variance, well separated). JAX: compile
 reported on its own (first call), then the mean of 3 timed calls ending in
 ``block_until_ready``. pyclustering: k-means++ initial 2 centres, ``ccore=True``, one timed
 run. scikit-learn: KMeans(n_init=1) for k = 1..kmax, the k with the best BIC (the kernels'
 formula) kept; time of the whole sweep. pyclustering 0.10 calls ``np.warnings``, which
-numpy 2 removed; it is restored here, in the benchmark only. Writes
+numpy 2 removed; it is restored here, in the benchmark only. ``--phases`` also times the
+parts of one X-means round at the true k, each jitted on its own: one Lloyd iteration, a
+whole improve-params (Lloyd to tolerance from k-means++ seeds) and one improve-structure
+(every cluster's local 2-means and its criterion). Writes
 benchmarks/results/bench_xmeans-*.json and rows of RESULTS.md.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import time
 import warnings
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 import _results
+from kernels.kmeans import absolute_tol, kmeans_plusplus, lloyd
 from kernels.xmeans import bic_score, xmeans
+
+# The improve-structure step, jitted here on its own for --phases (the package exports only
+# the public xmeans function under that name).
+_split_all = importlib.import_module("kernels.xmeans")._split_all
 
 
 def blobs(n: int, d: int, k: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -49,6 +59,42 @@ def time_jax(X: np.ndarray, kmax: int) -> dict:
     # over all): with the wall time, where the time goes.
     return {"wall_s": wall, "compile_s": first - wall, "k": int(r.n_clusters),
             "rounds": int(r.n_rounds)}  # fmt: skip
+
+
+def _ms(fn, *args) -> float:
+    """Milliseconds of one call of jit(fn), after a compiling call."""
+    f = jax.jit(fn)
+    jax.block_until_ready(f(*args))
+    t0 = time.perf_counter()
+    jax.block_until_ready(f(*args))
+    return 1e3 * (time.perf_counter() - t0)
+
+
+def time_phases(X: np.ndarray, kmax: int, k: int) -> dict:
+    """ms of an X-means round's parts with k of kmax slots active (see the docstring)."""
+    X = jnp.asarray(X)
+    w = jnp.ones(X.shape[0], X.dtype)
+    tol = absolute_tol(X, w, 1e-4)
+    active = jnp.arange(kmax) < k
+    seeds = (
+        jnp.zeros((kmax, X.shape[1]), X.dtype)
+        .at[:k]
+        .set(kmeans_plusplus(X, k, jax.random.key(0), w))
+    )
+    sol = lloyd(X, w, seeds, 300, tol, active)
+    return {
+        "k": k,
+        "lloyd_iteration_ms": _ms(lambda c: lloyd(X, w, c, 1, tol, active).centers, seeds),
+        "improve_params_ms": _ms(lambda c: lloyd(X, w, c, 300, tol, active).centers, seeds),
+        "improve_params_iterations": int(sol.n_iter),
+        "improve_structure_ms": _ms(
+            lambda c, lab: _split_all(
+                X, w, c, active, lab, jax.random.key(1), "bic", 0.9, 0.9, 300, tol
+            )[1],
+            sol.centers,
+            sol.labels,
+        ),
+    }
 
 
 def time_pyclustering(X: np.ndarray, kmax: int) -> dict | None:
@@ -90,6 +136,7 @@ def main() -> None:
     p.add_argument("--true-k", type=int, default=8)
     p.add_argument("--skip-sklearn-above", type=int, default=20000)
     p.add_argument("--skip-pyclustering-above", type=int, default=10**9)
+    p.add_argument("--phases", action="store_true", help="also time one round's parts")
     p.add_argument("--no-write", action="store_true")
     args = p.parse_args()
     device = jax.devices()[0].device_kind
@@ -102,6 +149,15 @@ def main() -> None:
                 res["pyclustering"] = time_pyclustering(X, args.kmax)
             if n <= args.skip_sklearn_above:
                 res["sklearn_bic_sweep"] = time_sklearn(X, args.kmax)
+            if args.phases:
+                res["phases"] = ph = time_phases(X, args.kmax, args.true_k)
+                print(
+                    f"N {n:7d} D {d:4d}  phases at k={ph['k']}: Lloyd iteration "
+                    f"{ph['lloyd_iteration_ms']:.2f} ms, improve-params "
+                    f"{ph['improve_params_ms']:.1f} ms ({ph['improve_params_iterations']} "
+                    f"iterations), improve-structure {ph['improve_structure_ms']:.1f} ms",
+                    flush=True,
+                )
             runs.append(res)
             line = (f"N {n:7d} D {d:4d}  jax {res['jax']['wall_s']:8.3f} s (k={res['jax']['k']}, "
                     f"{res['jax']['rounds']} rounds)")  # fmt: skip
