@@ -109,7 +109,7 @@ for s in "${steps[@]}"; do
       --threads "$(nproc)" --tag host ;;
     parity-short) step parity 130 python3 benchmarks/bench_parity.py --n 1024 \
       --threads "$(nproc)" --variant "cap16:" ;;
-    xmeans-short) step xmeans 70 python3 benchmarks/bench_xmeans.py --sizes 100000 \
+    xmeans-short) step xmeans 80 python3 benchmarks/bench_xmeans.py --sizes 100000 --phases \
       --dims 400 16 --skip-sklearn-above 0 ;;
     svm-short) step svm 90 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
