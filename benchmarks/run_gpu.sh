@@ -85,10 +85,13 @@ for s in "${steps[@]}"; do
       step rollout-dt4-host 30 python3 benchmarks/bench_rollout.py --backend cpu \
       --batches 1024 --threads "$(nproc)" --set ls_iterations=4 --set timestep=0.004 \
       --tag dt4-host ;;
-    rollout-64k) step rollout-64k 180 python3 benchmarks/bench_rollout.py --backend mjx \
-      --batches 65536 --no-warmup
-      step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
-      --threads "$(nproc)" --tag host ;;
+    # The table's parts, one step each.
+    rollout-1k) step rollout-1k 60 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 1024 --tag 1k ;;
+    rollout-64k) step rollout-64k 200 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 65536 --no-warmup --tag 64k ;;
+    rollout-host) step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu \
+      --batches 1024 --threads "$(nproc)" --tag host ;;
     # Where a step's time goes once the card is full (65,536 worlds), at 6/8 and 6/4.
     phases64k) step phases64k 130 python3 benchmarks/bench_mjx_step.py --batch 65536 --phases \
       --variant "i6ls8:" --variant "i6ls4:ls_iterations=4" ;;
