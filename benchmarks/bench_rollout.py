@@ -35,7 +35,8 @@ from devjax.world import WorldConfig
 
 
 def parse_settings(pairs: list[str]) -> dict:
-    """``key=value`` strings into WorldConfig overrides (ints, floats, None or strings)."""
+    """``key=value`` strings into WorldConfig overrides (ints, floats, True/False, None or
+    strings)."""
     fields = {f.name for f in dataclasses.fields(WorldConfig)}
     out = {}
     for pair in pairs:
@@ -49,7 +50,8 @@ def parse_settings(pairs: list[str]) -> dict:
             except ValueError:
                 continue
         else:
-            out[key] = None if raw == "None" else raw
+            words = {"None": None, "True": True, "False": False}
+            out[key] = words.get(raw, raw)
     return out
 
 
