@@ -115,8 +115,9 @@ def lloyd(
             rank = jnp.cumsum(empty) - 1
             return jnp.where(empty[:, None], X[order[jnp.clip(rank, 0, kk - 1)]], means)
 
-        # A top-k over all N points is most of an iteration's time on a GPU, and it is
-        # seldom needed: skip it when no cluster is empty (under vmap both branches run).
+        # A top-k over all N points on every iteration, seldom needed: skip it when no
+        # cluster is empty (under vmap both branches run). X-means, N = 20,000 x 400, 2 CPU
+        # cores: 2.24 -> 2.09 s; on a GPU, where top-k is a sort, not measured yet.
         return jax.lax.cond(empty.any(), reseed, lambda m: m, means)
 
     def cond(carry):
