@@ -2,7 +2,7 @@
 (libsvm) on the same machine.
 
   python benchmarks/bench_svm.py [--grid-sizes 500 2000 10000] [--fit-sizes 1000 10000 50000]
-      [--skip-sklearn-above 2000] [--dtype float32] [--loop STEPS,GAMMAS ...]
+      [--skip-sklearn-above 2000] [--dtype float32] [--loop STEPS,GAMMAS[,CS] ...]
 
 (a) The affordance workload of Stage II: 4 behaviours x 5 folds x an 8 x 8 (C, gamma) grid
     on D = 43 standardised object features, one ``grid_search_cv`` call for all 4
@@ -15,8 +15,9 @@ a noisy non-linear function of a different subset of them (class balance 20-60 %
 compile reported on its own (first call minus a timed call), then one timed call ending in
 ``block_until_ready``; scikit-learn: one timed run. Also reported: the best mean CV
 accuracy each found (same folds for both) and the agreement of predictions in (b).
-``--loop 1,1 --loop 8,8`` times (a) once per setting of SMO steps per while-loop iteration
-and gammas solved together (kernels/svm.py, kernels/svm_cv.py; default: the backend's).
+``--loop 1,1 --loop 8,8,8`` times (a) once per setting of SMO steps per while-loop
+iteration, gammas solved together and (optional) Cs solved together (kernels/svm.py,
+kernels/svm_cv.py; default: the backend's).
 Writes benchmarks/results/bench_svm-*.json and rows of RESULTS.md.
 """
 
@@ -67,10 +68,11 @@ def folds_for(Y: np.ndarray, seed: int = 0) -> np.ndarray:
     return folds
 
 
-def time_grid_jax(X, Y, folds, steps_per_loop=None, gamma_batch=None) -> dict:
+def time_grid_jax(X, Y, folds, steps_per_loop=None, gamma_batch=None, c_batch=None) -> dict:
     def run():
         r = grid_search_cv(X, Y, Cs=CS, gammas=GAMMAS, n_splits=FOLDS, folds=folds,
-                           steps_per_loop=steps_per_loop, gamma_batch=gamma_batch)  # fmt: skip
+                           steps_per_loop=steps_per_loop, gamma_batch=gamma_batch,
+                           c_batch=c_batch)  # fmt: skip
         return jax.block_until_ready(r)
 
     t0 = time.perf_counter()
@@ -81,17 +83,22 @@ def time_grid_jax(X, Y, folds, steps_per_loop=None, gamma_batch=None) -> dict:
     wall = time.perf_counter() - t0
     best = np.asarray(r.mean_scores).reshape(BEHAVIOURS, -1).max(1)
     return {"wall_s": wall, "compile_s": first - wall, "best_cv_accuracy": best.tolist(),
-            "steps_per_loop": steps_per_loop, "gamma_batch": gamma_batch}  # fmt: skip
+            "steps_per_loop": steps_per_loop, "gamma_batch": gamma_batch,
+            "c_batch": c_batch}  # fmt: skip
 
 
-def parse_loop(spec: str) -> tuple[int | None, int | None]:
-    """ "STEPS,GAMMAS" (either may be "default") into grid_search_cv's two loop settings."""
+def parse_loop(spec: str) -> tuple[int | None, int | None, int | None]:
+    """ "STEPS,GAMMAS[,CS]" (each may be "default") into grid_search_cv's loop settings:
+    steps_per_loop, gamma_batch, c_batch."""
     try:
-        a, b = spec.split(",")
-        return tuple(None if v == "default" else int(v) for v in (a, b))
+        values = spec.split(",")
+        if len(values) not in (2, 3):
+            raise ValueError
+        out = tuple(None if v == "default" else int(v) for v in values)
+        return out if len(out) == 3 else (*out, None)
     except ValueError:
         raise SystemExit(
-            f"--loop wants STEPS,GAMMAS (integers or 'default'), got {spec!r}"
+            f"--loop wants STEPS,GAMMAS[,CS] (integers or 'default'), got {spec!r}"
         ) from None
 
 
@@ -144,10 +151,10 @@ def main() -> None:
     p.add_argument("--skip-sklearn-above", type=int, default=2000, help="(a) only")
     p.add_argument("--skip-sklearn-fit-above", type=int, default=50000, help="(b) only")
     p.add_argument("--dtype", default="float32", choices=["float32", "float64"], help="(b)")
-    p.add_argument("--loop", action="append", default=[], help="(a): STEPS,GAMMAS")
+    p.add_argument("--loop", action="append", default=[], help="(a): STEPS,GAMMAS[,CS]")
     p.add_argument("--no-write", action="store_true")
     args = p.parse_args()
-    loops = [parse_loop(v) for v in args.loop] or [(None, None)]
+    loops = [parse_loop(v) for v in args.loop] or [(None, None, None)]
     device = jax.devices()[0].device_kind
     grid, fits, rows = [], [], []
     for n in args.grid_sizes:
@@ -157,9 +164,11 @@ def main() -> None:
         if n <= args.skip_sklearn_above:
             res["sklearn"] = time_grid_sklearn(X, Y, folds)
         for jx in res["jax"]:
-            loop = ("" if jx["steps_per_loop"] is None and jx["gamma_batch"] is None else
+            settings = (jx["steps_per_loop"], jx["gamma_batch"], jx["c_batch"])
+            loop = ("" if settings == (None, None, None) else
                     f", {jx['steps_per_loop'] or 'default'} steps per loop, gamma batch "
-                    f"{jx['gamma_batch'] or 'default'}")  # fmt: skip
+                    f"{jx['gamma_batch'] or 'default'}, C batch "
+                    f"{jx['c_batch'] or 'default'}")  # fmt: skip
             line = f"(a) N {n:6d}{loop}  jax {jx['wall_s']:8.2f} s"
             if "sklearn" in res:
                 ratio = res["sklearn"]["wall_s"] / jx["wall_s"]

@@ -7,7 +7,8 @@ on the same object features. Here they are one jitted call:
 - the kernel matrix depends only on gamma, so it is built once per gamma (``lax.map`` over
   the gammas bounds memory to a few N x N matrices at a time);
 - every (label set, fold, C, epsilon) problem of one gamma shares that matrix and runs in
-  one ``jax.vmap`` of the SMO solver; a fold is a mask, never a copy of the data;
+  ``jax.vmap`` of the SMO solver (on a CPU one C at a time: ``c_batch``); a fold is a mask,
+  never a copy of the data;
 - the score of each problem is taken on its held-out fold.
 
 The score table has scikit-learn's ``GridSearchCV`` order (C, then gamma, then epsilon), and
@@ -103,16 +104,17 @@ def _score(K, y, dual, rho, test, task, scoring, n_classes):
     jax.jit,
     static_argnames=(
         "task", "kernel", "n_classes", "n_splits", "scoring", "max_iter", "steps_per_loop",
-        "gamma_batch",
+        "gamma_batch", "c_batch",
     ),
 )  # fmt: skip
 def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_classes,
-                 n_splits, scoring, tol, max_iter, steps_per_loop, gamma_batch):  # fmt: skip
+                 n_splits, scoring, tol, max_iter, steps_per_loop, gamma_batch,
+                 c_batch):  # fmt: skip
     B = Y.shape[0]
     nC, nE = Cs.shape[0], epsilons.shape[0]
-    # Every (label set, fold, C, epsilon) problem, flattened for one vmap.
-    b, k, c, e = (a.ravel() for a in jnp.meshgrid(
-        jnp.arange(B), jnp.arange(n_splits), jnp.arange(nC), jnp.arange(nE), indexing="ij"
+    # Every (label set, fold, epsilon) problem of one C, flattened for one vmap.
+    b, k, e = (a.ravel() for a in jnp.meshgrid(
+        jnp.arange(B), jnp.arange(n_splits), jnp.arange(nE), indexing="ij"
     ))  # fmt: skip
 
     def one_gamma(g):
@@ -126,7 +128,12 @@ def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_cla
             )
             return _score(K, y, dual, rho, m & (fold == ki), task, scoring, n_classes)
 
-        return jax.vmap(problem)(b, k, c, e).reshape(B, n_splits, nC, nE)
+        def one_c(ci):
+            return jax.vmap(problem, in_axes=(0, 0, None, 0))(b, k, ci, e)
+
+        # c_batch Cs at a time in one vmap: (nC, B * K * nE) -> (B, K, nC, nE).
+        s = jax.lax.map(one_c, jnp.arange(nC), batch_size=c_batch)
+        return s.reshape(nC, B, n_splits, nE).transpose(1, 2, 0, 3)
 
     # gamma_batch gammas at a time in one vmap (their kernels side by side in memory).
     scores = jax.lax.map(one_gamma, gammas, batch_size=gamma_batch)  # (nG, B, K, nC, nE)
@@ -199,6 +206,7 @@ def grid_search_cv(
     max_iter: int = 100000,
     steps_per_loop: int | None = None,
     gamma_batch: int | None = None,
+    c_batch: int | None = None,
 ) -> GridSearchResult:
     """K-fold cross-validated grid search of C-SVC or epsilon-SVR, batched over label sets,
     folds and the grid; then a refit at the best point of each label set.
@@ -231,6 +239,13 @@ def grid_search_cv(
         where a step costs its launches more than its arithmetic, all at once should be
         (not yet measured on a card). The default None chooses so. Memory: gamma_batch
         kernels of N x N.
+      c_batch: how many Cs of a gamma are solved together in one vmap, for the same
+        reason: large C takes many more SMO steps (N = 2,000, the benchmark's grid: the
+        largest C of a gamma up to 40x the smallest's), so on a CPU one C at a time does
+        2.6x less arithmetic than all together (the benchmark's search on the 2-core VM:
+        91.6 s against 224.8 s at N = 2,000, 6.3 s against 11.8 s at N = 500); on a GPU
+        all together runs fewer steps in sequence (not measured on a card). The default
+        None: 1 on a CPU, all elsewhere.
 
     Returns:
       GridSearchResult (see there); with y of shape (N,), B = 1.
@@ -268,17 +283,19 @@ def grid_search_cv(
         tol=tol,
         max_iter=max_iter,
         steps_per_loop=steps_per_loop,
-        gamma_batch=_gamma_batch(gamma_batch, int(np.prod(np.shape(gammas)))),
+        gamma_batch=_map_batch("gamma_batch", gamma_batch, int(np.prod(np.shape(gammas)))),
+        c_batch=_map_batch("c_batch", c_batch, int(np.prod(np.shape(Cs)))),
     )
 
 
-def _gamma_batch(gamma_batch: int | None, n_gammas: int) -> int | None:
-    """The lax.map batch size for the gammas (None: one at a time)."""
-    if gamma_batch is None:
-        return None if jax.default_backend() == "cpu" else n_gammas
-    if isinstance(gamma_batch, bool) or not isinstance(gamma_batch, int) or gamma_batch < 1:
-        raise ValueError(f"gamma_batch must be an integer >= 1 or None, got {gamma_batch!r}")
-    return None if gamma_batch == 1 else min(gamma_batch, n_gammas)
+def _map_batch(name: str, batch: int | None, n: int) -> int | None:
+    """The lax.map batch size over n grid values (None: one at a time); the default, None,
+    is one at a time on a CPU and all at once elsewhere."""
+    if batch is None:
+        return None if jax.default_backend() == "cpu" else n
+    if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+        raise ValueError(f"{name} must be an integer >= 1 or None, got {batch!r}")
+    return None if batch == 1 else min(batch, n)
 
 
 def cv_predict(result: GridSearchResult, X_train, X_new, *, task: str = "svc",

@@ -162,10 +162,29 @@ def test_gammas_together_or_one_at_a_time_give_the_same_search(affordance):
     np.testing.assert_array_equal(np.asarray(runs[0].best_index), np.asarray(runs[1].best_index))
 
 
+def test_cs_together_or_one_at_a_time_give_the_same_search(affordance):
+    X, Y = affordance
+    cs = (*CS, 50.0)  # three Cs: batches of 2 leave a remainder
+    runs = [
+        grid_search_cv(X, Y, Cs=cs, gammas=GAMMAS, n_splits=3, c_batch=b, gamma_batch=1)
+        for b in (1, 2, len(cs))
+    ]
+    mean = np.asarray(runs[0].mean_scores).reshape(len(Y), -1)
+    for other in runs[1:]:
+        np.testing.assert_allclose(np.asarray(runs[0].scores), np.asarray(other.scores), atol=1e-6)
+        # Accuracies tie often, and a last-bit difference in a mean can pick another of the
+        # tied points: the point picked must be one of the best.
+        i, g, _ = np.asarray(other.best_index).T
+        picked = mean[np.arange(len(Y)), i * len(GAMMAS) + g]
+        np.testing.assert_allclose(picked, mean.max(1), atol=1e-6)
+
+
 def test_bad_input_is_a_clear_error(affordance):
     X, Y = affordance
     with pytest.raises(ValueError, match="gamma_batch"):
         grid_search_cv(X, Y[0], gamma_batch=0)
+    with pytest.raises(ValueError, match="c_batch"):
+        grid_search_cv(X, Y[0], c_batch=True)
     with pytest.raises(ValueError, match="greater than one"):
         grid_search_cv(X, np.zeros(90, int))
     Xn = X.copy()
