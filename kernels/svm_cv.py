@@ -241,7 +241,7 @@ def grid_search_cv(
         kernels of N x N.
       c_batch: how many Cs of a gamma are solved together in one vmap, for the same
         reason: large C takes many more SMO steps (N = 2,000, the benchmark's grid: the
-        largest C of a gamma up to 40x the smallest's), so on a CPU one C at a time does
+        largest C of a gamma up to 50x the smallest's), so on a CPU one C at a time does
         2.6x less arithmetic than all together (the benchmark's search on the 2-core VM:
         91.6 s against 224.8 s at N = 2,000, 6.3 s against 11.8 s at N = 500); on a GPU
         all together runs fewer steps in sequence (not measured on a card). The default
