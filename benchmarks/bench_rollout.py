@@ -22,6 +22,7 @@ import argparse
 import dataclasses
 import os
 import time
+from collections.abc import Iterator
 
 import jax
 import numpy as np
@@ -83,10 +84,10 @@ def bench(
     obj: str,
     over: dict,
     warmup: bool = True,
-):
+) -> Iterator[dict]:
+    """One result row per batch size, yielded as soon as it is measured."""
     cfg = WorldConfig(**over)
     spec = get_object(obj)
-    rows = []
     for n in batches:
         params, placement = sample_stage1(jax.random.key(n), n)
         origin = np.c_[placement, np.full(n, spec.half_height)]
@@ -118,7 +119,6 @@ def bench(
             "patterns": np.bincount(contact_pattern(out.tactile), minlength=4).tolist(),
             **mem,
         }
-        rows.append(row)
         per_k = row.get("executable_bytes_per_1k_worlds")
         print(
             f"{backend:4s} batch {n:6d}  {n / wall:8.1f} swipes/s  {steps / wall / 1e3:9.1f} k "
@@ -129,6 +129,12 @@ def bench(
             + (f"  (warm-up run {first_s:.1f} s, timed {wall:.1f} s)" if warmup else ""),
             flush=True,
         )
+        yield row
+
+
+def header(backend: str, threads: int, settle: int, obj: str, over: dict) -> dict:
+    """What the runs of one invocation share (the JSON's top level)."""
+    cfg = WorldConfig(**over)
     return {
         "backend": backend,
         "device": jax.devices()[0].device_kind if backend == "mjx" else "cpu",
@@ -139,7 +145,7 @@ def bench(
         "timestep": cfg.timestep,
         "substeps": cfg.substeps,
         "n_control": cfg.n_control,
-        "runs": rows,
+        "runs": [],
     }
 
 
@@ -158,25 +164,22 @@ def main() -> None:
     over = parse_settings(args.set)
     label = ", ".join(f"{k}={v}" for k, v in over.items()) or "default settings"
     name = f"bench_rollout-{args.backend}" + (f"-{args.tag}" if args.tag else "")
-    res = None
-    # One batch size at a time, written as soon as it is measured: a run cut off by a time
-    # limit keeps the sizes it finished (the JSON holds all of them so far).
-    for n in args.batches:
-        one = bench(
-            args.backend,
-            [n],
-            args.threads,
-            args.settle_steps,
-            args.object,
-            over,
-            warmup=not args.no_warmup,
-        )
-        if res is None:
-            res = one
-        else:
-            res["runs"] += one["runs"]
+    res = header(args.backend, args.threads, args.settle_steps, args.object, over)
+    runs = bench(
+        args.backend,
+        args.batches,
+        args.threads,
+        args.settle_steps,
+        args.object,
+        over,
+        warmup=not args.no_warmup,
+    )
+    # Each batch size is written as soon as it is measured: a run cut off by a time limit
+    # keeps the sizes it finished (the JSON holds all of them so far).
+    for row in runs:
+        res["runs"].append(row)
         if not args.no_write:
-            path = _results.write(name, res, _rows(args.backend, res, one["runs"][0], label))
+            path = _results.write(name, res, _rows(args.backend, res, row, label))
             print(f"wrote {path}")
 
 
