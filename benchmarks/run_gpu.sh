@@ -118,11 +118,17 @@ for s in "${steps[@]}"; do
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
     perception-short) step perception 80 python3 benchmarks/bench_perception.py \
       --backend mjx --batch 128 --swipes 1024 ;;
+    # Perception against the physics of a full card (16,384 worlds a call).
+    perception-16k) step perception-16k 160 python3 benchmarks/bench_perception.py \
+      --backend mjx --batch 128 --swipes 16384 ;;
     # The pipeline on the card (each about one call's 600 s): Stage I at N = 1e5, tactile
     # only (issue 7), and the paper configuration's Stages I and II (issue 8; ml.compare
     # fits the jitted kernels and scikit-learn in the same run).
-    stage1-1e5) step stage1-1e5 560 python3 benchmarks/bench_pipeline.py --stages 1 \
-      --cold-only --set backend=mjx --set stage1.n=100000 --set stage1.perceive=false ;;
+    # Stage I runs 16,384 worlds a call (the card is full there): at the engine's default
+    # 4,096 the 1e5 swipes and their re-runs did not finish inside 560 s on the H200.
+    stage1-1e5) step stage1-1e5 425 python3 benchmarks/bench_pipeline.py --stages 1 \
+      --cold-only --set backend=mjx --set stage1.n=100000 --set stage1.perceive=false \
+      --set stage1.batch=16384 ;;
     stage2) step stage2 560 python3 benchmarks/bench_pipeline.py --stages 1,2 --cold-only \
       --set backend=mjx ;;
     *) echo "unknown step $s" >&2 ;;
