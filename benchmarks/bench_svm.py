@@ -3,6 +3,7 @@
 
   python benchmarks/bench_svm.py [--grid-sizes 500 2000 10000] [--fit-sizes 1000 10000 50000]
       [--skip-sklearn-above 2000] [--dtype float32] [--loop STEPS,GAMMAS[,CS] ...]
+      [--solver xla|pallas ...]
 
 (a) The affordance workload of Stage II: 4 behaviours x 5 folds x an 8 x 8 (C, gamma) grid
     on D = 43 standardised object features, one ``grid_search_cv`` call for all 4
@@ -17,7 +18,8 @@ compile reported on its own (first call minus a timed call), then one timed call
 accuracy each found (same folds for both) and the agreement of predictions in (b).
 ``--loop 1,1 --loop 8,8,8`` times (a) once per setting of SMO steps per while-loop
 iteration, gammas solved together and (optional) Cs solved together (kernels/svm.py,
-kernels/svm_cv.py; default: the backend's).
+kernels/svm_cv.py; default: the backend's). ``--solver xla --solver pallas`` times (a)
+with each SMO loop (kernels/svm_pallas.py: the loop inside one GPU kernel), in the same run.
 Writes benchmarks/results/bench_svm-*.json and rows of RESULTS.md.
 """
 
@@ -68,11 +70,12 @@ def folds_for(Y: np.ndarray, seed: int = 0) -> np.ndarray:
     return folds
 
 
-def time_grid_jax(X, Y, folds, steps_per_loop=None, gamma_batch=None, c_batch=None) -> dict:
+def time_grid_jax(X, Y, folds, steps_per_loop=None, gamma_batch=None, c_batch=None,
+                  solver="xla") -> dict:  # fmt: skip
     def run():
         r = grid_search_cv(X, Y, Cs=CS, gammas=GAMMAS, n_splits=FOLDS, folds=folds,
                            steps_per_loop=steps_per_loop, gamma_batch=gamma_batch,
-                           c_batch=c_batch)  # fmt: skip
+                           c_batch=c_batch, solver=solver)  # fmt: skip
         return jax.block_until_ready(r)
 
     t0 = time.perf_counter()
@@ -84,7 +87,7 @@ def time_grid_jax(X, Y, folds, steps_per_loop=None, gamma_batch=None, c_batch=No
     best = np.asarray(r.mean_scores).reshape(BEHAVIOURS, -1).max(1)
     return {"wall_s": wall, "compile_s": first - wall, "best_cv_accuracy": best.tolist(),
             "steps_per_loop": steps_per_loop, "gamma_batch": gamma_batch,
-            "c_batch": c_batch}  # fmt: skip
+            "c_batch": c_batch, "solver": solver}  # fmt: skip
 
 
 def parse_loop(spec: str) -> tuple[int | None, int | None, int | None]:
@@ -152,15 +155,18 @@ def main() -> None:
     p.add_argument("--skip-sklearn-fit-above", type=int, default=50000, help="(b) only")
     p.add_argument("--dtype", default="float32", choices=["float32", "float64"], help="(b)")
     p.add_argument("--loop", action="append", default=[], help="(a): STEPS,GAMMAS[,CS]")
+    p.add_argument("--solver", action="append", default=[], choices=["xla", "pallas"],
+                   help="(a): the SMO loop (repeat to compare)")  # fmt: skip
     p.add_argument("--no-write", action="store_true")
     args = p.parse_args()
     loops = [parse_loop(v) for v in args.loop] or [(None, None, None)]
+    runs = [(*loop, solver) for loop in loops for solver in args.solver or ["xla"]]
     device = jax.devices()[0].device_kind
     grid, fits, rows = [], [], []
     for n in args.grid_sizes:
         X, Y = affordance_data(n)
         folds = folds_for(Y)
-        res = {"n": n, "jax": [time_grid_jax(X, Y, folds, *loop) for loop in loops]}
+        res = {"n": n, "jax": [time_grid_jax(X, Y, folds, *run) for run in runs]}
         if n <= args.skip_sklearn_above:
             res["sklearn"] = time_grid_sklearn(X, Y, folds)
         for jx in res["jax"]:
@@ -169,6 +175,8 @@ def main() -> None:
                     f", {jx['steps_per_loop'] or 'default'} steps per loop, gamma batch "
                     f"{jx['gamma_batch'] or 'default'}, C batch "
                     f"{jx['c_batch'] or 'default'}")  # fmt: skip
+            if jx["solver"] != "xla":
+                loop += f", SMO loop in one {jx['solver']} kernel"
             line = f"(a) N {n:6d}{loop}  jax {jx['wall_s']:8.2f} s"
             if "sklearn" in res:
                 ratio = res["sklearn"]["wall_s"] / jx["wall_s"]

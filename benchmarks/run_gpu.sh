@@ -116,6 +116,9 @@ for s in "${steps[@]}"; do
       --dims 400 16 --skip-sklearn-above 0 ;;
     svm-short) step svm 90 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
+    # The SMO loop as an XLA while loop and inside one Pallas kernel, same run.
+    svm-pallas) step svm-pallas 100 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
+      --fit-sizes --skip-sklearn-above 2000 --solver xla --solver pallas ;;
     perception-short) step perception 80 python3 benchmarks/bench_perception.py \
       --backend mjx --batch 128 --swipes 1024 ;;
     # Perception against the physics of a full card (16,384 worlds a call).

@@ -42,6 +42,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from kernels.precision import matmul
+from kernels.svm_pallas import smo_pallas
 
 TAU = 1e-12
 
@@ -63,6 +64,7 @@ class SVCSolution(NamedTuple):
 
 
 KERNELS = ("rbf", "linear")
+SOLVERS = ("xla", "pallas")  # the SMO loop: an XLA while loop, or one Pallas kernel
 GPU_STEPS_PER_LOOP = 8
 
 
@@ -104,8 +106,12 @@ def _violations(y, G, alpha, C, mask):
     return up, low, -y * G
 
 
-def _smo(K, y, p, C, mask, tol, max_iter, steps_per_loop=None) -> SVCSolution:
-    """SMO on min 1/2 a^T Q a + p^T a, 0 <= a <= C, y^T a = 0, Q_ij = y_i y_j K_ij."""
+def _smo(K, y, p, C, mask, tol, max_iter, steps_per_loop=None, solver="xla") -> SVCSolution:
+    """SMO on min 1/2 a^T Q a + p^T a, 0 <= a <= C, y^T a = 0, Q_ij = y_i y_j K_ij: the
+    loop as an XLA while loop (``solver="xla"``) or in one Pallas kernel ("pallas",
+    kernels/svm_pallas.py: the same steps); then libsvm's rho."""
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
     if steps_per_loop is None:
         steps_per_loop = default_steps_per_loop()
     if (
@@ -165,11 +171,14 @@ def _smo(K, y, p, C, mask, tol, max_iter, steps_per_loop=None) -> SVCSolution:
             return step(carry)
         return jax.lax.fori_loop(0, steps_per_loop, guarded, carry, unroll=True)
 
-    alpha0 = jnp.zeros(n, K.dtype)
-    G0 = p.astype(K.dtype)
-    alpha, G, it, _, gap = jax.lax.while_loop(
-        cond, body, (alpha0, G0, jnp.int32(0), *select_i(alpha0, G0))
-    )
+    if solver == "pallas":
+        alpha, it, gap = smo_pallas(K, y, p, C, mask, tol, max_iter)
+    else:
+        alpha0 = jnp.zeros(n, K.dtype)
+        G0 = p.astype(K.dtype)
+        alpha, _, it, _, gap = jax.lax.while_loop(
+            cond, body, (alpha0, G0, jnp.int32(0), *select_i(alpha0, G0))
+        )
 
     # libsvm's rho, from the gradient recomputed exactly: G was updated incrementally in
     # float32 over possibly thousands of steps, and its drift would bias rho.
@@ -189,7 +198,7 @@ def _smo(K, y, p, C, mask, tol, max_iter, steps_per_loop=None) -> SVCSolution:
     return SVCSolution(jnp.where(mask, alpha, 0.0), rho, it, gap)
 
 
-@partial(jax.jit, static_argnames=("max_iter", "steps_per_loop"))
+@partial(jax.jit, static_argnames=("max_iter", "steps_per_loop", "solver"))
 def smo_svc(
     K: Array,
     y: Array,
@@ -199,6 +208,7 @@ def smo_svc(
     tol: float = 1e-3,
     max_iter: int = 100000,
     steps_per_loop: int | None = None,
+    solver: str = "xla",
 ) -> SVCSolution:
     """Solve the binary C-SVC dual for a precomputed kernel.
 
@@ -212,10 +222,12 @@ def smo_svc(
       max_iter: SMO iterations at most (static).
       steps_per_loop: SMO steps per while-loop iteration (static; None: the backend's
         ``default_steps_per_loop``); the solution does not depend on it.
+      solver: "xla" (a while loop) or "pallas" (the loop in one GPU kernel, at most
+        svm_pallas.MAX_N samples; interpreted on a CPU); the same steps (static).
     """
     n = K.shape[0]
     mask = jnp.ones(n, bool) if mask is None else mask
-    return _smo(K, y, -jnp.ones(n, K.dtype), C, mask, tol, max_iter, steps_per_loop)
+    return _smo(K, y, -jnp.ones(n, K.dtype), C, mask, tol, max_iter, steps_per_loop, solver)
 
 
 def class_pairs(n_classes: int) -> tuple[tuple[int, int], ...]:
@@ -223,7 +235,7 @@ def class_pairs(n_classes: int) -> tuple[tuple[int, int], ...]:
     return tuple((a, b) for a in range(n_classes) for b in range(a + 1, n_classes))
 
 
-@partial(jax.jit, static_argnames=("n_classes", "max_iter", "steps_per_loop"))
+@partial(jax.jit, static_argnames=("n_classes", "max_iter", "steps_per_loop", "solver"))
 def smo_svc_ovo(
     K: Array,
     labels: Array,
@@ -234,13 +246,14 @@ def smo_svc_ovo(
     tol: float = 1e-3,
     max_iter: int = 100000,
     steps_per_loop: int | None = None,
+    solver: str = "xla",
 ) -> SVCSolution:
     """Multi-class C-SVC, one-vs-one as libsvm: one binary problem per class pair (a, b),
     a labelled +1 and b -1, the others masked out, all pairs in one ``vmap``.
 
     Args:
       K: (N, N) kernel; labels: (N,) int class index in 0..n_classes-1.
-      C: () or (N,) as in ``smo_svc``; n_classes: (static).
+      C: () or (N,) as in ``smo_svc``; n_classes: (static); solver: as ``smo_svc``.
 
     Returns:
       SVCSolution with a leading pair axis (P = n_classes (n_classes - 1) / 2).
@@ -253,7 +266,7 @@ def smo_svc_ovo(
         a, b = pair[0], pair[1]
         y = jnp.where(labels == a, 1.0, -1.0).astype(K.dtype)
         m = mask & ((labels == a) | (labels == b))
-        return _smo(K, y, -jnp.ones(n, K.dtype), C, m, tol, max_iter, steps_per_loop)
+        return _smo(K, y, -jnp.ones(n, K.dtype), C, m, tol, max_iter, steps_per_loop, solver)
 
     return jax.vmap(one)(pairs)
 
@@ -290,7 +303,7 @@ class SVRSolution(NamedTuple):
     gap: Array
 
 
-@partial(jax.jit, static_argnames=("max_iter", "steps_per_loop"))
+@partial(jax.jit, static_argnames=("max_iter", "steps_per_loop", "solver"))
 def smo_svr(
     K: Array,
     z: Array,
@@ -301,6 +314,7 @@ def smo_svr(
     tol: float = 1e-3,
     max_iter: int = 100000,
     steps_per_loop: int | None = None,
+    solver: str = "xla",
 ) -> SVRSolution:
     """Solve the epsilon-SVR dual as libsvm does: 2N multipliers (alpha, alpha*) with
     labels (+1, -1), kernel [[K, K], [K, K]] and linear term (epsilon - z, epsilon + z).
@@ -309,7 +323,8 @@ def smo_svr(
       K: (N, N) kernel matrix; z: (N,) targets.
       C: () or (N,) per-sample bounds, each bounding both of a sample's multipliers.
       epsilon: () tube half-width. C and epsilon are traced.
-      mask, tol, max_iter, steps_per_loop: as ``smo_svc``.
+      mask, tol, max_iter, steps_per_loop, solver: as ``smo_svc`` (the pallas solver's
+        limit counts the 2 N multipliers).
     """
     n = K.shape[0]
     mask = jnp.ones(n, bool) if mask is None else mask
@@ -327,6 +342,7 @@ def smo_svr(
         tol,
         max_iter,
         steps_per_loop,
+        solver,
     )
     coef = sol.alpha[:n] - sol.alpha[n:]
     return SVRSolution(coef, sol.rho, sol.n_iter, sol.gap)

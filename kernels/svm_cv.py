@@ -27,7 +27,7 @@ import numpy as np
 from jax import Array
 
 from kernels.precision import matmul
-from kernels.svm import kernel_matrix, ovo_vote, pair_signs, smo_svc_ovo, smo_svr
+from kernels.svm import SOLVERS, kernel_matrix, ovo_vote, pair_signs, smo_svc_ovo, smo_svr
 
 TASKS = ("svc", "svr")
 SCORINGS = {"svc": ("accuracy",), "svr": ("r2", "neg_mean_squared_error")}
@@ -75,14 +75,16 @@ def stratified_assignment(key: Array, labels: Array, n_splits: int) -> Array:
     return jnp.zeros(n, jnp.int32).at[order].set(jnp.arange(n, dtype=jnp.int32) % n_splits)
 
 
-def _fit(K, y, C, eps, mask, task, n_classes, tol, max_iter, steps):
+def _fit(K, y, C, eps, mask, task, n_classes, tol, max_iter, steps, solver):
     """(P, N) dual coefficients and (P,) rho of one problem on the samples in ``mask``."""
     if task == "svc":
         sol = smo_svc_ovo(
-            K, y, C, n_classes, mask=mask, tol=tol, max_iter=max_iter, steps_per_loop=steps
-        )
+            K, y, C, n_classes, mask=mask, tol=tol, max_iter=max_iter, steps_per_loop=steps,
+            solver=solver,
+        )  # fmt: skip
         return sol.alpha * pair_signs(y, n_classes, K.dtype), sol.rho
-    sol = smo_svr(K, y, C, eps, mask=mask, tol=tol, max_iter=max_iter, steps_per_loop=steps)
+    sol = smo_svr(K, y, C, eps, mask=mask, tol=tol, max_iter=max_iter, steps_per_loop=steps,
+                  solver=solver)  # fmt: skip
     return sol.coef[None], sol.rho[None]
 
 
@@ -104,12 +106,12 @@ def _score(K, y, dual, rho, test, task, scoring, n_classes):
     jax.jit,
     static_argnames=(
         "task", "kernel", "n_classes", "n_splits", "scoring", "max_iter", "steps_per_loop",
-        "gamma_batch", "c_batch",
+        "gamma_batch", "c_batch", "solver",
     ),
 )  # fmt: skip
 def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_classes,
                  n_splits, scoring, tol, max_iter, steps_per_loop, gamma_batch,
-                 c_batch):  # fmt: skip
+                 c_batch, solver):  # fmt: skip
     B = Y.shape[0]
     nC, nE = Cs.shape[0], epsilons.shape[0]
     # Every (label set, fold, epsilon) problem of one C, flattened for one vmap.
@@ -124,8 +126,9 @@ def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_cla
             y, fold, m = Y[bi], folds[bi], mask[bi]
             train = m & (fold != ki)
             dual, rho = _fit(
-                K, y, Cs[ci], epsilons[ei], train, task, n_classes, tol, max_iter, steps_per_loop
-            )
+                K, y, Cs[ci], epsilons[ei], train, task, n_classes, tol, max_iter,
+                steps_per_loop, solver,
+            )  # fmt: skip
             return _score(K, y, dual, rho, m & (fold == ki), task, scoring, n_classes)
 
         def one_c(ci):
@@ -145,7 +148,7 @@ def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_cla
 
     def refit(y, m, C, g, eps):
         K = kernel_matrix(kernel, X, X, g)
-        return _fit(K, y, C, eps, m, task, n_classes, tol, max_iter, steps_per_loop)
+        return _fit(K, y, C, eps, m, task, n_classes, tol, max_iter, steps_per_loop, solver)
 
     dual, rho = jax.vmap(refit)(Y, mask, best_C, best_g, best_e)
     return GridSearchResult(scores, mean, best, best_C, best_g, best_e, dual, rho)
@@ -207,6 +210,7 @@ def grid_search_cv(
     steps_per_loop: int | None = None,
     gamma_batch: int | None = None,
     c_batch: int | None = None,
+    solver: str = "xla",
 ) -> GridSearchResult:
     """K-fold cross-validated grid search of C-SVC or epsilon-SVR, batched over label sets,
     folds and the grid; then a refit at the best point of each label set.
@@ -246,12 +250,18 @@ def grid_search_cv(
         91.6 s against 224.8 s at N = 2,000, 6.3 s against 11.8 s at N = 500); on a GPU
         all together runs fewer steps in sequence (not measured on a card). The default
         None: 1 on a CPU, all elsewhere.
+      solver: the SMO loop, "xla" (a while loop) or "pallas" (kernels/svm_pallas.py: one
+        GPU program per problem, the loop inside it, so that a finished problem stops
+        costing; at most svm_pallas.MAX_N samples, 2 N for SVR). The same steps and
+        scores; on a CPU "pallas" runs interpreted (slow: for tests).
 
     Returns:
       GridSearchResult (see there); with y of shape (N,), B = 1.
     """
     scoring = scoring or SCORINGS.get(task, ("accuracy",))[0]
     _check(X, y, task, n_classes, n_splits, mask, scoring)
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
     X = jnp.asarray(X, jnp.float32)
     Y = jnp.atleast_2d(jnp.asarray(y, jnp.int32 if task == "svc" else jnp.float32))
     n = X.shape[0]
@@ -285,6 +295,7 @@ def grid_search_cv(
         steps_per_loop=steps_per_loop,
         gamma_batch=_map_batch("gamma_batch", gamma_batch, int(np.prod(np.shape(gammas)))),
         c_batch=_map_batch("c_batch", c_batch, int(np.prod(np.shape(Cs)))),
+        solver=solver,
     )
 
 
