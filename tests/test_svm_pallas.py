@@ -23,8 +23,10 @@ def _problem(n, seed=0):
 
 
 def _same(a, b):
-    np.testing.assert_array_equal(np.asarray(a.alpha if hasattr(a, "alpha") else a.coef),
-                                  np.asarray(b.alpha if hasattr(b, "alpha") else b.coef))  # fmt: skip
+    def multipliers(sol):
+        return np.asarray(sol.alpha if hasattr(sol, "alpha") else sol.coef)
+
+    np.testing.assert_array_equal(multipliers(a), multipliers(b))
     assert int(a.n_iter) == int(b.n_iter)
     assert float(a.rho) == float(b.rho)
 
