@@ -29,7 +29,9 @@ the host, far more than a step's arithmetic, so there each iteration runs
 ``steps_per_loop`` SMO steps (GPU_STEPS_PER_LOOP, a first choice: not yet measured on a
 card; ``bench_svm.py --loop 1,1 --loop 8,8`` compares), every one after convergence (or the
 cap) a no-op: the same steps in the same order, the same solution. On a CPU one step per
-iteration is the cheapest (``default_steps_per_loop``).
+iteration is the cheapest (``default_steps_per_loop``). ``solver="pallas"`` runs the same
+steps inside one GPU kernel instead, one program per problem (kernels/svm_pallas.py), so
+that neither the launches nor a batch's slowest problem set the pace.
 """
 
 from __future__ import annotations
