@@ -112,6 +112,10 @@ for s in "${steps[@]}"; do
       --threads "$(nproc)" --tag host ;;
     parity-short) step parity 130 python3 benchmarks/bench_parity.py --n 1024 \
       --threads "$(nproc)" --variant "cap16:" ;;
+    # The whole table on the card: N 1e3-1e5 x D 16, 400, scikit-learn's k sweep
+    # up to 1e4.
+    xmeans-table) step xmeans-table 110 python3 benchmarks/bench_xmeans.py \
+      --sizes 1000 10000 100000 --dims 16 400 --skip-sklearn-above 10000 ;;
     xmeans-short) step xmeans 80 python3 benchmarks/bench_xmeans.py --sizes 100000 --phases \
       --dims 400 16 --skip-sklearn-above 0 ;;
     svm-short) step svm 90 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
@@ -121,7 +125,9 @@ for s in "${steps[@]}"; do
       --fit-sizes --skip-sklearn-above 2000 --solver xla --solver pallas ;;
     perception-short) step perception 80 python3 benchmarks/bench_perception.py \
       --backend mjx --batch 128 --swipes 1024 ;;
-    # Perception against the physics of a full card (16,384 worlds a call).
+    # Perception against the physics of a fuller card (8,192 and 16,384 worlds a call).
+    perception-8k) step perception-8k 130 python3 benchmarks/bench_perception.py \
+      --backend mjx --batch 128 --swipes 8192 ;;
     perception-16k) step perception-16k 160 python3 benchmarks/bench_perception.py \
       --backend mjx --batch 128 --swipes 16384 ;;
     # The pipeline on the card (each about one call's 600 s): Stage I at N = 1e5, tactile
