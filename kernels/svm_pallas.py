@@ -14,8 +14,9 @@ The algorithm is kernels/svm.py's, step for step: libsvm's WSS3 pair (i the maxi
 in I_up, j by the second-order gain over I_low), the clipped Newton step, the stopping rule
 m - M <= tol, the same ties (the lowest index). Reading one element of a register vector
 is a masked sum (``_pick``) and argmax a max then the lowest index attaining it, because a
-Triton program has no dynamic indexing into registers; the kernel matrix stays in global
-memory and each step loads rows i and j of it.
+Triton program has no dynamic indexing into registers (so the inputs, read-only in memory,
+are read by scalar loads instead: 3 such sums a step are left); the kernel matrix stays in
+global memory and each step loads rows i and j of it.
 
 Shapes: the problem is padded to a power of two (Triton's block sizes), with the padding
 out of the problem (bound 0); at most MAX_N samples (the vectors must fit a program's
@@ -58,8 +59,11 @@ def _kernel(K_ref, diag_ref, y_ref, p_ref, C_ref, tol_ref, alpha_ref, it_ref, ga
     inside = C > 0  # padding and masked-out samples have bound 0
     inf = jnp.float32(jnp.inf)
 
-    def pick(x, k):  # x[k] for a traced k: one nonzero term, so the sum is exact
+    def pick(x, k):  # x[k] of a register vector: one nonzero term, so the sum is exact
         return jnp.sum(jnp.where(idx == k, x, jnp.zeros_like(x)))
+
+    def load(ref, *k):  # ref[k] of an input in memory: a scalar load, no reduction
+        return jnp.sum(ref[tuple(pl.ds(e, 1) for e in k)])
 
     def first_min(x):  # (argmin, min) with the lowest index among ties, as jnp.argmin
         lo = jnp.min(x)
@@ -84,13 +88,17 @@ def _kernel(K_ref, diag_ref, y_ref, p_ref, C_ref, tol_ref, alpha_ref, it_ref, ga
         low = inside & (((y > 0) & (alpha > 0)) | ((y < 0) & (alpha < C)))
         b = vi - v
         Ki = K_ref[pl.ds(i, 1), :].reshape(n)
-        a = pick(diag, i) + diag - 2.0 * Ki
+        Kii = load(diag_ref, i)
+        a = Kii + diag - 2.0 * Ki
         a = jnp.where(a > 0, a, TAU)
         j, _ = first_min(jnp.where(low & (b > 0), -(b * b) / a, inf))
-        d = pick(b, j) / pick(a, j)
-        yi, yj = pick(y, i), pick(y, j)
+        yi, yj = load(y_ref, i), load(y_ref, j)
+        Ci, Cj = load(C_ref, i), load(C_ref, j)
+        # b_j and a_j as the vectors above have them (the same operations, the same bits).
+        a_j = Kii + load(diag_ref, j) - 2.0 * load(K_ref, i, j)
+        a_j = jnp.where(a_j > 0, a_j, TAU)
+        d = (vi - (-yj * pick(G, j))) / a_j
         ai, aj = pick(alpha, i), pick(alpha, j)
-        Ci, Cj = pick(C, i), pick(C, j)
         lim_i = jnp.where(yi > 0, Ci - ai, ai)
         lim_j = jnp.where(yj > 0, aj, Cj - aj)
         d = jnp.minimum(d, jnp.minimum(lim_i, lim_j))
