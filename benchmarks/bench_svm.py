@@ -90,6 +90,18 @@ def time_grid_jax(X, Y, folds, steps_per_loop=None, gamma_batch=None, c_batch=No
             "c_batch": c_batch, "solver": solver}  # fmt: skip
 
 
+def try_grid_jax(X, Y, folds, steps_per_loop, gamma_batch, c_batch, solver) -> dict:
+    """time_grid_jax; a failure of the pallas solver (a kernel the card's compiler rejects,
+    or one out of registers) is recorded with its message instead of ending the run, so the
+    XLA figures of the same run are kept."""
+    try:
+        return time_grid_jax(X, Y, folds, steps_per_loop, gamma_batch, c_batch, solver)
+    except Exception as e:  # noqa: BLE001 - reported in the output and the JSON
+        if solver == "xla":
+            raise
+        return {"solver": solver, "error": f"{type(e).__name__}: {str(e)[:2000]}"}
+
+
 def parse_loop(spec: str) -> tuple[int | None, int | None, int | None]:
     """ "STEPS,GAMMAS[,CS]" (each may be "default") into grid_search_cv's loop settings:
     steps_per_loop, gamma_batch, c_batch."""
@@ -166,10 +178,13 @@ def main() -> None:
     for n in args.grid_sizes:
         X, Y = affordance_data(n)
         folds = folds_for(Y)
-        res = {"n": n, "jax": [time_grid_jax(X, Y, folds, *run) for run in runs]}
+        res = {"n": n, "jax": [try_grid_jax(X, Y, folds, *run) for run in runs]}
         if n <= args.skip_sklearn_above:
             res["sklearn"] = time_grid_sklearn(X, Y, folds)
         for jx in res["jax"]:
+            if "error" in jx:
+                print(f"(a) N {n:6d}, {jx['solver']} solver failed: {jx['error']}", flush=True)
+                continue
             settings = (jx["steps_per_loop"], jx["gamma_batch"], jx["c_batch"])
             loop = ("" if settings == (None, None, None) else
                     f", {jx['steps_per_loop'] or 'default'} steps per loop, gamma batch "
