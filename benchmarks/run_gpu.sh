@@ -138,8 +138,15 @@ for s in "${steps[@]}"; do
     stage1-1e5) step stage1-1e5 425 python3 benchmarks/bench_pipeline.py --stages 1 \
       --cold-only --set backend=mjx --set stage1.n=100000 --set stage1.perceive=false \
       --set stage1.batch=16384 ;;
-    stage2) step stage2 560 python3 benchmarks/bench_pipeline.py --stages 1,2 --cold-only \
-      --set backend=mjx ;;
+    # Stage II of the paper configuration is ~900 small executions over 26 objects: on the
+    # MJX engine nearly all of it would be compiles (one per object group and chunk size,
+    # ~40 s each on the H100), so here the host's CPU engine runs the physics and the card
+    # the perception and the learning (JAX's default device); stage2-mjx puts the physics
+    # on the card too.
+    stage2) step stage2 400 python3 benchmarks/bench_pipeline.py --stages 1,2 --cold-only \
+      --set backend=cpu ;;
+    stage2-mjx) step stage2-mjx 560 python3 benchmarks/bench_pipeline.py --stages 1,2 \
+      --cold-only --set backend=mjx ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done
