@@ -46,8 +46,10 @@ def padded(n: int) -> int:
 
 
 def _num_warps(n: int) -> int:
-    """Warps per program: 16 vector elements a thread up to 8 warps (2,048 and more: 8)."""
-    return min(8, max(1, n // (32 * 16)))
+    """Warps per program: 8 elements of each vector a thread (2,048: 8 warps; 4,096: 16),
+    so that the dozen vectors a step keeps live fit the registers of a thread (a first
+    choice: not yet measured on a card)."""
+    return min(16, max(1, n // (32 * 8)))
 
 
 def _kernel(K_ref, diag_ref, y_ref, p_ref, C_ref, tol_ref, alpha_ref, it_ref, gap_ref, *,
