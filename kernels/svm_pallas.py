@@ -128,7 +128,8 @@ def smo_pallas(K: Array, y: Array, p: Array, C: Array, mask: Array, tol, max_ite
     kernels/svm.py's loop, in one Pallas kernel.
 
     Args:
-      K: (N, N) float32 kernel matrix (shared when vmapped: not batched, read by all).
+      K: (N, N) float32 kernel matrix (shared when vmapped: not batched, read by all; a
+        batched one, one per gamma say, is one per program's batch index).
       y: (N,) labels +-1; p: (N,) linear term; C: (N,) bounds; mask: (N,) bool samples in
         the problem. N <= MAX_N.
       tol: () stopping tolerance (traced); max_iter: step cap (static).
@@ -144,11 +145,13 @@ def smo_pallas(K: Array, y: Array, p: Array, C: Array, mask: Array, tol, max_ite
             f"the pallas solver holds at most {MAX_N} multipliers a problem (padded to a power "
             f"of two), got {n}: use solver='xla'"
         )
+    if K.dtype != jnp.float32:
+        raise ValueError(f"the pallas solver works in float32, got a {K.dtype} kernel matrix")
     if interpret is None:
         interpret = jax.default_backend() == "cpu"
     pad = size - n
     f32 = jnp.float32
-    K = jnp.pad(K.astype(f32), ((0, pad), (0, pad)))
+    K = jnp.pad(K, ((0, pad), (0, pad)))
     bound = jnp.where(mask & (C > 0), C, 0.0).astype(f32)
     args = (
         K,

@@ -69,12 +69,19 @@ def test_grid_search_gives_the_same_scores():
     rng = np.random.default_rng(6)
     X = rng.normal(size=(90, 6)).astype(np.float32)
     Y = np.stack([(X[:, 0] > 0), (X[:, 1] + X[:, 2] > 0.3)]).astype(int)
-    runs = [
-        grid_search_cv(X, Y, Cs=[0.5, 8.0], gammas=[0.05, 0.5], n_splits=3, solver=s)
-        for s in ("xla", "pallas")
-    ]
-    np.testing.assert_array_equal(np.asarray(runs[0].scores), np.asarray(runs[1].scores))
-    np.testing.assert_array_equal(np.asarray(runs[0].dual_coef), np.asarray(runs[1].dual_coef))
+
+    # One gamma and C at a time (a CPU's default), and all together as on a GPU: there the
+    # kernel matrices are batched too, one per gamma, under the same pallas_call. (Batching
+    # changes the kernel matrices' last bits, so each is compared with the XLA loop's at
+    # the same batching.)
+    def search(solver, batch):
+        grid = {"Cs": [0.5, 8.0], "gammas": [0.05, 0.5], "gamma_batch": batch, "c_batch": batch}
+        return grid_search_cv(X, Y, n_splits=3, solver=solver, **grid)
+
+    for batch in (1, 2):
+        xla, pallas = search("xla", batch), search("pallas", batch)
+        np.testing.assert_array_equal(np.asarray(xla.scores), np.asarray(pallas.scores))
+        np.testing.assert_array_equal(np.asarray(xla.dual_coef), np.asarray(pallas.dual_coef))
     with pytest.raises(ValueError, match="solver"):
         grid_search_cv(X, Y, n_splits=3, solver="triton")
 
@@ -98,6 +105,9 @@ def test_bad_input_is_a_clear_error():
         smo_svc(K, y, 1.0, solver="cuda")
     assert padded(MAX_N) == MAX_N and padded(MAX_N + 1) > MAX_N
     big = MAX_N + 1
+    with pytest.raises(ValueError, match="float32"):
+        smo_pallas(K.astype(jnp.float16), y, -jnp.ones(20), jnp.ones(20), jnp.ones(20, bool),
+                   1e-3, 10)  # fmt: skip
     with pytest.raises(ValueError, match="at most"):
         smo_pallas(jnp.zeros((big, big)), jnp.ones(big), -jnp.ones(big), jnp.ones(big),
                    jnp.ones(big, bool), 1e-3, 10)  # fmt: skip
