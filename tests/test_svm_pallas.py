@@ -72,8 +72,8 @@ def test_grid_search_gives_the_same_scores():
 
     # One gamma and C at a time (a CPU's default), and all together as on a GPU: there the
     # kernel matrices are batched too, one per gamma, under the same pallas_call. (Batching
-    # changes the kernel matrices' last bits, so each is compared with the XLA loop's at
-    # the same batching.)
+    # changes XLA's fusions and so the last bits of the scores, by 6e-8 here: each is
+    # compared with the XLA loop's at the same batching.)
     def search(solver, batch):
         grid = {"Cs": [0.5, 8.0], "gammas": [0.05, 0.5], "gamma_batch": batch, "c_batch": batch}
         return grid_search_cv(X, Y, n_splits=3, solver=solver, **grid)
