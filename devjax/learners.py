@@ -178,15 +178,16 @@ def _grid_index(task: str, grid: dict, params: dict) -> tuple[int, int, int]:
     )
 
 
-@partial(jax.jit, static_argnames=("task", "n_folds"))
-def _jax_curve_point(Xs, Ys, masks, folds, Cs, gammas, epsilons, tol, *, task, n_folds):
+@partial(jax.jit, static_argnames=("task", "n_folds", "solver"))
+def _jax_curve_point(Xs, Ys, masks, folds, Cs, gammas, epsilons, tol, *, task, n_folds, solver):
     """Every split's grid search and predictions in one call: Xs (S, N, D), Ys and masks
     (S, B, N), folds (S, B, N) -> predictions (S, B, N), best indices (S, B, 3)."""
     from kernels import cv_predict, grid_search_cv
 
     def one_split(X, Y, m, fo):
         res = grid_search_cv(X, Y, task=task, mask=m, folds=fo, n_splits=n_folds, Cs=Cs,
-                             gammas=gammas, epsilons=epsilons, tol=tol)  # fmt: skip
+                             gammas=gammas, epsilons=epsilons, tol=tol,
+                             solver=solver)  # fmt: skip
         return cv_predict(res, X, X, task=task), res.best_index
 
     return jax.vmap(one_split)(Xs, Ys, masks, folds)
@@ -210,6 +211,7 @@ def _fit_jax(task, Xs, Ys, masks, folds, ml) -> tuple[np.ndarray, np.ndarray]:
         jnp.float32(ml.tol),
         task=task,
         n_folds=ml.folds,
+        solver=ml.solver,
     )
     return np.asarray(pred, np.float64), np.asarray(best)
 
@@ -325,7 +327,7 @@ def fit_models(
 
         res = grid_search_cv(Z, Yn[fit].astype(np.int32 if task == "svc" else np.float32),
                              task=task, mask=mr[fit], folds=fr, n_splits=ml.folds,
-                             tol=ml.tol, **grid)  # fmt: skip
+                             tol=ml.tol, solver=ml.solver, **grid)  # fmt: skip
         dual, rho = np.asarray(res.dual_coef)[:, 0], np.asarray(res.rho)[:, 0]
         # kernels' SVC decision is > 0 for the pair's first class (0): flip it.
         sign = -1.0 if task == "svc" else 1.0

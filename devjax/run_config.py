@@ -14,6 +14,7 @@ from devjax.objects import STAGE2_OBJECTS, ObjectSpec, get_object, random_object
 from devjax.perception import PerceptionConfig
 from devjax.sampler import Stage1Sampler
 from devjax.world import WorldConfig
+from kernels.svm import SOLVERS as ML_SOLVERS
 
 CHANNELS = ("visibility", "position", "raw", "compact", "dtw")
 ZONES = ("separate", "merged")
@@ -198,6 +199,9 @@ class MLConfig:
       Cs, gammas, epsilons: the grid.
       folds: cross-validation folds (objects are dealt to folds).
       tol: the solvers' stopping tolerance (libsvm's default 1e-3).
+      solver: the jitted kernels' SMO loop, ``xla`` (a while loop) or ``pallas`` (one GPU
+        kernel, kernels/svm_pallas.py: at most 4,096 samples a problem, 2,048 for the SVRs;
+        interpreted, slowly, on a CPU). The same steps, the same models.
     """
 
     backend: str = "jax"
@@ -208,8 +212,11 @@ class MLConfig:
     epsilons: tuple[float, ...] = (0.1,)
     folds: int = 5
     tol: float = 1e-3
+    solver: str = "xla"
 
     def __post_init__(self) -> None:
+        if self.solver not in ML_SOLVERS:
+            raise ValueError(f"solver must be one of {list(ML_SOLVERS)}, got {self.solver!r}")
         if self.backend not in ML_BACKENDS:
             raise ValueError(f"backend must be one of {list(ML_BACKENDS)}, got {self.backend!r}")
         if self.compare_splits < 1:

@@ -67,6 +67,22 @@ def test_backends_agree_on_regression(objects_data):
     np.testing.assert_array_equal(j.best, s.best)
 
 
+def test_the_pallas_smo_loop_fits_the_same_models(objects_data, svc_fits):
+    """ml.solver=pallas (kernels/svm_pallas.py, interpreted on a CPU) takes the XLA loop's
+    steps: the same predictions and grid points for the curves, the same kept models."""
+    X, y, _, groups, train, folds = objects_data
+    pallas = dataclasses.replace(ML, solver="pallas")
+    p = fit_curve_point("svc", X, y[None], train[:, None], folds, pallas, "jax")
+    np.testing.assert_array_equal(p.pred, svc_fits["jax"].pred)
+    np.testing.assert_array_equal(p.best, svc_fits["jax"].best)
+    everything = np.ones((1, len(y)), bool)
+    all_folds = grouped_folds(groups, np.arange(12), ML.folds)
+    kept = [fit_models("svc", X, y[None], everything, all_folds, ml, "jax")[0]
+            for ml in (ML, pallas)]  # fmt: skip
+    for a, b in zip(kept[0], kept[1], strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
 def test_kept_models_predict_what_the_fit_did(objects_data):
     X, y, Y, groups, _, _ = objects_data
     everything = np.ones((1, len(y)), bool)
