@@ -16,6 +16,9 @@
 #   host's CPU engine for both), "parity256" (120 s), "phases64k" (130 s). rollout-ls4 and rollout-dt4: faster settings at
 #   65,536 worlds and more (with the host's CPU engine under the same settings).
 # - stage1-1e5 and stage2: the pipeline on the card, a call each.
+# - The open issues' figures still to take (2026-12-15), one call each, in this order:
+#   "svm-pallas perception-16k xmeans-table" (limits 370 s: issues 6, 4, 5), "stage1-1e5"
+#   (425 s: issue 7), "stage2" (400 s: issue 8; then stage2-pallas if time is left).
 # Times on the H100 (2026-12-15): compile 38 s a batch size; with 6 and 8 solver iterations a
 # 4,096-world rollout takes 15 s, 16,384 30 s (with the old 50 and 50, 73 s at 4,096: parity
 # and perception did not finish inside their short limits then).
@@ -145,6 +148,8 @@ for s in "${steps[@]}"; do
     # on the card too.
     stage2) step stage2 400 python3 benchmarks/bench_pipeline.py --stages 1,2 --cold-only \
       --set backend=cpu ;;
+    stage2-pallas) step stage2-pallas 400 python3 benchmarks/bench_pipeline.py --stages 1,2 \
+      --cold-only --set backend=cpu --set ml.solver=pallas ;;
     stage2-mjx) step stage2-mjx 560 python3 benchmarks/bench_pipeline.py --stages 1,2 \
       --cold-only --set backend=mjx ;;
     *) echo "unknown step $s" >&2 ;;
