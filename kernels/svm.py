@@ -44,7 +44,6 @@ import jax.numpy as jnp
 from jax import Array
 
 from kernels.precision import matmul
-from kernels.svm_pallas import smo_pallas
 
 TAU = 1e-12
 
@@ -174,6 +173,8 @@ def _smo(K, y, p, C, mask, tol, max_iter, steps_per_loop=None, solver="xla") -> 
         return jax.lax.fori_loop(0, steps_per_loop, guarded, carry, unroll=True)
 
     if solver == "pallas":
+        from kernels.svm_pallas import smo_pallas  # imports Pallas only when it is asked for
+
         alpha, it, gap = smo_pallas(K, y, p, C, mask, tol, max_iter)
     else:
         alpha0 = jnp.zeros(n, K.dtype)

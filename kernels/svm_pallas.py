@@ -13,7 +13,7 @@ simply ends while the others go on.
 The algorithm is kernels/svm.py's, step for step: libsvm's WSS3 pair (i the maximal violator
 in I_up, j by the second-order gain over I_low), the clipped Newton step, the stopping rule
 m - M <= tol, the same ties (the lowest index). Reading one element of a register vector
-is a masked sum (``_pick``) and argmax a max then the lowest index attaining it, because a
+is a masked sum (``pick``) and argmax a max then the lowest index attaining it, because a
 Triton program has no dynamic indexing into registers (so the inputs, read-only in memory,
 are read by scalar loads instead: 3 such sums a step are left); the kernel matrix stays in
 global memory and each step loads rows i and j of it.
@@ -36,7 +36,8 @@ import jax.numpy as jnp
 from jax import Array
 from jax.experimental import pallas as pl
 
-TAU = 1e-12  # kernels/svm.py's: a non-positive curvature a_it is replaced by this
+from kernels.svm import TAU  # a non-positive curvature a_it is replaced by this
+
 MAX_N = 4096  # padded samples a program holds in registers (SVR: 2 N multipliers)
 
 
