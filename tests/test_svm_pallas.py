@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from kernels.precision import matmul
 from kernels.svm import rbf_kernel, smo_svc, smo_svr
 from kernels.svm_cv import grid_search_cv
 from kernels.svm_pallas import MAX_N, padded, smo_pallas
@@ -111,3 +112,23 @@ def test_bad_input_is_a_clear_error():
     with pytest.raises(ValueError, match="at most"):
         smo_pallas(jnp.zeros((big, big)), jnp.ones(big), -jnp.ones(big), jnp.ones(big),
                    jnp.ones(big, bool), 1e-3, 10)  # fmt: skip
+
+
+@pytest.mark.gpu
+@pytest.mark.skipif(jax.default_backend() == "cpu", reason="needs an accelerator")
+def test_on_the_card_the_compiled_kernel_solves_what_the_xla_loop_does():
+    """Compiled by Triton (not interpreted), a batch of problems against the XLA loop on the
+    same card: the two compilers may round a step differently, so decision values within
+    the libsvm-parity bound (tests/test_svm.py) rather than bit equality."""
+    _, K, y = _problem(1500, seed=7)
+    Cs = jnp.array([0.1, 1.0, 10.0, 100.0])
+
+    def solve(solver):
+        return jax.vmap(lambda C: smo_svc(K, y, C, solver=solver))(Cs)
+
+    xla, pallas = solve("xla"), solve("pallas")
+    f_xla = np.asarray(matmul(K, (xla.alpha * y).T) - xla.rho)
+    f_pal = np.asarray(matmul(K, (pallas.alpha * y).T) - pallas.rho)
+    scale = np.abs(f_xla).max(0)
+    assert (np.abs(f_pal - f_xla).max(0) <= 1e-3 * scale).all()
+    assert np.all(np.asarray(pallas.gap) <= 1e-3)
