@@ -17,8 +17,8 @@
 #   65,536 worlds and more (with the host's CPU engine under the same settings).
 # - stage1-1e5 and stage2: the pipeline on the card, a call each.
 # - The open issues' figures still to take (2026-12-15), one call each, in this order:
-#   "svm-pallas perception-16k xmeans-table" (limits 370 s: issues 6, 4, 5), "stage1-1e5"
-#   (425 s: issue 7), "stage2" (400 s: issue 8; then stage2-pallas if time is left).
+#   "svm-pallas gpu-tests perception-16k" (limits 410 s: issues 6, 4), "stage1-1e5 xmeans-table"
+#   (535 s: issues 7, 5), "stage2" (400 s: issue 8; then stage2-pallas if time is left).
 # Times on the H100 (2026-12-15): compile 38 s a batch size; with 6 and 8 solver iterations a
 # 4,096-world rollout takes 15 s, 16,384 30 s (with the old 50 and 50, 73 s at 4,096: parity
 # and perception did not finish inside their short limits then).
@@ -123,6 +123,10 @@ for s in "${steps[@]}"; do
       --dims 400 16 --skip-sklearn-above 0 ;;
     svm-short) step svm 90 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
+    # The GPU-marked tests (pytest from .whl): MJX parity on 256 swipes, the compiled
+    # pallas SMO against the XLA loop.
+    gpu-tests) step gpu-tests 150 env DEVJAX_TEST_PLATFORMS=cuda,cpu python3 -m pytest -q \
+      -m gpu -p no:cacheprovider tests/test_svm_pallas.py tests/test_parity_gpu.py ;;
     # The SMO loop as an XLA while loop and inside one Pallas kernel, same run.
     svm-pallas) step svm-pallas 100 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
       --fit-sizes --skip-sklearn-above 2000 --solver xla --solver pallas ;;

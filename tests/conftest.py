@@ -1,4 +1,10 @@
-"""Test settings: CPU JAX with a persistent compilation cache, shared engines per module."""
+"""Test settings: CPU JAX with a persistent compilation cache, shared engines per module.
+
+JAX runs on the CPU unless DEVJAX_TEST_PLATFORMS names others: the GPU-marked tests need
+an accelerator, so on a GPU machine run them with
+``DEVJAX_TEST_PLATFORMS=cuda,cpu python -m pytest -m gpu tests/test_parity_gpu.py
+tests/test_svm_pallas.py`` (benchmarks/run_gpu.sh step gpu-tests).
+"""
 
 import os
 from pathlib import Path
@@ -6,7 +12,7 @@ from pathlib import Path
 import jax
 import pytest
 
-jax.config.update("jax_platforms", "cpu")
+jax.config.update("jax_platforms", os.environ.get("DEVJAX_TEST_PLATFORMS", "cpu"))
 jax.config.update(
     "jax_compilation_cache_dir",
     os.environ.get("DEVJAX_JAX_CACHE", str(Path(__file__).resolve().parents[1] / ".jax_cache")),
