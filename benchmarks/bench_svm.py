@@ -96,7 +96,7 @@ def try_grid_jax(X, Y, folds, steps_per_loop, gamma_batch, c_batch, solver) -> d
     XLA figures of the same run are kept."""
     try:
         return time_grid_jax(X, Y, folds, steps_per_loop, gamma_batch, c_batch, solver)
-    except Exception as e:  # noqa: BLE001 - reported in the output and the JSON
+    except Exception as e:  # reported in the output and the JSON
         if solver == "xla":
             raise
         return {"solver": solver, "error": f"{type(e).__name__}: {str(e)[:2000]}"}
