@@ -36,7 +36,7 @@ import jax.numpy as jnp
 from jax import Array
 from jax.experimental import pallas as pl
 
-from kernels.svm import TAU  # a non-positive curvature a_it is replaced by this
+from kernels.svm import TAU, _violations  # the loop's sets I_up, I_low and its tau
 
 MAX_N = 4096  # padded samples a program holds in registers (SVR: 2 N multipliers)
 
@@ -74,9 +74,7 @@ def _kernel(K_ref, diag_ref, y_ref, p_ref, C_ref, tol_ref, alpha_ref, it_ref, ga
 
     def select_i(alpha, G):
         """i, v_i = -y_i G_i and the violation m - M of the maximal violating pair."""
-        v = -y * G
-        up = inside & (((y > 0) & (alpha < C)) | ((y < 0) & (alpha > 0)))
-        low = inside & (((y > 0) & (alpha > 0)) | ((y < 0) & (alpha < C)))
+        up, low, v = _violations(y, G, alpha, C, inside)
         i, neg_m = first_min(jnp.where(up, -v, inf))  # argmax of v over I_up
         big_m = jnp.min(jnp.where(low, v, inf))
         return i, -neg_m, -neg_m - big_m
@@ -87,8 +85,7 @@ def _kernel(K_ref, diag_ref, y_ref, p_ref, C_ref, tol_ref, alpha_ref, it_ref, ga
 
     def step(carry):
         alpha, G, it, i, vi, _ = carry
-        v = -y * G
-        low = inside & (((y > 0) & (alpha > 0)) | ((y < 0) & (alpha < C)))
+        _, low, v = _violations(y, G, alpha, C, inside)
         b = vi - v
         Ki = K_ref[pl.ds(i, 1), :].reshape(n)
         Kii = load(diag_ref, i)
