@@ -31,14 +31,22 @@ import _results
 
 
 def one_run(config: str, out: Path, cache: Path, stages: str, sets: list[str]) -> dict:
-    env = {**os.environ, "DEVJAX_JAX_CACHE": str(cache)}
+    env = {**os.environ, "DEVJAX_JAX_CACHE": str(cache), "PYTHONUNBUFFERED": "1"}
     cmd = [sys.executable, "-m", "devjax.cli", "run", config, "--out", str(out), "--stages",
            stages, "--quiet", *sets]  # fmt: skip
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    # The run's log goes to stderr line by line as it comes, stamped with the seconds since
+    # the start: a run stopped by a time limit (the GPU calls') still says how far it got.
+    lines = []
+    with subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          text=True, bufsize=1) as proc:  # fmt: skip
+        for line in proc.stdout:
+            lines.append(line)
+            print(f"  [{time.perf_counter() - t0:7.1f} s] {line.rstrip()}", file=sys.stderr,
+                  flush=True)  # fmt: skip
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
-        raise SystemExit(f"devjax run failed:\n{proc.stdout}\n{proc.stderr}")
+        raise SystemExit(f"devjax run failed (exit {proc.returncode}):\n{''.join(lines)}")
     per_stage = {}
     for d in sorted(out.glob("stage*")):
         per_stage[d.name] = json.loads((d / "done.json").read_text())["seconds"]
