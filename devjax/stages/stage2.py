@@ -469,17 +469,23 @@ def run_stage2(
     aff_curves = affordance_curves(data["affordance"], executed, cfg, orders=orders)
     eff_curves = effect_curves(data["effect"], executed, cfg, orders=orders)
     timings["curves_s"] = time.perf_counter() - t0
+    log(f"stage 2: learning curves, {len(orders)} splits, in {timings['curves_s']:.1f} s")
     t0 = time.perf_counter()
     predictors, fits = fit_predictors(data["affordance"], data["effect"], executed, cfg)
     timings["models_s"] = time.perf_counter() - t0
+    log(f"stage 2: models on all training objects in {timings['models_s']:.1f} s")
     t0 = time.perf_counter()
     fig13 = study(cfg, executed, predictors, jax.random.fold_in(key, _STREAM_STUDY))
     timings["study_s"] = time.perf_counter() - t0
+    log(f"stage 2: Fig. 13 study in {timings['study_s']:.1f} s")
     comparison = None
     if cfg.ml.compare:
         t0 = time.perf_counter()
         comparison = compare_backends(data, executed, cfg, orders)
         timings["compare_s"] = time.perf_counter() - t0
+        jx, sk = comparison["jax"]["seconds"], comparison["sklearn"]["seconds"]
+        log(f"stage 2: backends compared in {timings['compare_s']:.1f} s: jax {jx:.1f} s, "
+            f"sklearn {sk:.1f} s")  # fmt: skip
     accuracy = {b: c["points"][-1]["mean"] for b, c in aff_curves.items() if c["points"]}
     error = {b: c["points"][-1]["mean"] for b, c in eff_curves.items() if c["points"]}
     for b, v in accuracy.items():
