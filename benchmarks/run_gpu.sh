@@ -17,8 +17,9 @@
 #   65,536 worlds and more (with the host's CPU engine under the same settings).
 # - stage1-1e5 and stage2: the pipeline on the card, a call each.
 # - The open issues' figures still to take (2026-12-15), one call each, in this order:
-#   "svm-pallas gpu-tests perception-16k" (limits 410 s: issues 6, 4), "stage1-1e5 xmeans-table"
-#   (535 s: issues 7, 5), "stage2" (400 s: issue 8; then stage2-pallas if time is left).
+#   "stage1-1e5" (425 s: issue 7), "stage2" (400 s: issue 8), then "stage2-pallas" and
+#   "xmeans-table perception-16k" if time is left. "svm-pallas gpu-tests" ran on the H100
+#   (2026-12-15: 124 s together; issue 6's figure).
 # Times on the H100 (2026-12-15): compile 38 s a batch size; with 6 and 8 solver iterations a
 # 4,096-world rollout takes 15 s, 16,384 30 s (with the old 50 and 50, 73 s at 4,096: parity
 # and perception did not finish inside their short limits then).

@@ -25,6 +25,11 @@ runs one program per problem, with a shared (unbatched) kernel matrix read by al
 
 On a CPU (tests) the kernel runs in Pallas's interpret mode, which executes the same kernel
 body as XLA operations.
+
+Measured on an H100 (benchmarks/RESULTS.md, "SVM", 2026-12-15): that grid search in 0.15 s
+(under 4 us a step), 20x the XLA loop on the same card and 96x scikit-learn on 16 cores,
+with the same best CV accuracies. JAX 0.11 marks Pallas's Triton backend deprecated in
+favour of Mosaic GPU: this kernel will need porting when Triton goes.
 """
 
 from __future__ import annotations
@@ -49,7 +54,7 @@ def padded(n: int) -> int:
 def _num_warps(n: int) -> int:
     """Warps per program: 8 elements of each vector a thread (2,048: 8 warps; 4,096: 16),
     so that the dozen vectors a step keeps live fit the registers of a thread (a first
-    choice: not yet measured on a card)."""
+    choice: measured at 8 warps only, N = 2,048, not tuned)."""
     return min(16, max(1, n // (32 * 8)))
 
 
