@@ -17,7 +17,7 @@
 #   65,536 worlds and more (with the host's CPU engine under the same settings).
 # - stage1-1e5 and stage2: the pipeline on the card, a call each.
 # - The open issues' figures still to take (2026-12-15), one call each, in this order:
-#   "stage1-1e5" (425 s: issue 7), "stage2" (400 s: issue 8), then "stage2-pallas" and
+#   "stage1-1e5" (440 s: issue 7), "stage2" (400 s: issue 8), then "stage2-pallas" and
 #   "xmeans-table perception-16k" if time is left. "svm-pallas gpu-tests" ran on the H100
 #   (2026-12-15: 124 s together; issue 6's figure).
 # Times on the H100 (2026-12-15): compile 38 s a batch size; with 6 and 8 solver iterations a
@@ -141,11 +141,14 @@ for s in "${steps[@]}"; do
     # The pipeline on the card (each about one call's 600 s): Stage I at N = 1e5, tactile
     # only (issue 7), and the paper configuration's Stages I and II (issue 8; ml.compare
     # fits the jitted kernels and scikit-learn in the same run).
-    # Stage I runs 16,384 worlds a call (the card is full there): at the engine's default
-    # 4,096 the 1e5 swipes and their re-runs did not finish inside 560 s on the H200.
-    stage1-1e5) step stage1-1e5 425 python3 benchmarks/bench_pipeline.py --stages 1 \
+    # At the engine's default 4,096 worlds a call the 1e5 swipes and their re-runs did not
+    # finish inside 560 s on the H200; the card is full from 16,384 on (549 swipes/s on the
+    # H100). Stage I runs 32,768 a call: the 1e5 first swipes are 3 full chunks and one of
+    # 1,696 (padded to 2,048), the ~28,000 re-runs of grasps one chunk padded to 32,768, so
+    # two compiles and 133,120 world-swipes (149,504 at 16,384).
+    stage1-1e5) step stage1-1e5 440 python3 benchmarks/bench_pipeline.py --stages 1 \
       --cold-only --set backend=mjx --set stage1.n=100000 --set stage1.perceive=false \
-      --set stage1.batch=16384 ;;
+      --set stage1.batch=32768 ;;
     # Stage II of the paper configuration is ~900 small executions over 26 objects: on the
     # MJX engine nearly all of it would be compiles (one per object group and chunk size,
     # ~40 s each on the H100), so here the host's CPU engine runs the physics and the card
