@@ -17,7 +17,7 @@
 #   65,536 worlds and more (with the host's CPU engine under the same settings).
 # - stage1-1e5 and stage2: the pipeline on the card, a call each.
 # - The open issues' figures still to take (2026-12-15), one call each, in this order:
-#   "stage1-1e5" (440 s: issue 7), "stage2" (400 s: issue 8), then "stage2-pallas" and
+#   "stage1-1e5" (560 s, alone: issue 7), "stage2" (400 s: issue 8), then "stage2-pallas" and
 #   "xmeans-table perception-16k" if time is left. "svm-pallas gpu-tests" ran on the H100
 #   (2026-12-15: 124 s together; issue 6's figure).
 # Times on the H100 (2026-12-15): compile 38 s a batch size; with 6 and 8 solver iterations a
@@ -145,8 +145,11 @@ for s in "${steps[@]}"; do
     # finish inside 560 s on the H200; the card is full from 16,384 on (549 swipes/s on the
     # H100). Stage I runs 32,768 a call: the 1e5 first swipes are 3 full chunks and one of
     # 1,696 (padded to 2,048), the ~28,000 re-runs of grasps one chunk padded to 32,768, so
-    # two compiles and 133,120 world-swipes (149,504 at 16,384).
-    stage1-1e5) step stage1-1e5 440 python3 benchmarks/bench_pipeline.py --stages 1 \
+    # two compiles and 133,120 world-swipes (149,504 at 16,384). On the H200 (2026-12-16) the
+    # exploration took 364 s (129,021 executions, 354/s with the compiles) and the run was cut
+    # off at the old 440 s limit after the compact channel's X-means (405 s); DTW, the
+    # compressed dataset (~1.1 GB raw: ~55 s on the 2-core VM) and the figures remained.
+    stage1-1e5) step stage1-1e5 560 python3 benchmarks/bench_pipeline.py --stages 1 \
       --cold-only --set backend=mjx --set stage1.n=100000 --set stage1.perceive=false \
       --set stage1.batch=32768 ;;
     # Stage II of the paper configuration is ~900 small executions over 26 objects: on the

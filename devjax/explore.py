@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from importlib import metadata
 
 import jax
@@ -80,10 +81,44 @@ def _versions() -> dict[str, str]:
     return out
 
 
+class _ChunkLog:
+    """Reports finished engine chunks: to the progress bar each time, and as a log line (swipes
+    done, seconds since the first chunk started, compiles included) at most every ``every_s``
+    seconds and whenever all swipes expected so far are done (the end of each pass), so that
+    a run cut off by a time limit still says how fast it went."""
+
+    def __init__(self, bar, log: Callable[[str], None] | None, every_s: float = 10.0):
+        self.bar, self.log, self.every_s = bar, log, every_s
+        self.t0 = self.last = time.perf_counter()
+        self.done, self.total = 0, 0
+
+    def expect(self, n: int) -> None:
+        self.total += n
+        if self.bar is not None:
+            self.bar.total = self.total
+            self.bar.refresh()
+
+    def __call__(self, n: int) -> None:
+        self.done += n
+        if self.bar is not None:
+            self.bar.update(n)
+        now = time.perf_counter()
+        if self.log is not None and (now - self.last >= self.every_s or self.done == self.total):
+            self.last = now
+            self.log(f"explore: {self.done}/{self.total} swipes in {now - self.t0:.1f} s")
+
+
 def explore(
-    cfg: ExploreConfig, *, nthread: int | None = None, progress: bool = False
+    cfg: ExploreConfig,
+    *,
+    nthread: int | None = None,
+    progress: bool = False,
+    log: Callable[[str], None] | None = None,
 ) -> tuple[dict[str, np.ndarray], dict]:
-    """Run the exploration described by ``cfg``; returns (arrays, sidecar) of the dataset."""
+    """Run the exploration described by ``cfg``; returns (arrays, sidecar) of the dataset.
+
+    ``progress`` shows a bar; ``log``, when given, gets a line every 10 s or so and after
+    each pass (the first swipes, then the re-runs of grasps)."""
     obj: ObjectSpec = get_object(cfg.object)
     key = jax.random.key(cfg.seed)
     params, placement = sample_stage1(key, cfg.n, cfg.sampler, cfg.world.placement_area)
@@ -99,27 +134,24 @@ def explore(
     backend, why = resolve_backend(cfg.backend)
     t0 = time.perf_counter()
     with make_engine(backend, cfg.world, [obj], batch=cfg.batch, nthread=nthread) as engine:
+        chunk_log = _ChunkLog(bar, log)
+        chunk_log.expect(cfg.n)
         first = engine.run(
-            objects,
-            params,
-            origin,
-            settle_steps=cfg.settle_steps,
-            progress=bar.update if bar else None,
+            objects, params, origin, settle_steps=cfg.settle_steps, progress=chunk_log
         )
+        first_pass_s = time.perf_counter() - t0
         closed = np.flatnonzero((first.close >= 0) & ~first.diverged)
         rerun_params = take_params(params, closed)._replace(
             open=np.full(len(closed), RELEASE_OPEN, np.float32)
         )
-        if bar is not None:
-            bar.total += len(closed)
-            bar.refresh()
+        chunk_log.expect(len(closed))
         second = (
             engine.run(
                 objects[closed],
                 rerun_params,
                 origin[closed],
                 settle_steps=cfg.settle_steps,
-                progress=bar.update if bar else None,
+                progress=chunk_log,
             )
             if len(closed)
             else None
@@ -177,6 +209,7 @@ def explore(
         "n_executions": int(len(rolls.diverged)),
         "perceived": cfg.perceive,
         "elapsed_s": elapsed,
+        "first_pass_s": first_pass_s,
         "swipes_per_s": len(rolls.diverged) / elapsed,
         "perception_s": perception_s,
     }

@@ -35,7 +35,9 @@ def stage1(cfg: RunConfig, run: RunDir, out: Path, log: Log, progress: bool) -> 
     from devjax.stages.stage1 import run_stage1
 
     arrays, meta, result = run_stage1(cfg, log, progress)
+    t0 = time.perf_counter()
     dataset.save(out / "explore", arrays, meta)
+    log(f"stage 1: dataset written in {time.perf_counter() - t0:.1f} s")
     _write_json(out / "primitives.json", result["primitives"])
     _write_json(out / "table1.json", result["table1"])
     _write_json(
@@ -47,6 +49,7 @@ def stage1(cfg: RunConfig, run: RunDir, out: Path, log: Log, progress: bool) -> 
         **{f"{k}_rows": np.asarray(v, np.int32) for k, v in result["rows"].items()},
         **{f"{k}_labels": np.asarray(v, np.int32) for k, v in result["labels"].items()},
     )
+    t0 = time.perf_counter()
     figures.object_trajectories(arrays, out / "fig7.png")
     ch = result["primitive_channel"]
     figures.hand_trajectories(
@@ -56,6 +59,7 @@ def stage1(cfg: RunConfig, run: RunDir, out: Path, log: Log, progress: bool) -> 
         result["primitives"],
         out / "fig8.png",
     )
+    log(f"stage 1: figures 7 and 8 drawn in {time.perf_counter() - t0:.1f} s")
     summary = {
         "channels": result["channels"],
         "n_primitives": len(result["primitives"]),

@@ -8,7 +8,7 @@ import pytest
 from devjax import dataset
 from devjax.camera import CameraConfig
 from devjax.cli import main
-from devjax.explore import RELEASE_OPEN, ExploreConfig, explore, summary
+from devjax.explore import RELEASE_OPEN, ExploreConfig, _ChunkLog, explore, summary
 from devjax.tactile import Pattern
 
 
@@ -48,6 +48,21 @@ def test_every_closing_swipe_is_rerun_opening_midway(stage1_512):
     # none with 50 and 50); an opening that did not work would make most of them grasps.
     grasped = (arrays["pattern"][n:] == Pattern.GRASP).mean()
     assert grasped <= 0.02, grasped
+
+
+def test_chunk_log_reports_the_end_of_each_pass():
+    # Between the ends of the passes lines come at most every every_s seconds (never, here).
+    lines = []
+    chunk_log = _ChunkLog(None, lines.append, every_s=float("inf"))
+    chunk_log.expect(100)
+    for n in (40, 40, 20):
+        chunk_log(n)
+    chunk_log.expect(30)
+    chunk_log(30)
+    assert [line.split(" in ")[0] for line in lines] == [
+        "explore: 100/100 swipes",
+        "explore: 130/130 swipes",
+    ]
 
 
 def test_dataset_layout(perceived_24):

@@ -212,7 +212,7 @@ def run_stage1(cfg: RunConfig, log: Callable[[str], None] = print, progress: boo
 
     Returns (arrays, meta, result): the exploration dataset and a JSON-ready result with
     ``channels`` (n_clusters and ARI per channel), ``primitives`` and ``table1``."""
-    arrays, meta = explore(explore_config(cfg), progress=progress)
+    arrays, meta = explore(explore_config(cfg), progress=progress, log=log)
     meta["summary"] = summary(arrays)
     log(
         f"stage 1: explored {len(arrays['diverged'])} executions on {meta['backend']} "
