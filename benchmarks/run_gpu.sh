@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The GPU benchmarks in one call of the device tool (at most 10 minutes a call), most
 # important first, each under its own time limit so that one slow step cannot take the
-# rest with it; logs and results are packed into $OUT/results.tgz after every step.
+# rest with it; logs and results are packed into $OUT/results.tgz after every step, and the
+# output also goes to $OUT/live.log line by line (what comes back from a call cut off mid-step).
 #
 #   device run, carry [".whl"], from the repo root:
 #     python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade \
@@ -16,9 +17,11 @@
 #   host's CPU engine for both), "parity256" (120 s), "phases64k" (130 s). rollout-ls4 and rollout-dt4: faster settings at
 #   65,536 worlds and more (with the host's CPU engine under the same settings).
 # - stage1-1e5 and stage2: the pipeline on the card, a call each.
-# - The open issues' figures still to take (2026-12-15), one call each, in this order:
-#   "stage1-1e5" (560 s, alone: issue 7), "stage2" (400 s: issue 8), then "stage2-pallas" and
-#   "xmeans-table perception-16k" if time is left. "svm-pallas gpu-tests" ran on the H100
+# - The open issues' figures still to take (2026-12-16), one call each, in this order:
+#   "stage2" (400 s: issue 8), then at once, on the warm machine, "stage1-1e5" (560 s:
+#   issue 7), then "stage2-pallas" and "xmeans-table perception-16k" if time is left. Both
+#   orders cost the same (~1,050 s of budget with one start), but stage2 first still fits
+#   when failed starts have left under ~650 s. "svm-pallas gpu-tests" ran on the H100
 #   (2026-12-15: 124 s together; issue 6's figure).
 # Times on the H100 (2026-12-15): compile 38 s a batch size; with 6 and 8 solver iterations a
 # 4,096-world rollout takes 15 s, 16,384 30 s (with the old 50 and 50, 73 s at 4,096: parity
@@ -30,8 +33,8 @@ mkdir -p "$OUT"
 nvidia-smi --query-gpu=name,memory.total --format=csv | tee "$OUT/card.txt"
 python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
 
-# Only this call's result files, as one archive: the device returns at most 8 files from
-# $OUT. Logs, JSON and RESULTS.md are staged outside $OUT and packed after every step (into a
+# Only this call's result files, as one archive (and live.log): the device returns at most 8
+# files from $OUT. Logs, JSON and RESULTS.md are staged outside $OUT and packed after every step (into a
 # temporary name first, so a call cut off mid-pack still leaves the last whole archive).
 STAGE=$(mktemp -d)
 save() {
@@ -42,8 +45,11 @@ save() {
 step() {  # step NAME SECONDS COMMAND...
   local name=$1 limit=$2
   shift 2
-  echo "== $name (limit ${limit} s)"
-  timeout "$limit" "$@" 2>&1 | grep -v "Failed to import" | tee "$STAGE/$name.log"
+  echo "== $name (limit ${limit} s)" | tee -a "$OUT/live.log"
+  # Also appended to $OUT/live.log as it comes, so a call that the device cuts off (its
+  # budget or timeout_s, shorter than this step's limit) still brings back how far it got;
+  # grep passes each line on at once, or a kill would lose what it holds.
+  timeout "$limit" "$@" 2>&1 | grep --line-buffered -v "Failed to import" | tee -a "$STAGE/$name.log" "$OUT/live.log"
   save
 }
 
