@@ -8,6 +8,7 @@
 #     python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade \
 #       --target .site .whl/*.whl && export PYTHONPATH=$PWD/.site:$PWD || exit;
 #     bash benchmarks/run_gpu.sh [STEP ...]
+#   then, here: bash benchmarks/take_gpu_results.sh FILES_AT h100|h200 (the card in card.txt)
 #
 # Steps (default: parity rollout xmeans svm perception, in that order):
 # - Their limits add up to more than one call's 600 s: run "rollout xmeans svm" (570 s),
