@@ -5,9 +5,10 @@
 #
 # FILES_AT is the folder the device tool's reply names. run_gpu.sh packs RESULTS.md and the
 # call's JSON flat into results.tgz (the device returns few files); RESULTS.md already holds
-# the card's rows (written there by the benchmarks) and replaces the checkout's, and each
-# JSON goes to benchmarks/results/ with the host tag "-vm" renamed to the card, so the
-# files of different cards sit side by side. live.log and card.txt are left where they are.
+# the card's rows (the benchmarks name the card from nvidia-smi) and replaces the checkout's,
+# and each JSON goes to benchmarks/results/ with its last part, the device's host name
+# (_results.write: NAME-DATE-HOST.json), replaced by the card, so that the files of
+# different cards sit side by side. live.log and card.txt are left where they are.
 set -euo pipefail
 [[ $# -eq 2 ]] || { echo "usage: $0 FILES_AT CARD" >&2; exit 2; }
 src=$1 card=$2
@@ -24,7 +25,9 @@ fi
 for json in "$unpacked"/*.json; do
   [[ -e $json ]] || continue
   name=$(basename "$json")
-  cp "$json" "$root/benchmarks/results/${name/-vm/-$card}"
-  echo "took $name as ${name/-vm/-$card}"
+  taken=$name
+  [[ $name =~ ^(.*-[0-9]{4}-[0-9]{2}-[0-9]{2})-.+\.json$ ]] && taken=${BASH_REMATCH[1]}-$card.json
+  cp "$json" "$root/benchmarks/results/$taken"
+  echo "took $name as $taken"
 done
 echo "logs of each step: $unpacked"
