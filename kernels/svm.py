@@ -26,8 +26,8 @@ computed once per fit (N x N in float32).
 Steps per loop iteration: SMO is one ``lax.while_loop`` of tiny steps. On a GPU an
 iteration of an XLA while loop costs a few kernel launches and a read of its predicate by
 the host, far more than a step's arithmetic, so there each iteration runs
-``steps_per_loop`` SMO steps (GPU_STEPS_PER_LOOP, a first choice: not yet measured on a
-card; ``bench_svm.py --loop 1,1 --loop 8,8`` compares), every one after convergence (or the
+``steps_per_loop`` SMO steps (GPU_STEPS_PER_LOOP, a first choice, not tuned:
+``bench_svm.py --loop 1,1 --loop 8,8`` compares), every one after convergence (or the
 cap) a no-op: the same steps in the same order, the same solution. On a CPU one step per
 iteration is the cheapest (``default_steps_per_loop``). ``solver="pallas"`` runs the same
 steps inside one GPU kernel instead, one program per problem (kernels/svm_pallas.py), so
@@ -43,9 +43,8 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
+from kernels._smo import TAU, violations
 from kernels.precision import matmul
-
-TAU = 1e-12
 
 
 class SVCSolution(NamedTuple):
@@ -101,12 +100,6 @@ def scale_gamma(X: Array) -> Array:
     return jnp.where(var > 0, 1.0 / (X.shape[1] * jnp.where(var > 0, var, 1.0)), 1.0)
 
 
-def _violations(y, G, alpha, C, mask):
-    up = mask & (((y > 0) & (alpha < C)) | ((y < 0) & (alpha > 0)))
-    low = mask & (((y > 0) & (alpha > 0)) | ((y < 0) & (alpha < C)))
-    return up, low, -y * G
-
-
 def _smo(K, y, p, C, mask, tol, max_iter, steps_per_loop=None, solver="xla") -> SVCSolution:
     """SMO on min 1/2 a^T Q a + p^T a, 0 <= a <= C, y^T a = 0, Q_ij = y_i y_j K_ij: the
     loop as an XLA while loop (``solver="xla"``) or in one Pallas kernel ("pallas",
@@ -129,7 +122,7 @@ def _smo(K, y, p, C, mask, tol, max_iter, steps_per_loop=None, solver="xla") -> 
 
     def select_i(alpha, G):
         """(i, m - M): the maximal violator in I_up and the violation of the pair."""
-        up, low, v = _violations(y, G, alpha, C, mask)
+        up, low, v = violations(y, G, alpha, C, mask)
         vu = jnp.where(up, v, -jnp.inf)
         i = jnp.argmax(vu)
         return i, vu[i] - jnp.min(jnp.where(low, v, jnp.inf))
@@ -142,7 +135,7 @@ def _smo(K, y, p, C, mask, tol, max_iter, steps_per_loop=None, solver="xla") -> 
         # i was chosen at the end of the previous step, with the stopping test, so each
         # step makes three reductions over N (j, then the next i and gap), not four.
         alpha, G, it, i, _ = carry
-        _, low, v = _violations(y, G, alpha, C, mask)
+        _, low, v = violations(y, G, alpha, C, mask)
         b = v[i] - v  # b_it > 0 for candidates
         a = diag[i] + diag - 2.0 * K[i]
         a = jnp.where(a > 0, a, TAU)

@@ -1,14 +1,13 @@
 """SMO in one GPU kernel: the loop of kernels/svm.py with every step inside a Pallas kernel.
 
 Why: ``_smo`` in kernels/svm.py is one ``lax.while_loop`` of tiny steps. On a GPU each XLA
-loop iteration costs its kernel launches and a read of the predicate by the host, about
-19 us a step for one problem on the H200 (benchmarks/RESULTS.md, "SVM"), and a batch of
-problems runs every problem for as many steps as its slowest one needs. The grid search of
-Stage II (1,280 problems of 2,000 samples, the longest needing ~40,000 steps) cannot reach
-30x scikit-learn that way (it would need under 8 us a step). Here one program of the
-kernel solves one problem: its vectors (alpha, the gradient, labels, bounds: N each) stay in
-the program's registers, the loop never leaves the card, and a finished problem's program
-simply ends while the others go on.
+loop iteration costs its kernel launches and a read of the predicate by the host, far more
+than a step's arithmetic, and a batch of problems runs every problem for as many steps as
+its slowest one needs; Stage II's grid search is thousands of such problems. Here one
+program of the kernel solves one problem: its vectors (alpha, the gradient, labels, bounds:
+N each) stay in the program's registers, the loop never leaves the card, and a finished
+problem's program simply ends while the others go on. What that buys on a card is measured
+in benchmarks/RESULTS.md ("SVM").
 
 The algorithm is kernels/svm.py's, step for step: libsvm's WSS3 pair (i the maximal violator
 in I_up, j by the second-order gain over I_low), the clipped Newton step, the stopping rule
@@ -26,10 +25,8 @@ runs one program per problem, with a shared (unbatched) kernel matrix read by al
 On a CPU (tests) the kernel runs in Pallas's interpret mode, which executes the same kernel
 body as XLA operations.
 
-Measured on an H100 (benchmarks/RESULTS.md, "SVM", 2026-12-15): that grid search in 0.15 s
-(under 4 us a step), 20x the XLA loop on the same card and 96x scikit-learn on 16 cores,
-with the same best CV accuracies. JAX 0.11 marks Pallas's Triton backend deprecated in
-favour of Mosaic GPU: this kernel will need porting when Triton goes.
+Pallas's Triton backend is marked deprecated in favour of Mosaic GPU from JAX 0.11: this
+kernel will need porting when Triton goes.
 """
 
 from __future__ import annotations
@@ -41,7 +38,7 @@ import jax.numpy as jnp
 from jax import Array
 from jax.experimental import pallas as pl
 
-from kernels.svm import TAU, _violations  # the loop's sets I_up, I_low and its tau
+from kernels._smo import TAU, violations
 
 MAX_N = 4096  # padded samples a program holds in registers (SVR: 2 N multipliers)
 
@@ -79,7 +76,7 @@ def _kernel(K_ref, diag_ref, y_ref, p_ref, C_ref, tol_ref, alpha_ref, it_ref, ga
 
     def select_i(alpha, G):
         """i, v_i = -y_i G_i and the violation m - M of the maximal violating pair."""
-        up, low, v = _violations(y, G, alpha, C, inside)
+        up, low, v = violations(y, G, alpha, C, inside)
         i, neg_m = first_min(jnp.where(up, -v, inf))  # argmax of v over I_up
         big_m = jnp.min(jnp.where(low, v, inf))
         return i, -neg_m, -neg_m - big_m
@@ -90,7 +87,7 @@ def _kernel(K_ref, diag_ref, y_ref, p_ref, C_ref, tol_ref, alpha_ref, it_ref, ga
 
     def step(carry):
         alpha, G, it, i, vi, _ = carry
-        _, low, v = _violations(y, G, alpha, C, inside)
+        _, low, v = violations(y, G, alpha, C, inside)
         b = vi - v
         Ki = K_ref[pl.ds(i, 1), :].reshape(n)
         Kii = load(diag_ref, i)
