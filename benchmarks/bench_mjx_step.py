@@ -14,7 +14,7 @@ world took).
 on the stepped state: ``fwd_position`` (kinematics, collision, constraint rows),
 ``collision`` alone, and the constraint ``solve``; what is left of the step (velocities,
 actuation, smooth dynamics, sensors, integration) is the difference.
-Writes benchmarks/results/bench_mjx_step-*.json and rows of RESULTS.md.
+Writes benchmarks/results/bench_mjx_step-*.json (and regenerates RESULTS.md's summary).
 """
 
 from __future__ import annotations
@@ -31,8 +31,7 @@ from mujoco import mjx
 
 import _results
 from bench_rollout import parse_settings
-from devjax.objects import get_object
-from devjax.world import WorldConfig, build_model
+from devjax.world import WorldConfig, build_model, get_object
 
 JITTER = 0.01  # m, per world, on the mount's x, y and z
 

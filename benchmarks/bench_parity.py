@@ -14,7 +14,7 @@ ignores the MJX contact budget), on the same N Stage I swipes of the 5 cm box:
   the difference between engines says nothing about either;
 - swipes/s of both, timed after compile and a warm-up run of the same shape, and the ratio.
 
-Writes benchmarks/results/bench_parity-*.json and rows of RESULTS.md.
+Writes benchmarks/results/bench_parity-*.json (and regenerates RESULTS.md's summary).
 """
 
 from __future__ import annotations
@@ -29,12 +29,9 @@ import numpy as np
 
 import _results
 from bench_rollout import parse_settings
-from devjax.engine_cpu import CpuEngine
-from devjax.engine_mjx import MjxEngine
-from devjax.objects import get_object
-from devjax.sampler import sample_stage1
-from devjax.tactile import contact_pattern
-from devjax.world import WorldConfig
+from devjax.engine import CpuEngine, MjxEngine, Swipes
+from devjax.perception import contact_pattern
+from devjax.world import WorldConfig, get_object, sample_stage1
 
 _MJX_ONLY = ("max_contact_points", "max_geom_pairs")
 PERTURB = 1e-4  # m, the object's start, for the chaos test
@@ -54,10 +51,10 @@ def _timed(run):
 
 def cpu_reference(cfg, spec, params, origin, threads, settle):
     n = len(origin)
-    objects = np.zeros(n, int)
+    swipes = Swipes(np.zeros(n, int), params, origin)
     with CpuEngine(cfg, [spec], nthread=threads, batch=n) as eng:
         eng.warmup(n)
-        out, wall = _timed(lambda: eng.run(objects, params, origin, settle_steps=settle))
+        out, wall = _timed(lambda: eng.run(swipes, settle_steps=settle).rollouts)
         oq = eng.index.object_qpos
 
         def nudge(q):
@@ -65,7 +62,7 @@ def cpu_reference(cfg, spec, params, origin, threads, settle):
             q[:, oq] += PERTURB
             return q
 
-        nudged = eng.run(objects, params, origin, settle_steps=settle, initial_qpos_hook=nudge)
+        nudged = eng.run(swipes, settle_steps=settle, initial_qpos_hook=nudge).rollouts
     moved = np.linalg.norm(nudged.obj_final[:, :3] - out.obj_final[:, :3], axis=1)
     chaotic = (moved > CHAOS) | (contact_pattern(nudged.tactile) != contact_pattern(out.tactile))
     return out, wall, chaotic | out.diverged | nudged.diverged
@@ -93,7 +90,7 @@ def main() -> None:
     n, settle = args.n, args.settle_steps
     params, placement = sample_stage1(jax.random.key(args.seed), n)
     origin = np.c_[placement, np.full(n, spec.half_height)]
-    objects = np.zeros(n, int)
+    swipes = Swipes(np.zeros(n, int), params, origin)
     refs: dict = {}
     results, rows = [], []
     for v in variants:
@@ -107,9 +104,7 @@ def main() -> None:
         cpu, cpu_wall, chaotic = refs[c_key]
         eng = MjxEngine(cfg, [spec], batch=n)
         compile_s = eng.compile(n, settle_steps=settle)
-        mjx, mjx_wall = _timed(
-            lambda eng=eng: eng.run(objects, params, origin, settle_steps=settle)
-        )
+        mjx, mjx_wall = _timed(lambda eng=eng: eng.run(swipes, settle_steps=settle).rollouts)
         pc, pm = contact_pattern(cpu.tactile), contact_pattern(mjx.tactile)
         ok = ~cpu.diverged & ~mjx.diverged
         calm = ok & ~chaotic

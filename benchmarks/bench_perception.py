@@ -10,9 +10,9 @@ Scene: the 5 cm box in plain view, the hand beside it. B worlds are rendered at 
 then one timed call ending in ``block_until_ready``. A swipe needs 2 full frames (before
 and after) and 200 visibility frames (one per control step); that cost is set against the
 physics of the same number of swipes on the chosen engine, timed in the same run; then
-the real perception pass (observe.py) runs over those swipes' rollouts and is timed the
+the real perception pass (perception/observe.py) runs over those swipes' rollouts and is timed the
 same way, which is the measured figure (the frame rates are its parts).
-Writes benchmarks/results/bench_perception-*.json and rows of RESULTS.md.
+Writes benchmarks/results/bench_perception-*.json (and regenerates RESULTS.md's summary).
 """
 
 from __future__ import annotations
@@ -27,13 +27,17 @@ import numpy as np
 from mujoco import mjx
 
 import _results
-from devjax.camera import CameraConfig, Frame, RangeCamera
-from devjax.engine import make_engine
-from devjax.objects import get_object
-from devjax.observe import Observer
-from devjax.perception import PerceptionConfig, image_features, visibility
-from devjax.sampler import sample_stage1
-from devjax.world import WorldConfig, build_model
+from devjax.engine import Swipes, make_engine
+from devjax.perception import (
+    CameraConfig,
+    Frame,
+    Observer,
+    PerceptionConfig,
+    RangeCamera,
+    image_features,
+    visibility,
+)
+from devjax.world import WorldConfig, build_model, get_object, sample_stage1
 
 
 def frames(m, d, batch: int, rng) -> Frame:
@@ -105,19 +109,19 @@ def main() -> None:
     params, placement = sample_stage1(jax.random.key(0), n)
     origin = np.c_[placement, np.full(n, box.half_height)]
     engine = make_engine(args.backend, world, [box], batch=n)
-    objects = np.zeros(n, int)
-    engine.run(objects, params, origin)  # compile and warm up
+    swipes = Swipes(np.zeros(n, int), params, origin)
+    engine.run(swipes)  # compile and warm up
     t0 = time.perf_counter()
-    rolls = engine.run(objects, params, origin)
+    batch_run = engine.run(swipes)
     physics = (time.perf_counter() - t0) / n
     engine.close()
-    # The real pass over those swipes (observe.py), as explore runs it.
+    # The real pass over those swipes (perception/observe.py), as exploration runs it.
     observer = Observer(world, [box], cam_cfg, pc, batch=args.observe_batch)
     t0 = time.perf_counter()
-    observer.observe(objects, params, origin, rolls, jax.random.key(0))
+    observer.observe(batch_run, jax.random.key(0))
     observe_first = time.perf_counter() - t0
     t0 = time.perf_counter()
-    seen = observer.observe(objects, params, origin, rolls, jax.random.key(0))
+    seen = observer.observe(batch_run, jax.random.key(0))
     observe = (time.perf_counter() - t0) / n
     device = jax.devices()[0].device_kind
     h, w = low_dirs.shape[:2]
@@ -158,12 +162,12 @@ def main() -> None:
          str(args.batch)),
         (f"perception time added to a swipe (2 full + 200 visibility frames) over the "
          f"{engine.name} engine's physics", f"+{100 * res['added_fraction']:.0f} %", str(n)),
-        (f"observe pass (observe.py) added to a swipe over the {engine.name} engine's physics, "
+        (f"observe pass added to a swipe over the {engine.name} engine's physics, "
          f"measured", f"+{100 * res['observe_added_fraction']:.0f} %", str(n)),
         ("observe pass compile s", f"{res['observe_compile_s']:.1f}", str(observer.batch)),
     ]  # fmt: skip
     if not args.no_write:
-        path = _results.write("bench_perception", res, rows, title="Perception")
+        path = _results.write("bench_perception", res, rows)
         print(f"wrote {path}")
 
 

@@ -13,7 +13,7 @@ learning curves, final models, the Fig. 13 study, the backend comparison) and, w
 II's learning on the jitted kernels against scikit-learn in the same benchmark.
 ``--cold-only`` skips the warm run (a large one-off, such as Stage I at N = 1e5 on the GPU).
 What Stage I found (executions, primitives, compact k and ARI) is reported beside its time.
-Writes benchmarks/results/bench_pipeline-*.json and rows of RESULTS.md.
+Writes benchmarks/results/bench_pipeline-*.json (and regenerates RESULTS.md's summary).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 import _results
+from devjax.stages import Stage1Summary
 
 
 def one_run(config: str, out: Path, cache: Path, stages: str, sets: list[str]) -> dict:
@@ -51,8 +52,8 @@ def one_run(config: str, out: Path, cache: Path, stages: str, sets: list[str]) -
     for d in sorted(out.glob("stage*")):
         per_stage[d.name] = json.loads((d / "done.json").read_text())["seconds"]
     parts, stage1 = {}, None
-    if (out / "stage2" / "summary.json").exists():
-        parts = json.loads((out / "stage2" / "summary.json").read_text())["seconds"]
+    if (out / "stage2" / "timings.json").exists():
+        parts = json.loads((out / "stage2" / "timings.json").read_text())
     if (out / "stage1" / "summary.json").exists():  # what the run found, beside its time
         stage1 = json.loads((out / "stage1" / "summary.json").read_text())
     return {"wall_s": wall, "stages_s": per_stage, "stage2_parts_s": parts,
@@ -61,8 +62,7 @@ def one_run(config: str, out: Path, cache: Path, stages: str, sets: list[str]) -
 
 def _kinds(stage1_summary: dict) -> set[str]:
     """The primitive kinds among a Stage I summary's names (``grasp-2`` is a grasp)."""
-    return {n.rsplit("-", 1)[0] if n.rsplit("-", 1)[-1].isdigit() else n
-            for n in stage1_summary["primitive_names"]}  # fmt: skip
+    return set(Stage1Summary.from_json(stage1_summary).kinds)
 
 
 def learning_s(r: dict) -> float:
@@ -128,7 +128,7 @@ def main() -> None:
         rows.append((f"devjax run {label}, ml.backend=sklearn, stage2 s",
                      f"{ref['stages_s'].get('stage2', 0.0):.1f}", "-"))  # fmt: skip
     if not args.no_write:
-        path = _results.write("bench_pipeline", res, rows, title="Pipeline")
+        path = _results.write("bench_pipeline", res, rows)
         print(f"wrote {path}")
 
 

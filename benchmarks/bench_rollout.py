@@ -12,8 +12,8 @@ run after the build instead: on MJX the ahead-of-time build already holds the wh
 executable, and at 65,536 worlds a warm-up is a minute of a card's time.
 ``--set`` overrides WorldConfig fields, for both engines alike.
 MJX also reports device memory: the executable's own estimate (arguments + outputs +
-temporaries) and, on GPU, the allocator's peak. Writes benchmarks/results/*.json and rows
-of RESULTS.md.
+temporaries) and, on GPU, the allocator's peak. Writes benchmarks/results/*.json and regenerates
+RESULTS.md's summary.
 """
 
 from __future__ import annotations
@@ -28,11 +28,9 @@ import jax
 import numpy as np
 
 import _results  # benchmarks/ is on sys.path when a script in it runs
-from devjax.engine import make_engine
-from devjax.objects import get_object
-from devjax.sampler import sample_stage1
-from devjax.tactile import contact_pattern
-from devjax.world import WorldConfig
+from devjax.engine import Swipes, make_engine
+from devjax.perception import contact_pattern
+from devjax.world import WorldConfig, get_object, sample_stage1
 
 
 def parse_settings(pairs: list[str]) -> dict:
@@ -91,7 +89,7 @@ def bench(
     for n in batches:
         params, placement = sample_stage1(jax.random.key(n), n)
         origin = np.c_[placement, np.full(n, spec.half_height)]
-        objects = np.zeros(n, int)
+        swipes = Swipes(np.zeros(n, int), params, origin)
         with make_engine(backend, cfg, [spec], batch=n, nthread=threads) as engine:
             if backend == "mjx":
                 compile_s = engine.compile(n, settle_steps=settle)
@@ -100,10 +98,10 @@ def bench(
             first_s = None
             if warmup:  # same shape; timed too, to show what skipping it would have read
                 t0 = time.perf_counter()
-                engine.run(objects, params, origin, settle_steps=settle)
+                engine.run(swipes, settle_steps=settle)
                 first_s = time.perf_counter() - t0
             t0 = time.perf_counter()
-            out = engine.run(objects, params, origin, settle_steps=settle)
+            out = engine.run(swipes, settle_steps=settle).rollouts
             wall = time.perf_counter() - t0
             mem = _memory(engine, n) if backend == "mjx" else {}
         steps = n * (cfg.n_control + settle) * cfg.substeps
@@ -184,7 +182,7 @@ def main() -> None:
 
 
 def _rows(backend: str, res: dict, r: dict, label: str) -> list[tuple[str, str, str]]:
-    """RESULTS.md rows (figure, value, batch) of one batch size's run ``r``."""
+    """The rows (figure, value, batch) of one batch size's run ``r`` (kept in its JSON)."""
     who = f"{res['threads']} threads" if backend == "cpu" else res["device"]
     batch = str(r["batch"])
     rows = [

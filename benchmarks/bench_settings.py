@@ -10,7 +10,7 @@ counts the four patterns (no-touch, push, grasp, release) and the diverged world
 setting is the reference, and each other one reports its largest change of any pattern count
 on any object. Objects in sorted name order, swipes drawn once for all of them. ``--setting``
 takes WorldConfig overrides as bench_rollout's ``--set`` does. Writes
-benchmarks/results/bench_settings-*.json and rows of RESULTS.md.
+benchmarks/results/bench_settings-*.json (and regenerates RESULTS.md's summary).
 """
 
 from __future__ import annotations
@@ -23,11 +23,9 @@ import numpy as np
 
 import _results
 from bench_rollout import parse_settings
-from devjax.engine import make_engine
-from devjax.objects import LIBRARY, get_object
-from devjax.sampler import sample_stage1
-from devjax.tactile import contact_pattern
-from devjax.world import WorldConfig
+from devjax.engine import Swipes, make_engine
+from devjax.perception import contact_pattern
+from devjax.world import LIBRARY, WorldConfig, get_object, sample_stage1
 
 DEFAULT_SETTINGS = [
     "50/50:iterations=50,ls_iterations=50",
@@ -44,7 +42,7 @@ def patterns_per_object(over: dict, names: list[str], n: int, threads: int) -> d
     obj = np.repeat(np.arange(len(names)), n)
     origin = np.c_[placement, np.array([s.half_height for s in specs])[obj]]
     with make_engine("cpu", WorldConfig(**over), specs, batch=4096, nthread=threads) as engine:
-        out = engine.run(obj, params, origin, settle_steps=25)
+        out = engine.run(Swipes(obj, params, origin), settle_steps=25).rollouts
     pattern = contact_pattern(out.tactile)
     return {
         name: (
@@ -95,8 +93,7 @@ def main() -> None:
                          str(args.n * len(args.objects))))  # fmt: skip
     if not args.no_write:
         payload = {"n_per_object": args.n, "runs": runs}
-        title = "Solver iterations: what they cost MJX and what they change"
-        path = _results.write("bench_settings", payload, rows, title=title)
+        path = _results.write("bench_settings", payload, rows)
         print(f"wrote {path}")
 
 

@@ -20,7 +20,7 @@ accuracy each found (same folds for both) and the agreement of predictions in (b
 iteration, gammas solved together and (optional) Cs solved together (kernels/svm.py,
 kernels/svm_cv.py; default: the backend's). ``--solver xla --solver pallas`` times (a)
 with each SMO loop (kernels/svm_pallas.py: the loop inside one GPU kernel), in the same run.
-Writes benchmarks/results/bench_svm-*.json and rows of RESULTS.md.
+Writes benchmarks/results/bench_svm-*.json (and regenerates RESULTS.md's summary).
 """
 
 from __future__ import annotations
@@ -223,7 +223,7 @@ def main() -> None:
         fits.append(res)
     if not args.no_write:
         payload = {"device": device, "dtype": args.dtype, "grid_search": grid, "fit": fits}
-        path = _results.write("bench_svm", payload, rows, title="SVM")
+        path = _results.write("bench_svm", payload, rows)
         print(f"wrote {path}")
 
 

@@ -13,7 +13,7 @@ numpy 2 removed; it is restored here, in the benchmark only. ``--phases`` also t
 parts of one X-means round at the true k, each jitted on its own: one Lloyd iteration, a
 whole improve-params (Lloyd to tolerance from k-means++ seeds) and one improve-structure
 (every cluster's local 2-means and its criterion). Writes
-benchmarks/results/bench_xmeans-*.json and rows of RESULTS.md.
+benchmarks/results/bench_xmeans-*.json (and regenerates RESULTS.md's summary).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 # The paper's configuration (Sections III and IV): every value not written here is the
-# default of devjax/run_config.py and the configs it nests (world, camera, perception),
+# default of devjax/stages/config.py and the configs it nests (world, camera, perception),
 # which are the paper's setting. Stage I: 64 swipes on a graspable 5 cm box, primitives
 # from X-means (BIC) on the compact tactile encoding. Stage II: the primitives on the 26
 # library objects, 50 random object splits per learning-curve point, RBF SVMs by the

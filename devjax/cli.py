@@ -1,12 +1,14 @@
 """The ``devjax`` command line.
 
-  devjax explore --n N --seed S --backend auto|cpu|mjx --object NAME --out DIR [--threads K]
-      [--batch B] [--no-perception] [--quiet]
+  devjax explore --out DIR [--config CONFIG] [--n N] [--seed S] [--backend auto|cpu|mjx]
+      [--object NAME] [--threads K] [--batch B] [--no-perception] [--quiet] [key=value ...]
   devjax run [CONFIG] [--out DIR] [--stages 1,2,3] [--resume] [--force] [key=value ...]
   devjax sweep SWEEP [--out DIR] [--stages 1,2,3] [--resume] [--force] [key=value ...]
 
 Entry points own process-wide settings: the JAX persistent compilation cache is switched on
-here (``DEVJAX_JAX_CACHE`` or ~/.cache/devjax/jax), never at import.
+here (``DEVJAX_JAX_CACHE`` or ~/.cache/devjax/jax), never at import. This module imports
+only the standard library at import time, so that ``--help`` answers at once; each command
+imports what it runs.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import os
 import sys
 from pathlib import Path
 
-from devjax.engine import BACKENDS
+BACKENDS = "auto, cpu or mjx"  # the config checks the value (stages/config.py)
 
 
 def _enable_compilation_cache() -> str:
@@ -29,27 +31,36 @@ def _enable_compilation_cache() -> str:
 
 
 def _explore(args: argparse.Namespace) -> int:
-    from devjax import explore as ex
-    from devjax.objects import LIBRARY
+    """Stage I's exploration alone, through the same typed config as ``devjax run``: the
+    flags are shorthands for the config keys ``stage1.n``, ``seed``, ``backend``,
+    ``stage1.object``, ``stage1.batch`` and ``stage1.perceive``."""
+    from devjax.run import config
+    from devjax.stages import exploration as ex
+    from devjax.stages.config import RunConfig
+    from devjax.world.objects import get_object
 
+    flags = [
+        ("stage1.n", args.n),
+        ("seed", args.seed),
+        ("backend", args.backend),
+        ("stage1.object", args.object),
+        ("stage1.batch", args.batch),
+        ("stage1.perceive", False if args.no_perception else None),
+    ]
+    overrides = [f"{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in flags
+                 if v is not None]  # fmt: skip
     try:
-        cfg = ex.ExploreConfig(
-            n=args.n,
-            seed=args.seed,
-            object=args.object,
-            backend=args.backend,
-            batch=args.batch,
-            perceive=not args.no_perception,
-        )
+        cfg = config.load(RunConfig, args.config, [*overrides, *args.overrides])
         arrays, meta = ex.write(cfg, args.out, nthread=args.threads, progress=not args.quiet)
     except ValueError as e:
         print(f"devjax explore: error: {e}", file=sys.stderr)
         return 2
+    n = cfg.stage1.n
     s = meta["summary"]
-    obj = LIBRARY[args.object]
+    obj = get_object(cfg.stage1.object)
     print(
-        f"explored {s['executions'] + s['diverged']} executions ({args.n} swipes + "
-        f"{s['executions'] + s['diverged'] - args.n} re-runs opening the hand) of "
+        f"explored {s['executions'] + s['diverged']} executions ({n} swipes + "
+        f"{s['executions'] + s['diverged'] - n} re-runs opening the hand) of "
         f"{obj.name} ({obj.shape}, {obj.pose}) on backend {meta['backend']} "
         f"({meta['backend_reason']})"
     )
@@ -72,8 +83,8 @@ DEFAULT_CONFIG = Path("configs/paper.yaml")
 
 
 def _run(args: argparse.Namespace) -> int:
-    from devjax import config, pipeline
-    from devjax.run_config import RunConfig
+    from devjax.run import config, pipeline
+    from devjax.stages.config import RunConfig
 
     path, overrides = args.config, list(args.overrides)
     if path is not None and "=" in path:  # no config named: the first word is an override
@@ -103,7 +114,7 @@ def _stages(text: str) -> list[int]:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from devjax import sweep
+    from devjax.run import sweep
 
     out = args.out or str(Path("runs") / Path(args.sweep).stem)
     try:
@@ -137,23 +148,25 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="devjax", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
     e = sub.add_parser("explore", help="run Stage I swipes on one object and save the dataset")
-    e.add_argument("--n", type=int, default=64, help="swipes (re-runs of grasps come on top)")
-    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("overrides", nargs="*", help="key.path=value config overrides")
+    e.add_argument("--out", required=True, help="output folder for explore.npz/json")
+    e.add_argument("--config", default=None, help="YAML config (default: built-in defaults)")
+    e.add_argument("--n", type=int, default=None, help="swipes, stage1.n (default 64; "
+                   "re-runs of grasps come on top)")  # fmt: skip
+    e.add_argument("--seed", type=int, default=None, help="seed (default 0)")
     e.add_argument(
         "--backend",
-        default="auto",
-        choices=BACKENDS,
-        help="physics engine: mjx (MuJoCo MJX), cpu (MuJoCo C) or auto (mjx where JAX sees "
-        "an accelerator, else cpu)",
+        default=None,
+        help=f"physics engine, {BACKENDS}: mjx (MuJoCo MJX), cpu (MuJoCo C) or auto (mjx "
+        "where JAX sees an accelerator, else cpu; the default)",
     )
-    e.add_argument("--object", default="box5", help="object name from the library")
-    e.add_argument("--out", required=True, help="output folder for explore.npz/json")
+    e.add_argument("--object", default=None, help="stage1.object, a library name (box5)")
     e.add_argument("--threads", type=int, default=None, help="CPU threads (default: all)")
     e.add_argument(
         "--batch",
         type=int,
         default=None,
-        help="worlds per engine call (default: cpu 1024, mjx 4096)",
+        help="worlds per engine call, stage1.batch (default: cpu 1024, mjx 4096)",
     )
     e.add_argument(
         "--no-perception",

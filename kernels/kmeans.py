@@ -116,8 +116,8 @@ def lloyd(
             return jnp.where(empty[:, None], X[order[jnp.clip(rank, 0, kk - 1)]], means)
 
         # A top-k over all N points on every iteration, seldom needed: skip it when no
-        # cluster is empty (under vmap both branches run). X-means, N = 20,000 x 400, 2 CPU
-        # cores: 2.24 -> 2.09 s; on a GPU, where top-k is a sort, not measured yet.
+        # cluster is empty (under vmap both branches run; what it saves:
+        # docs/measured-choices.md, "Kernels").
         return jax.lax.cond(empty.any(), reseed, lambda m: m, means)
 
     def cond(carry):

@@ -5,10 +5,9 @@ Ampere on (A100, H100, H200) that is TensorFloat-32, which rounds the inputs to 
 mantissa (about 3 decimal digits). The kernels here need more than that: squared distances
 by the expansion |x|^2 - 2 x.c + |c|^2 cancel digits (at D = 400 the TF32 error in x.c is
 larger than the distances between nearby centres), X-means compares likelihoods summed
-from them, and SMO steps on kernel values. Measured on one H100 (2026-12-15), X-means on
-8 Gaussian blobs at N = 1e5, D = 400 found k = 10 with TF32 and k = 8 on every CPU run;
-at full precision on one H200 (2026-12-15) it finds k = 8 in 0.093 s (benchmarks/RESULTS.md).
-So every product in ``kernels/`` goes through ``matmul``, which asks for true float32
+from them, and SMO steps on kernel values: with TF32, X-means found the wrong number of
+clusters on a card where the CPU found the right one (docs/measured-choices.md,
+"Kernels"). So every product in ``kernels/`` goes through ``matmul``, which asks for true float32
 (``Precision.HIGHEST``: several TF32 passes or plain float32 FMA on a GPU; a no-op on a
 CPU, which has no reduced mode).
 """

@@ -239,17 +239,14 @@ def grid_search_cv(
       gamma_batch: how many gammas are solved together in one vmap (the others follow in
         sequence). Every problem of a vmapped while loop runs until its slowest is done, so
         on a CPU, where those idle steps cost arithmetic, one gamma at a time is the
-        cheapest (all 8 at once took 2.5x longer at N = 500 on the 2-core VM); on a GPU,
-        where a step costs its launches more than its arithmetic, all at once should be
-        (not yet measured on a card). The default None chooses so. Memory: gamma_batch
-        kernels of N x N.
+        cheapest; on a GPU, where a step costs its launches more than its arithmetic, all
+        at once should be (docs/measured-choices.md, "Kernels"). The default None chooses
+        so. Memory: gamma_batch kernels of N x N.
       c_batch: how many Cs of a gamma are solved together in one vmap, for the same
-        reason: large C takes many more SMO steps (N = 2,000, the benchmark's grid: the
-        largest C of a gamma up to 50x the smallest's), so on a CPU one C at a time does
-        2.6x less arithmetic than all together (the benchmark's search on the 2-core VM:
-        91.6 s against 224.8 s at N = 2,000, 6.3 s against 11.8 s at N = 500); on a GPU
-        all together runs fewer steps in sequence (not measured on a card). The default
-        None: 1 on a CPU, all elsewhere.
+        reason: a large C takes many more SMO steps than a small one, so on a CPU one C at
+        a time does much less arithmetic than all together; on a GPU all together runs
+        fewer steps in sequence (docs/measured-choices.md, "Kernels"). The default None: 1
+        on a CPU, all elsewhere.
       solver: the SMO loop, "xla" (a while loop) or "pallas" (kernels/svm_pallas.py: one
         GPU program per problem, the loop inside it, so that a finished problem stops
         costing; at most svm_pallas.MAX_N samples, 2 N for SVR). The same steps and

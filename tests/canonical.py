@@ -3,8 +3,8 @@ shared by the engine tests."""
 
 import numpy as np
 
-from devjax.swipe import as_swipe_params
-from devjax.tactile import Pattern
+from devjax.perception import Pattern
+from devjax.world import as_swipe_params
 
 INIT = (-0.10, -0.10, 0.05)
 MIRROR = (0.10, -0.10, 0.05)

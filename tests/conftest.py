@@ -40,8 +40,8 @@ def world_cfg():
 @pytest.fixture(scope="session")
 def box_engine(world_cfg):
     """One CPU engine on the graspable box, shared by every test of the session."""
-    from devjax.engine_cpu import CpuEngine
-    from devjax.objects import get_object
+    from devjax.engine import CpuEngine
+    from devjax.world import get_object
 
     with CpuEngine(world_cfg, [get_object("box5")], nthread=os.cpu_count()) as engine:
         yield engine

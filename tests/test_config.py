@@ -4,9 +4,8 @@ import dataclasses
 
 import pytest
 
-from devjax import config
-from devjax.config import ConfigError
-from devjax.run_config import RunConfig, Stage1Config
+from devjax.run import ConfigError, config
+from devjax.stages import RunConfig, Stage1Config
 
 
 def test_paper_yaml_is_the_defaults():

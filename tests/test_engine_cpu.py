@@ -1,6 +1,8 @@
 """The CPU engine reproduces the paper's four tactile patterns, deterministically, and flags
 diverged worlds without stopping the batch."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -13,15 +15,16 @@ from canonical import (
     grasp_params,
     poison_object_z,
 )
-from devjax.swipe import as_swipe_params
-from devjax.tactile import Pattern, contact_pattern
+from devjax.engine import Batch, Swipes, start_poses
+from devjax.perception import Pattern, contact_pattern
+from devjax.world import as_swipe_params
 
 
 @pytest.fixture(scope="module")
 def canonical(box_engine):
     pats, params = canonical_params()
     n = len(pats)
-    out = box_engine.run(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)))
+    out = box_engine.run(Swipes(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)))).rollouts
     return {p: i for i, p in enumerate(pats)}, out
 
 
@@ -80,7 +83,7 @@ def test_same_inputs_same_outputs(box_engine, canonical):
     rows, out = canonical
     pats, params = canonical_params()  # built afresh: same values, new arrays
     n = len(pats)
-    again = box_engine.run(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)))
+    again = box_engine.run(Swipes(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)))).rollouts
     for a, b in zip(again.__dict__.values(), out.__dict__.values(), strict=True):
         np.testing.assert_array_equal(a, b)
 
@@ -89,9 +92,8 @@ def test_diverged_world_is_flagged_and_the_batch_goes_on(box_engine, canonical):
     rows, out = canonical
     n = 3
     poison = poison_object_z(box_engine.index.object_qpos, world=1)
-    got = box_engine.run(
-        np.zeros(n, int), grasp_params(n), np.tile(ORIGIN, (n, 1)), initial_qpos_hook=poison
-    )
+    swipes = Swipes(np.zeros(n, int), grasp_params(n), np.tile(ORIGIN, (n, 1)))
+    got = box_engine.run(swipes, initial_qpos_hook=poison).rollouts
     assert got.diverged.tolist() == [False, True, False]
     assert np.isnan(got.obj_final[1]).all()
     g = rows[Pattern.GRASP]
@@ -102,9 +104,11 @@ def test_diverged_world_is_flagged_and_the_batch_goes_on(box_engine, canonical):
 def test_bad_engine_inputs(box_engine):
     params = as_swipe_params([INIT], [(0, 0, 0)], [INIT], [-1], [-1])
     with pytest.raises(ValueError, match="object_index out of range"):
-        box_engine.run(np.array([3]), params, np.array([ORIGIN]))
+        box_engine.run(Swipes(np.array([3]), params, np.array([ORIGIN])))
     with pytest.raises(ValueError, match="disagree on N"):
-        box_engine.run(np.array([0, 0]), params, np.array([ORIGIN]))
+        Swipes(np.array([0, 0]), params, np.array([ORIGIN]))
+    with pytest.raises(ValueError, match="settle_steps must be >= 0"):
+        box_engine.run(Swipes(np.array([0]), params, np.array([ORIGIN])), settle_steps=-1)
 
 
 def test_table_is_finite_objects_off_it_fall_to_the_floor(box_engine, world_cfg):
@@ -112,17 +116,17 @@ def test_table_is_finite_objects_off_it_fall_to_the_floor(box_engine, world_cfg)
     edge = world_cfg.table_half[0]
     origin = np.array([[edge + 0.03, 0.0, BOX_HALF]])
     params = as_swipe_params([INIT], [CANONICAL[Pattern.NO_TOUCH][0]], [INIT], [-1], [-1])
-    out = box_engine.run(np.zeros(1, int), params, origin)
+    out = box_engine.run(Swipes(np.zeros(1, int), params, origin)).rollouts
     floor = world_cfg.table_top - world_cfg.floor_depth
     assert out.obj_final[0, 2] == pytest.approx(floor + BOX_HALF, abs=0.02)
 
 
 def test_mixed_objects_in_one_batch_match_single_object_batches(world_cfg):
     """Worlds of different shapes (box, mesh prism, sphere) run in one batch exactly as alone."""
-    from devjax.engine_cpu import CpuEngine
-    from devjax.objects import get_object
+    from devjax.engine import CpuEngine
+    from devjax.world import get_object
 
-    # box5_yaw45 shares box5's model signature but not its MjData (engine_cpu.run).
+    # box5_yaw45 shares box5's model signature but not its MjData (engine/cpu.py).
     objs = [get_object(n) for n in ("box5", "cyl5_up", "sphere5", "box5_yaw45")]
     target = CANONICAL[Pattern.GRASP][0]
     origin = np.array([[0.0, 0.0, o.half_height] for o in objs])
@@ -135,14 +139,40 @@ def test_mixed_objects_in_one_batch_match_single_object_batches(world_cfg):
         -np.ones(n),
     )
     with CpuEngine(world_cfg, objs, nthread=2) as engine:
-        mixed = engine.run(np.arange(n), params, origin, settle_steps=0)
+        mixed = engine.run(Swipes(np.arange(n), params, origin), settle_steps=0).rollouts
         assert not mixed.diverged.any()
         for i in range(n):
-            alone = engine.run(
-                np.array([i]),
-                as_swipe_params(INIT, target, INIT, -1, -1),
-                origin[i : i + 1],
-                settle_steps=0,
+            one = Swipes(
+                np.array([i]), as_swipe_params(INIT, target, INIT, -1, -1), origin[i : i + 1]
             )
+            alone = engine.run(one, settle_steps=0).rollouts
             np.testing.assert_array_equal(mixed.tactile[i], alone.tactile[0])
             np.testing.assert_array_equal(mixed.obj_traj[i], alone.obj_traj[0])
+
+
+def test_the_batch_carries_its_swipes_and_start_poses(box_engine):
+    """The one object every later layer reads: the swipes as run, the start poses the engine
+    built (the object at rest at its origin, the hand at origin + init) and the rollouts,
+    taken apart and put back together row for row."""
+    pats, params = canonical_params()
+    n = len(pats)
+    swipes = Swipes(np.zeros(n, np.int32), params, np.tile(ORIGIN, (n, 1)))
+    batch = box_engine.run(swipes, settle_steps=0)
+    idx = box_engine.index
+    np.testing.assert_array_equal(
+        batch.qpos_start, start_poses(box_engine.models[0].qpos0, idx, swipes)
+    )
+    np.testing.assert_allclose(
+        batch.qpos_start[:, idx.object_qpos : idx.object_qpos + 3], swipes.origin
+    )
+    np.testing.assert_allclose(batch.qpos_start[:, idx.mount_qpos], swipes.origin + params.init)
+    assert batch.swipes.object_index.dtype == np.int64 and batch.swipes.origin.dtype == np.float64
+    np.testing.assert_array_equal(batch.executed_params.close, batch.rollouts.close)
+    np.testing.assert_array_equal(batch.executed_params.target, params.target)
+    again = Batch.concatenate([batch.take(slice(0, 1)), batch.take(np.arange(1, n))])
+    for a, b in zip(
+        dataclasses.astuple(again.rollouts), dataclasses.astuple(batch.rollouts), strict=True
+    ):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(again.qpos_start, batch.qpos_start)
+    np.testing.assert_array_equal(again.swipes.params.end, batch.swipes.params.end)

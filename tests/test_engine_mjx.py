@@ -8,16 +8,19 @@ import numpy as np
 import pytest
 
 from canonical import INIT, ORIGIN, canonical_params, grasp_params, poison_object_z
-from devjax.swipe import as_swipe_params
-from devjax.tactile import Pattern, contact_pattern
+from devjax.engine import Swipes
+from devjax.perception import Pattern, contact_pattern
+from devjax.world import as_swipe_params
 
 BATCH = 8
+FLEX_TOL = 0.05  # rad: finger joints of the two engines, over most of a calm swipe
+FLEX_PEAK_TOL = 0.15  # rad: at any one control step
 
 
 @pytest.fixture(scope="module")
 def mjx_engine(world_cfg):
-    from devjax.engine_mjx import MjxEngine
-    from devjax.objects import get_object
+    from devjax.engine import MjxEngine
+    from devjax.world import get_object
 
     return MjxEngine(world_cfg, [get_object("box5")], batch=BATCH)
 
@@ -27,8 +30,9 @@ def canonical_both(mjx_engine, box_engine):
     pats, params = canonical_params()
     n = len(pats)
     origin = np.tile(ORIGIN, (n, 1))
-    mjx = mjx_engine.run(np.zeros(n, int), params, origin)
-    cpu = box_engine.run(np.zeros(n, int), params, origin)
+    swipes = Swipes(np.zeros(n, int), params, origin)
+    mjx = mjx_engine.run(swipes).rollouts
+    cpu = box_engine.run(swipes).rollouts
     return {p: i for i, p in enumerate(pats)}, mjx, cpu
 
 
@@ -60,7 +64,12 @@ def test_whole_pose_is_recorded_alike(canonical_both, mjx_engine):
         assert r.flex_traj.shape == (len(rows), r.tactile.shape[1], len(idx.flex_qpos))
     for p in (Pattern.NO_TOUCH, Pattern.GRASP):
         i = rows[p]
-        assert np.abs(mjx.flex_traj[i] - cpu.flex_traj[i]).max() < 0.05, p  # rad
+        per_step = np.abs(mjx.flex_traj[i] - cpu.flex_traj[i]).max(1)  # (T,) rad
+        # The two solvers differ most for a few steps while the fingers squeeze the box, and
+        # how much depends on the host CPU (docs/measured-choices.md, "Engines"); a pose
+        # recorded wrongly (a joint out of order, open for closed) is off by far more, and
+        # over most of the swipe.
+        assert per_step.max() < FLEX_PEAK_TOL and np.median(per_step) < FLEX_TOL, p
         np.testing.assert_allclose(mjx.qpos_final[i, idx.mount_qpos],
                                    cpu.qpos_final[i, idx.mount_qpos], atol=0.01)  # fmt: skip
 
@@ -72,9 +81,8 @@ def test_new_batch_same_shape_no_recompile_and_diverged_world_quarantined(
     built = mjx_engine.compile_count
     n = 3
     poison = poison_object_z(mjx_engine.index.object_qpos, world=1)
-    got = mjx_engine.run(
-        np.zeros(n, int), grasp_params(n), np.tile(ORIGIN, (n, 1)), initial_qpos_hook=poison
-    )
+    swipes = Swipes(np.zeros(n, int), grasp_params(n), np.tile(ORIGIN, (n, 1)))
+    got = mjx_engine.run(swipes, initial_qpos_hook=poison).rollouts
     assert mjx_engine.compile_count == built  # 3 worlds pad to the same 8 as 4 did
     assert got.diverged.tolist() == [False, True, False]
     assert np.isnan(got.obj_final[1]).all() and np.isnan(got.obj_traj[1]).all()
@@ -92,8 +100,8 @@ def short_world():
 
 
 def test_objects_of_one_structure_share_a_rollout_each_with_its_own_size(short_world):
-    from devjax.engine_mjx import MjxEngine
-    from devjax.objects import get_object
+    from devjax.engine import MjxEngine
+    from devjax.world import get_object
 
     objs = [get_object(n) for n in ("box5", "box14", "flatbox")]
     eng = MjxEngine(short_world, objs, batch=BATCH)
@@ -107,7 +115,7 @@ def test_objects_of_one_structure_share_a_rollout_each_with_its_own_size(short_w
         -np.ones(n),
         -np.ones(n),
     )  # the hand stays far above
-    out = eng.run(np.arange(n), params, origin, settle_steps=0)
+    out = eng.run(Swipes(np.arange(n), params, origin), settle_steps=0).rollouts
     assert eng.compile_count == 1
     # Each box rests where it was put: a box given another's size would sink or drop.
     np.testing.assert_allclose(out.obj_final[:, :3], origin, atol=1e-3)
@@ -115,25 +123,27 @@ def test_objects_of_one_structure_share_a_rollout_each_with_its_own_size(short_w
 
 
 def test_other_shapes_get_their_own_group(short_world):
-    from devjax.engine_mjx import MjxEngine
-    from devjax.objects import get_object
+    from devjax.engine import MjxEngine
+    from devjax.world import get_object
 
     eng = MjxEngine(short_world, [get_object(n) for n in ("box5", "sphere5", "sphere8", "box8")])
     assert eng.n_groups == 2
 
 
 def test_bad_inputs_get_clear_errors(mjx_engine):
-    from devjax.engine_mjx import MjxEngine
+    from devjax.engine import MjxEngine
 
     params = as_swipe_params([INIT], [(0, 0, 0)], [INIT], [-1], [-1])
     with pytest.raises(ValueError, match="object_index out of range"):
-        mjx_engine.run(np.array([1]), params, np.array([ORIGIN]))
+        mjx_engine.run(Swipes(np.array([1]), params, np.array([ORIGIN])))
     with pytest.raises(ValueError, match="disagree on N"):
-        mjx_engine.run(np.array([0, 0]), params, np.array([ORIGIN]))
+        Swipes(np.array([0, 0]), params, np.array([ORIGIN]))
     with pytest.raises(ValueError, match="settle_steps"):
-        mjx_engine.run(np.array([0]), params, np.array([ORIGIN]), settle_steps=-1)
+        mjx_engine.run(Swipes(np.array([0]), params, np.array([ORIGIN])), settle_steps=-1)
     with pytest.raises(ValueError, match="origin must be finite"):
-        mjx_engine.run(np.array([0]), params, np.array([[np.nan, 0, 0]]))
+        Swipes(np.array([0]), params, np.array([[np.nan, 0, 0]]))
+    with pytest.raises(ValueError, match="1-D integer array"):
+        Swipes(np.array([0.0]), params, np.array([ORIGIN]))
     with pytest.raises(ValueError, match="batch must be >= 1"):
         MjxEngine(mjx_engine.cfg, mjx_engine.objects, batch=0)
     with pytest.raises(ValueError, match="at least one object"):
@@ -150,13 +160,15 @@ def test_auto_backend_is_the_cpu_engine_without_an_accelerator():
         resolve_backend("gpu")
 
 
-def test_explore_on_mjx_writes_the_same_layout_as_on_cpu(short_world, tmp_path):
-    from devjax import dataset
-    from devjax import explore as ex
+def test_explore_on_mjx_writes_the_same_layout_as_on_cpu(tmp_path):
+    import devjax
+    from devjax.stages import dataset
+    from devjax.stages import exploration as ex
 
     layouts = {}
     for backend in ("cpu", "mjx"):
-        cfg = ex.ExploreConfig(n=6, seed=1, backend=backend, world=short_world, batch=BATCH)
+        over = ["stage1.n=6", "seed=1", f"backend={backend}", "world.duration=0.4"]
+        cfg = devjax.load_config(None, [*over, f"stage1.batch={BATCH}"])
         ex.write(cfg, tmp_path / backend)
         arrays, meta = dataset.load(tmp_path / backend)
         assert meta["backend"] == backend
@@ -165,6 +177,6 @@ def test_explore_on_mjx_writes_the_same_layout_as_on_cpu(short_world, tmp_path):
 
 
 def test_cpu_backend_caps_the_chunk_size(mjx_engine):
-    from devjax.engine_mjx import CPU_MAX_BATCH, MjxEngine
+    from devjax.engine import CPU_MAX_BATCH, MjxEngine
 
     assert MjxEngine(mjx_engine.cfg, mjx_engine.objects, batch=4096).batch == CPU_MAX_BATCH

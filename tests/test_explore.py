@@ -5,23 +5,35 @@ import json
 import numpy as np
 import pytest
 
-from devjax import dataset
-from devjax.camera import CameraConfig
+import devjax
 from devjax.cli import main
-from devjax.explore import RELEASE_OPEN, ExploreConfig, _ChunkLog, explore, summary
-from devjax.tactile import Pattern
+from devjax.perception import Pattern
+from devjax.run import ConfigError
+from devjax.stages import dataset
+from devjax.stages.exploration import RELEASE_OPEN, explore, summary
+from devjax.stages.simulation import ChunkLog
+
+
+def explore_cfg(n=64, seed=0, **stage1):
+    """A RunConfig for an exploration: the same typed config ``devjax explore`` and Stage I
+    of ``devjax run`` read."""
+    over = [f"stage1.n={n}", f"seed={seed}"]
+    over += [
+        f"stage1.{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in stage1.items()
+    ]
+    return devjax.load_config(None, over)
 
 
 @pytest.fixture(scope="module")
 def stage1_512():
     # Pattern statistics need many swipes and no camera (perception costs ~10x the physics
     # on a CPU); the perceived layout is checked on a small run below.
-    return explore(ExploreConfig(n=512, seed=0, object="box5", perceive=False))
+    return explore(explore_cfg(512, 0, object="box5", perceive=False))
 
 
 @pytest.fixture(scope="module")
 def perceived_24():
-    return explore(ExploreConfig(n=24, seed=7))
+    return explore(explore_cfg(24, 7))
 
 
 def test_stage1_exploration_has_every_pattern(stage1_512):
@@ -53,7 +65,7 @@ def test_every_closing_swipe_is_rerun_opening_midway(stage1_512):
 def test_chunk_log_reports_the_end_of_each_pass():
     # Between the ends of the passes lines come at most every every_s seconds (never, here).
     lines = []
-    chunk_log = _ChunkLog(None, lines.append, every_s=float("inf"))
+    chunk_log = ChunkLog(None, lines.append, every_s=float("inf"))
     chunk_log.expect(100)
     for n in (40, 40, 20):
         chunk_log(n)
@@ -116,8 +128,8 @@ def test_perception_off_leaves_the_camera_fields_out(stage1_512, tmp_path):
 
 def test_same_seed_same_dataset_other_seed_different(perceived_24):
     a, _ = perceived_24
-    b, _ = explore(ExploreConfig(n=24, seed=7))
-    c, _ = explore(ExploreConfig(n=24, seed=8, perceive=False))
+    b, _ = explore(explore_cfg(24, 7))
+    c, _ = explore(explore_cfg(24, 8, perceive=False))
     assert a.keys() == b.keys()
     for k in a:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
@@ -126,19 +138,25 @@ def test_same_seed_same_dataset_other_seed_different(perceived_24):
 
 
 @pytest.mark.parametrize(
-    "kwargs, match",
+    "override, match",
     [
-        (dict(n=0), "n must be a positive integer"),
-        (dict(n=-5), "n must be a positive integer"),
-        (dict(object="teapot"), "unknown object 'teapot'"),
-        (dict(backend="gpu"), "backend must be one of"),
-        (dict(perceive="yes"), "perceive must be true or false"),
-        (dict(camera=CameraConfig(look_at=(0.0, 0.0, 1.0))), "sees no part of the table"),
+        ("stage1.n=0", r"stage1: n must be >= 1"),
+        ("stage1.n=-5", r"stage1: n must be >= 1"),
+        ("stage1.n=2.5", r"stage1\.n: expected an integer"),
+        ("stage1.object=teapot", "unknown object 'teapot'"),
+        ("backend=gpu", "backend must be one of"),
+        ("stage1.perceive=maybe", r"stage1\.perceive: expected true or false"),
+        ("camera.look_at=[0, 0, 1]", "sees no part of the table"),
     ],
 )
-def test_bad_explore_config(kwargs, match):
-    with pytest.raises(ValueError, match=match):
-        ExploreConfig(**kwargs)
+def test_bad_explore_config(override, match):
+    with pytest.raises(ConfigError, match=match):
+        devjax.load_config(None, [override])
+
+
+def test_a_blind_camera_is_fine_without_perception():
+    cfg = devjax.load_config(None, ["camera.look_at=[0, 0, 1]", "stage1.perceive=false"])
+    assert not cfg.stage1.perceive
 
 
 def test_cli_writes_dataset_and_prints_summary(tmp_path, capsys):
@@ -173,8 +191,10 @@ def test_cli_writes_dataset_and_prints_summary(tmp_path, capsys):
 @pytest.mark.parametrize(
     "args, match",
     [
-        (["--n", "0"], "n must be a positive integer"),
+        (["--n", "0"], "stage1: n must be >= 1"),
         (["--object", "teapot"], "unknown object"),
+        (["--backend", "gpu"], "backend must be one of"),
+        (["stage1.kmax=oops"], "stage1.kmax: expected an integer"),
     ],
 )
 def test_cli_bad_input_is_a_clear_error(tmp_path, capsys, args, match):

@@ -8,9 +8,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from devjax.learners import fit_curve_point, fit_models, grouped_folds
-from devjax.predictors import svm_output
-from devjax.run_config import MLConfig
+from devjax.stages import MLConfig
+from devjax.stages.learners import fit_curve_point, fit_models, grouped_folds
+from devjax.stages.predictors import svm_output
 
 AGREE = 0.995  # share of equal class predictions (tests/test_svm.py's parity bound)
 DECISION_RTOL = 1e-3  # |f - f_ref| <= 1e-3 max |f_ref| (the same bound, for SVR outputs)

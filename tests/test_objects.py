@@ -5,9 +5,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from devjax.objects import CYLINDER_MESHES, LIBRARY, random_objects
-from devjax.run_config import Stage2Config
+from devjax.stages import Stage2Config
 from devjax.world import build_model
+from devjax.world.objects import CYLINDER_MESHES, LIBRARY, random_objects
 
 
 def test_random_objects_are_reproducible_and_seeded():
@@ -56,7 +56,7 @@ def test_every_random_object_rests_on_the_table(world_cfg):
 
 
 def test_many_random_objects_need_few_compiled_structures(world_cfg):
-    from devjax.mjx_models import ModelTable
+    from devjax.world import ModelTable
 
     objs = random_objects(16, seed=2)
     table = ModelTable([build_model(world_cfg, o) for o in objs])

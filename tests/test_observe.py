@@ -9,12 +9,9 @@ import numpy as np
 import pytest
 
 from canonical import BOX_HALF, ORIGIN, canonical_params
-from devjax.camera import CameraConfig
-from devjax.engine import Rollouts
-from devjax.objects import get_object
-from devjax.observe import Observer
-from devjax.perception import POSITION, SIZE, VISIBILITY
-from devjax.tactile import Pattern
+from devjax.engine import Batch, Rollouts, Swipes
+from devjax.perception import POSITION, SIZE, VISIBILITY, CameraConfig, Observer, Pattern
+from devjax.world import get_object
 
 BATCH = 8  # one compiled pass for every test here
 CHUNKING_TOL = 0.01  # features of the same frames, compiled for different batch sizes
@@ -26,15 +23,14 @@ def canonical(box_engine, world_cfg):
     pats, params = canonical_params()
     n = len(pats)
     origin = np.tile(ORIGIN, (n, 1))
-    objects = np.zeros(n, int)
-    rolls = box_engine.run(objects, params, origin)
+    batch = box_engine.run(Swipes(np.zeros(n, int), params, origin))
     observer = Observer(world_cfg, [get_object("box5")], batch=BATCH)
-    seen = observer.observe(objects, params, origin, rolls, jax.random.key(0))
-    return {p: i for i, p in enumerate(pats)}, params, origin, rolls, seen, observer
+    seen = observer.observe(batch, jax.random.key(0))
+    return {p: i for i, p in enumerate(pats)}, batch, batch.rollouts, seen, observer
 
 
 def test_box_before_the_swipe_is_where_and_as_large_as_it_is(canonical):
-    _, _, _, _, seen, _ = canonical
+    _, _, _, seen, _ = canonical
     f = seen.feat_before
     assert (f[:, VISIBILITY] == 1).all()
     np.testing.assert_allclose(f[:, POSITION][:, :2], np.tile(ORIGIN[:2], (4, 1)), atol=POSE_TOL)
@@ -42,7 +38,7 @@ def test_box_before_the_swipe_is_where_and_as_large_as_it_is(canonical):
 
 
 def test_no_touch_and_push_keep_the_object_in_view(canonical):
-    row, _, _, rolls, seen, _ = canonical
+    row, _, rolls, seen, _ = canonical
     assert seen.visible[row[Pattern.NO_TOUCH]].all()
     push = row[Pattern.PUSH]
     assert seen.visible[push, -20:].all()
@@ -54,7 +50,7 @@ def test_no_touch_and_push_keep_the_object_in_view(canonical):
 
 
 def test_closed_hand_hides_the_grasped_object(canonical):
-    row, _, _, rolls, seen, _ = canonical
+    row, _, rolls, seen, _ = canonical
     g = row[Pattern.GRASP]
     palm = rolls.tactile[g, :, 0]
     held = np.arange(len(palm)) >= np.flatnonzero(palm)[0] + 10  # once the grasp has closed
@@ -65,7 +61,7 @@ def test_closed_hand_hides_the_grasped_object(canonical):
 
 
 def test_released_object_is_seen_again(canonical):
-    row, _, _, rolls, seen, _ = canonical
+    row, _, rolls, seen, _ = canonical
     r = row[Pattern.RELEASE]
     assert not seen.visible[r, 100:120].all()  # hidden while held
     assert seen.visible[r, -10:].all()  # seen again once the hand has let go
@@ -75,49 +71,52 @@ def test_released_object_is_seen_again(canonical):
 
 
 def test_object_fallen_off_the_table_is_not_visible(canonical, world_cfg):
-    _, params, origin, rolls, _, observer = canonical
+    _, batch, rolls, _, observer = canonical
     fallen = rolls.obj_traj.copy()
     fallen[:, 100:, :3] = (world_cfg.table_half[0] + 0.1, 0.0, BOX_HALF)  # on the floor
     qpos_final = rolls.qpos_final.copy()
     obj = observer.index.object_qpos
     qpos_final[:, obj : obj + 3] = fallen[:, -1, :3]
     moved = dataclasses.replace(rolls, obj_traj=fallen, qpos_final=qpos_final)
-    seen = observer.observe(np.zeros(4, int), params, origin, moved, jax.random.key(0))
+    seen = observer.observe(dataclasses.replace(batch, rollouts=moved), jax.random.key(0))
     assert not seen.visible[:, 100:].any()
     assert (seen.feat_after[:, VISIBILITY] == 0).all()
     assert (seen.feat_before[:, VISIBILITY] == 1).all()
 
 
 def test_diverged_world_is_not_seen_and_has_nan_features(canonical):
-    _, params, origin, rolls, seen, observer = canonical
+    _, batch, rolls, seen, observer = canonical
     bad = dataclasses.replace(rolls, diverged=np.array([False, True, False, False])).quarantine()
-    got = observer.observe(np.zeros(4, int), params, origin, bad, jax.random.key(0))
+    got = observer.observe(dataclasses.replace(batch, rollouts=bad), jax.random.key(0))
     assert not got.visible[1].any() and np.isnan(got.feat_before[1]).all()
     np.testing.assert_array_equal(got.visible[[0, 2, 3]], seen.visible[[0, 2, 3]])
 
 
 def test_noisy_observation_is_the_same_whatever_the_chunking(canonical, world_cfg):
-    _, params, origin, rolls, _, _ = canonical
+    _, batch, rolls, _, _ = canonical
     # Three control steps are enough here and keep the two extra compiles small.
-    short = Rollouts(*(x[:, :3] if x.ndim == 3 else x for x in dataclasses.astuple(rolls)))
-    noisy, obj, objects = CameraConfig(depth_noise=0.01), [get_object("box5")], np.zeros(4, int)
+    steps3 = Rollouts(*(x[:, :3] if x.ndim == 3 else x for x in dataclasses.astuple(rolls)))
+    short = dataclasses.replace(batch, rollouts=steps3)
+    noisy, obj = CameraConfig(depth_noise=0.01), [get_object("box5")]
     whole, pairs = (
         Observer(world_cfg, obj, noisy, batch=4),
         Observer(world_cfg, obj, noisy, batch=2),
     )
-    a = whole.observe(objects, params, origin, short, jax.random.key(3))
-    b = pairs.observe(objects, params, origin, short, jax.random.key(3))
+    a = whole.observe(short, jax.random.key(3))
+    b = pairs.observe(short, jax.random.key(3))
     # The same noise; only float rounding differs between the two compiled batch sizes (a
     # normal near a bin edge may move a histogram by one pixel's weight).
     np.testing.assert_array_equal(a.visible, b.visible)
     np.testing.assert_allclose(a.feat_before, b.feat_before, atol=CHUNKING_TOL)
     np.testing.assert_allclose(a.feat_after, b.feat_after, atol=CHUNKING_TOL)
-    c = whole.observe(objects, params, origin, short, jax.random.key(4))
+    c = whole.observe(short, jax.random.key(4))
     assert not np.array_equal(a.feat_before, c.feat_before)  # the noise follows the key
 
 
 def test_mismatched_rollouts_are_an_error(canonical):
-    _, params, origin, rolls, _, observer = canonical
-    half = Rollouts(*(a[:2] for a in dataclasses.astuple(rolls)))
-    with pytest.raises(ValueError, match="rollouts hold 2 swipes"):
-        observer.observe(np.zeros(4, int), params, origin, half, jax.random.key(0))
+    _, batch, rolls, _, observer = canonical
+    with pytest.raises(ValueError, match="4 swipes holds 4 start poses and 2 rollouts"):
+        Batch(batch.swipes, batch.qpos_start, rolls.take(slice(0, 2)))
+    elsewhere = dataclasses.replace(batch.swipes, object_index=np.ones(4, int))
+    with pytest.raises(ValueError, match="object_index out of range"):
+        observer.observe(dataclasses.replace(batch, swipes=elsewhere), jax.random.key(0))

@@ -5,7 +5,7 @@ import jax
 import numpy as np
 import pytest
 
-from devjax.tactile import contact_pattern
+from devjax.perception import contact_pattern
 
 pytestmark = pytest.mark.gpu
 
@@ -14,19 +14,16 @@ N = 256
 
 @pytest.mark.skipif(jax.default_backend() == "cpu", reason="needs an accelerator")
 def test_patterns_agree_on_256_swipes_and_calm_final_positions_match():
-    from devjax.engine_cpu import CpuEngine
-    from devjax.engine_mjx import MjxEngine
-    from devjax.objects import get_object
-    from devjax.sampler import sample_stage1
-    from devjax.world import WorldConfig
+    from devjax.engine import CpuEngine, MjxEngine, Swipes
+    from devjax.world import WorldConfig, get_object, sample_stage1
 
     cfg = WorldConfig()
     box = get_object("box5")
     params, placement = sample_stage1(jax.random.key(3), N)
     origin = np.c_[placement, np.full(N, box.half_height)]
-    objects = np.zeros(N, int)
+    swipes = Swipes(np.zeros(N, int), params, origin)
     with CpuEngine(cfg, [box]) as cpu_engine:
-        cpu = cpu_engine.run(objects, params, origin)
+        cpu = cpu_engine.run(swipes).rollouts
         oq = cpu_engine.index.object_qpos
 
         def nudge(q):
@@ -34,8 +31,8 @@ def test_patterns_agree_on_256_swipes_and_calm_final_positions_match():
             q[:, oq] += 1e-4
             return q
 
-        nudged = cpu_engine.run(objects, params, origin, initial_qpos_hook=nudge)
-    mjx = MjxEngine(cfg, [box], batch=N).run(objects, params, origin)
+        nudged = cpu_engine.run(swipes, initial_qpos_hook=nudge).rollouts
+    mjx = MjxEngine(cfg, [box], batch=N).run(swipes).rollouts
     pc, pm = contact_pattern(cpu.tactile), contact_pattern(mjx.tactile)
     assert (pc == pm).mean() >= 0.90
     calm = (np.linalg.norm(nudged.obj_final[:, :3] - cpu.obj_final[:, :3], axis=1) < 0.01) & (

@@ -10,16 +10,15 @@ import pytest
 import scipy.ndimage
 from mujoco import mjx
 
-from devjax.camera import CameraConfig, Frame, RangeCamera
-from devjax.objects import ObjectSpec
-from devjax.perception import (
+from devjax.perception import CameraConfig, Frame, RangeCamera
+from devjax.perception.features import (
     PerceptionConfig,
     image_features,
     label_components,
     median_filter,
     window_median,
 )
-from devjax.world import WorldConfig, build_model
+from devjax.world import ObjectSpec, WorldConfig, build_model
 
 WORLD = WorldConfig()
 PERCEPTION = PerceptionConfig()
@@ -243,7 +242,7 @@ def test_shape_features_tell_four_shapes_apart():
 
 
 def test_distance_to_robot_shapes():
-    from devjax.camera import distance_to_geoms
+    from devjax.perception.camera import distance_to_geoms
 
     G = mujoco.mjtGeom
     types = np.array([G.mjGEOM_BOX, G.mjGEOM_CAPSULE, G.mjGEOM_SPHERE])

@@ -7,10 +7,9 @@ import json
 import pytest
 
 from canonical import TINY_RUN
-from devjax import config, figures, pipeline
 from devjax.cli import main
-from devjax.run_config import RunConfig
-from devjax.rundir import RunDirError
+from devjax.run import RunDirError, config, figures, pipeline
+from devjax.stages import RunConfig
 
 TINY = TINY_RUN
 
@@ -123,7 +122,7 @@ def test_cli_run(first_run, tmp_path, capsys):
 def test_sweep_runs_every_point_and_writes_one_csv(first_run, tmp_path):
     import csv
 
-    from devjax import sweep
+    from devjax.run import sweep
 
     spec = tmp_path / "s.yaml"
     spec.write_text("set: [" + ", ".join(TINY) + "]\ngrid:\n  stage1.zones: [separate, merged]\n")
@@ -151,7 +150,7 @@ def test_sweep_runs_every_point_and_writes_one_csv(first_run, tmp_path):
     ],
 )
 def test_bad_sweeps(tmp_path, text, match):
-    from devjax import sweep
+    from devjax.run import sweep
 
     spec = tmp_path / "s.yaml"
     spec.write_text(text)
@@ -163,7 +162,7 @@ def test_bad_sweeps(tmp_path, text, match):
 def test_shipped_sweeps_are_valid():
     from pathlib import Path
 
-    from devjax import sweep
+    from devjax.run import sweep
 
     for f in sorted(Path("configs").glob("sweep_*.yaml")):
         spec = config.read_yaml(f)

@@ -2,7 +2,7 @@ import jax
 import numpy as np
 import pytest
 
-from devjax.sampler import Stage1Sampler, sample_stage1
+from devjax.world import Stage1Sampler, sample_stage1
 
 
 def test_stage1_sampler_follows_eq1():

@@ -4,17 +4,24 @@ clusters, the channels' shapes."""
 import numpy as np
 import pytest
 
+from devjax.perception import Pattern, compact_batch
 from devjax.stages.stage1 import (
     TAIL,
+    ChannelScore,
+    Clusters,
     _time_param,
     channels,
     form_primitives,
     name_from_signature,
     zone_tactile,
 )
-from devjax.tactile import Pattern, compact_batch
 
 T = 50
+
+
+def _clusters(rows, labels) -> Clusters:
+    """Clusters as cluster_channels gives them (the score is not read here)."""
+    return Clusters(np.asarray(rows), np.asarray(labels), ChannelScore(0, 0.0, 0.0, 0))
 
 
 def _sig(palm=(), finger=()):
@@ -82,7 +89,7 @@ def _arrays():
 
 def test_primitives_from_clusters():
     a = _arrays()
-    clusters = {"rows": np.arange(6), "labels": np.array([1, 1, 1, 0, 0, 0])}
+    clusters = _clusters(np.arange(6), np.array([1, 1, 1, 0, 0, 0]))
     prims = form_primitives(a, clusters, "separate")
     assert [p["name"] for p in prims] == ["grasp", "push"]  # equal sizes: stable order
     g = prims[0]
@@ -95,7 +102,7 @@ def test_primitives_from_clusters():
 
 def test_same_name_twice_is_numbered():
     a = _arrays()
-    clusters = {"rows": np.arange(6), "labels": np.array([0, 0, 1, 2, 2, 2])}
+    clusters = _clusters(np.arange(6), np.array([0, 0, 1, 2, 2, 2]))
     assert [p["name"] for p in form_primitives(a, clusters, "separate")] == [
         "grasp",
         "push",

@@ -9,14 +9,13 @@ import numpy as np
 import pytest
 
 from canonical import TINY_RUN
-from devjax import config, pipeline
-from devjax.predictors import apply_effect, load_predictors
-from devjax.run_config import RunConfig
+from devjax.run import config, pipeline
+from devjax.run import stage2 as stage2_run
+from devjax.stages import RunConfig, apply_effect, kind_of, load_predictors
 from devjax.stages.stage2 import (
     effect_curves,
     executed_primitives,
     judge_success,
-    kind_of,
     signature_set,
 )
 
@@ -53,7 +52,7 @@ def _read(d, name):
 def test_stage2_artifacts_and_summary(run_dir):
     for name in ("affordance.npz", "effect.npz", "curves.json", "models.npz", "models.json",
                  "study.json", "objects.json", "ml_comparison.json", "fig11.png", "fig12.png",
-                 "summary.json", "done.json"):  # fmt: skip
+                 "summary.json", "timings.json", "done.json"):  # fmt: skip
         assert (run_dir / "stage2" / name).exists(), name
     summary = _read(run_dir, "summary.json")
     names = summary["primitives"]
@@ -72,7 +71,9 @@ def test_stage2_artifacts_and_summary(run_dir):
     report = (run_dir / "report.md").read_text()
     assert "## Stage II" in report and "stage2/fig11.png" in report
     assert "Where the time went (s): affordance executions" in report
-    assert {"affordance_rollout_s", "effect_perception_s"} <= set(summary["seconds"])
+    timings = _read(run_dir, "timings.json")
+    assert {"affordance_rollout_s", "effect_perception_s"} <= set(timings)
+    assert "seconds" not in summary  # the summary is a function of config and seed alone
     objects = _read(run_dir, "objects.json")
     assert [r["object"] for r in objects] == ["box4", "box5", "box6", "box8"]
     assert objects[0]["spec"]["size"] == [0.04, 0.04, 0.04]  # enough to rebuild each object
@@ -143,7 +144,7 @@ def test_too_few_successful_objects_give_no_effect_curve_and_the_report_says_why
     b = next(iter(curves["effect"]))
     curves["effect"][b] = out["push"]
     (d / "curves.json").write_text(json.dumps(curves))
-    report = "\n".join(pipeline._stage2_report(d))
+    report = "\n".join(stage2_run.report(d))
     assert f"- effect {b} (cm): none: 2 successful executions on 1 objects" in report
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from devjax.swipe import as_swipe_params
+from devjax.world import as_swipe_params
 
 OK = dict(
     init=[(-0.1, -0.1, 0.05)] * 2,

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from devjax.tactile import Pattern, compact, compact_batch, contact_pattern, run_lengths
+from devjax.perception import Pattern, compact, compact_batch, contact_pattern, run_lengths
 
 
 def _runs(bits):

@@ -5,8 +5,15 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from devjax.objects import LIBRARY, ObjectSpec, get_object
-from devjax.world import HandConfig, WorldConfig, WorldIndex, build_model
+from devjax.world import (
+    LIBRARY,
+    HandConfig,
+    ObjectSpec,
+    WorldConfig,
+    WorldIndex,
+    build_model,
+    get_object,
+)
 
 
 @pytest.mark.parametrize("name", sorted(LIBRARY))

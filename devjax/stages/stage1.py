@@ -1,7 +1,7 @@
 """Stage I: behaviour primitives discovered from exploration (paper Sections III-B, IV-A).
 
 1. **Explore**: ``stage1.n`` swipes of the Stage I sampler on one object, every grasp re-run
-   opening the hand (explore.py), with the camera (observe.py).
+   opening the hand, with the camera (exploration.py).
 2. **Cluster** each channel the paper compares with X-means (kernels.xmeans, BIC by
    default), and DTW on the raw tactile trajectories (kernels.dtw_cluster):
    - ``visibility``: the object's visibility at each of the T control steps (0/1), which
@@ -16,7 +16,7 @@
      first ``dtw_max_samples`` executions).
    Each channel's clusters are scored by the adjusted Rand index (and the purity) against
    the contact pattern the physics produced (no touch, push, grasp, release:
-   tactile.contact_pattern).
+   perception/tactile.contact_pattern).
    Diverged executions are left out of everything.
 3. **Primitives** from the clusters of ``stage1.channel`` (compact by default), largest
    first: the signature of eq. (2), the mean raw tactile trajectory of the members (and
@@ -29,36 +29,144 @@
 
 from __future__ import annotations
 
+import dataclasses
+import re
 from collections.abc import Callable
 
 import jax
 import numpy as np
 from sklearn.metrics import adjusted_rand_score
 
-from devjax.explore import ExploreConfig, explore, summary
-from devjax.run_config import RunConfig
-from devjax.tactile import Pattern, compact_batch
+from devjax.perception.tactile import Pattern, compact_batch
+from devjax.stages.config import RunConfig
+from devjax.stages.exploration import explore, summary
 
 TAIL = 5  # control steps at the end over which a contact "lasts to the end"
 _STREAM_XMEANS, _STREAM_DTW = 11, 12
 
 
-def explore_config(cfg: RunConfig) -> ExploreConfig:
-    """The exploration Stage I runs."""
-    s = cfg.stage1
-    return ExploreConfig(
-        n=s.n,
-        seed=cfg.seed,
-        object=s.object,
-        backend=cfg.backend,
-        batch=s.batch,
-        settle_steps=s.settle_steps,
-        perceive=s.perceive,
-        world=cfg.world,
-        sampler=s.sampler,
-        camera=cfg.camera,
-        perception=cfg.perception,
-    )
+def kind_of(name: str) -> str:
+    """A primitive's kind: its name without the ``-N`` that ``form_primitives`` gives a
+    second (third, ...) cluster of one kind (``grasp-2`` is a ``grasp``)."""
+    return re.sub(r"-\d+$", "", name)
+
+
+@dataclasses.dataclass(frozen=True)
+class ChannelScore:
+    """How one channel's clusters match the physics' contact patterns.
+
+    Attributes:
+      n_clusters: clusters found; ari: adjusted Rand index against the patterns; purity:
+        the share of executions whose cluster's most common pattern is their own; n: the
+        executions clustered.
+    """
+
+    n_clusters: int
+    ari: float
+    purity: float
+    n: int
+
+    def to_json(self) -> dict:
+        return {"n_clusters": self.n_clusters, "ari": self.ari, "purity": self.purity, "n": self.n}
+
+    @classmethod
+    def from_json(cls, d: dict) -> ChannelScore:
+        # (purity and n came later than the first summaries; NaN and 0 for those)
+        purity = float(d.get("purity", float("nan")))
+        return cls(int(d["n_clusters"]), float(d["ari"]), purity, int(d.get("n", 0)))
+
+
+@dataclasses.dataclass(frozen=True)
+class Clusters:
+    """One channel's clusters: ``rows`` (M,) indices into the dataset, ``labels`` (M,) int32
+    cluster of each (0..k-1 by first appearance), and their ``score``."""
+
+    rows: np.ndarray
+    labels: np.ndarray
+    score: ChannelScore
+
+
+@dataclasses.dataclass(frozen=True)
+class Stage1Summary:
+    """What Stage I found, as the pipeline, the sweep and the report read it
+    (``stage1/summary.json``).
+
+    Attributes:
+      channels: the score of every channel clustered.
+      primitive_names: the primitives' names, largest first.
+      exploration: the explore job's counts (``explore.summary``: executions, diverged,
+        patterns, visibility).
+      backend: the engine that ran the exploration.
+    """
+
+    channels: dict[str, ChannelScore]
+    primitive_names: tuple[str, ...]
+    exploration: dict
+    backend: str
+
+    @property
+    def n_primitives(self) -> int:
+        return len(self.primitive_names)
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        """The distinct kinds the primitives' names give, sorted."""
+        return tuple(sorted({kind_of(n) for n in self.primitive_names}))
+
+    def to_json(self) -> dict:
+        return {
+            "channels": {k: v.to_json() for k, v in self.channels.items()},
+            "n_primitives": self.n_primitives,
+            "primitive_names": list(self.primitive_names),
+            "exploration": self.exploration,
+            "backend": self.backend,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict) -> Stage1Summary:
+        return cls(
+            {k: ChannelScore.from_json(v) for k, v in d["channels"].items()},
+            tuple(d["primitive_names"]),
+            d["exploration"],
+            d["backend"],
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class Stage1Result:
+    """Everything Stage I computed.
+
+    Attributes:
+      arrays, meta: the exploration dataset and its sidecar (stages/dataset.py; the sidecar
+        with the explore job's ``summary``).
+      clusters: every channel's clusters.
+      primitive_channel: the channel the primitives were formed from.
+      primitives: the primitives, largest first, as JSON-ready records (``form_primitives``).
+    """
+
+    arrays: dict[str, np.ndarray]
+    meta: dict
+    clusters: dict[str, Clusters]
+    primitive_channel: str
+    primitives: list[dict]
+
+    @property
+    def table1(self) -> list[dict]:
+        """The Table I analogue: name, size and parameters of each primitive."""
+        return [{"name": p["name"], "size": p["size"], **p["params"]} for p in self.primitives]
+
+    @property
+    def channels(self) -> dict[str, ChannelScore]:
+        return {k: v.score for k, v in self.clusters.items()}
+
+    @property
+    def summary(self) -> Stage1Summary:
+        return Stage1Summary(
+            self.channels,
+            tuple(p["name"] for p in self.primitives),
+            self.meta["summary"],
+            self.meta["backend"],
+        )
 
 
 def zone_tactile(tactile: np.ndarray, zones: str) -> np.ndarray:
@@ -108,9 +216,8 @@ def purity(truth: np.ndarray, labels: np.ndarray) -> float:
 
 def cluster_channels(
     arrays: dict[str, np.ndarray], cfg: RunConfig, log: Callable[[str], None] = lambda s: None
-) -> dict[str, dict]:
-    """Per channel: ``rows`` (indices into the dataset), ``labels``, ``n_clusters`` and
-    ``ari`` and ``purity`` against the physics' contact pattern."""
+) -> dict[str, Clusters]:
+    """Every channel's clusters, scored against the physics' contact pattern."""
     from kernels import dtw_cluster, dtw_matrix, xmeans
 
     s = cfg.stage1
@@ -122,31 +229,30 @@ def cluster_channels(
         res = xmeans(
             X[ok], jax.random.fold_in(key, _STREAM_XMEANS), kmax=s.kmax, criterion=s.criterion
         )
-        labels = _dense(np.asarray(res.labels))
-        out[name] = {
-            "rows": ok,
-            "labels": labels,
-            "n_clusters": int(labels.max()) + 1,
-            "ari": float(adjusted_rand_score(truth[ok], labels)),
-            "purity": purity(truth[ok], labels),
-        }
-        log(
-            f"stage 1: {name:10s} {out[name]['n_clusters']:2d} clusters, ARI {out[name]['ari']:.3f}"
-        )
+        out[name] = _scored(ok, _dense(np.asarray(res.labels)), truth)
+        log(_score_line(name, out[name].score))
     sub = ok[: s.dtw_max_samples]
     raw = zone_tactile(arrays["tactile"], s.zones)[sub].astype(np.float32)
     D = dtw_matrix(raw, band=s.dtw_band)
     res = dtw_cluster(D, jax.random.fold_in(key, _STREAM_DTW), kmax=min(s.dtw_kmax, len(sub) - 1))
-    labels = _dense(np.asarray(res.labels))
-    out["dtw"] = {
-        "rows": sub,
-        "labels": labels,
-        "n_clusters": int(labels.max()) + 1,
-        "ari": float(adjusted_rand_score(truth[sub], labels)),
-        "purity": purity(truth[sub], labels),
-    }
-    log(f"stage 1: {'dtw':10s} {out['dtw']['n_clusters']:2d} clusters, ARI {out['dtw']['ari']:.3f}")
+    out["dtw"] = _scored(sub, _dense(np.asarray(res.labels)), truth)
+    log(_score_line("dtw", out["dtw"].score))
     return out
+
+
+def _scored(rows: np.ndarray, labels: np.ndarray, truth: np.ndarray) -> Clusters:
+    """The clusters ``labels`` of the dataset's ``rows``, scored against ``truth`` (N,)."""
+    score = ChannelScore(
+        n_clusters=int(labels.max()) + 1,
+        ari=float(adjusted_rand_score(truth[rows], labels)),
+        purity=purity(truth[rows], labels),
+        n=int(len(rows)),
+    )
+    return Clusters(rows, labels, score)
+
+
+def _score_line(name: str, score: ChannelScore) -> str:
+    return f"stage 1: {name:10s} {score.n_clusters:2d} clusters, ARI {score.ari:.3f}"
 
 
 def name_from_signature(signature: np.ndarray) -> str:
@@ -174,9 +280,9 @@ def _time_param(values: np.ndarray) -> float:
     return float(values[did].mean()) if did.mean() > 0.5 else -1.0
 
 
-def form_primitives(arrays: dict[str, np.ndarray], clusters: dict, zones: str) -> list[dict]:
+def form_primitives(arrays: dict[str, np.ndarray], clusters: Clusters, zones: str) -> list[dict]:
     """The primitives of one channel's clusters, largest first (see the module docstring)."""
-    rows, labels = clusters["rows"], clusters["labels"]
+    rows, labels = clusters.rows, clusters.labels
     tac = zone_tactile(arrays["tactile"], zones).astype(np.float32)
     comp = compact_tactile(arrays, zones)
     sizes = np.bincount(labels)
@@ -207,34 +313,17 @@ def form_primitives(arrays: dict[str, np.ndarray], clusters: dict, zones: str) -
     return prims
 
 
-def run_stage1(cfg: RunConfig, log: Callable[[str], None] = print, progress: bool = False):
-    """Explore, cluster every channel, form the primitives.
-
-    Returns (arrays, meta, result): the exploration dataset and a JSON-ready result with
-    ``channels`` (n_clusters and ARI per channel), ``primitives`` and ``table1``."""
-    arrays, meta = explore(explore_config(cfg), progress=progress, log=log)
+def run_stage1(
+    cfg: RunConfig, log: Callable[[str], None] = print, progress: bool = False
+) -> Stage1Result:
+    """Explore, cluster every channel, form the primitives."""
+    arrays, meta = explore(cfg, progress=progress, log=log)
     meta["summary"] = summary(arrays)
     log(
         f"stage 1: explored {len(arrays['diverged'])} executions on {meta['backend']} "
         f"({meta['backend_reason']}) in {meta['elapsed_s'] + meta['perception_s']:.1f} s"
     )
     clusters = cluster_channels(arrays, cfg, log)
-    prims = form_primitives(arrays, clusters[cfg.stage1.channel], cfg.stage1.zones)
-    result = {
-        "channels": {
-            k: {
-                "n_clusters": v["n_clusters"],
-                "ari": v["ari"],
-                "purity": v["purity"],
-                "n": int(len(v["rows"])),
-            }
-            for k, v in clusters.items()
-        },
-        "primitive_channel": cfg.stage1.channel,
-        "primitives": prims,
-        "table1": [{"name": p["name"], "size": p["size"], **p["params"]} for p in prims],
-        "exploration": meta["summary"],
-        "labels": {k: v["labels"].tolist() for k, v in clusters.items()},
-        "rows": {k: v["rows"].tolist() for k, v in clusters.items()},
-    }
-    return arrays, meta, result
+    channel = cfg.stage1.channel
+    prims = form_primitives(arrays, clusters[channel], cfg.stage1.zones)
+    return Stage1Result(arrays, meta, clusters, channel, prims)

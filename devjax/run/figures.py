@@ -23,6 +23,14 @@ def _pyplot():
     return plt
 
 
+def _save(plt, fig, path: Path) -> Path:
+    """Lay the figure out, write it as a PNG and free it."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def object_trajectories(arrays: dict[str, np.ndarray], path: Path, n: int = 20) -> Path:
     """Fig. 7 analogue: top views (x, y) of the object's path in ``n`` sample executions,
     each step coloured by the contact then (gray none, red palm, green finger, dark red
@@ -50,10 +58,7 @@ def object_trajectories(arrays: dict[str, np.ndarray], path: Path, n: int = 20) 
         ax.tick_params(labelsize=6)
     fig.suptitle("Object paths, top view (m, from the start); gray none, red palm, "
                  "green finger, dark red both", fontsize=9)  # fmt: skip
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def hand_trajectories(
@@ -90,10 +95,7 @@ def hand_trajectories(
         ax.tick_params(labelsize=6)
     fig.suptitle("Hand paths by primitive (side view, from the object); red palm, blue finger "
                  "contact", fontsize=9)  # fmt: skip
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def learning_curves(curves: dict, path: Path, ylabel: str, title: str, percent: bool) -> Path:
@@ -116,10 +118,7 @@ def learning_curves(curves: dict, path: Path, ylabel: str, title: str, percent: 
         if percent:
             ax.set_ylim(0, 100)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def effect_study(study: dict, path: Path) -> Path:
@@ -149,7 +148,4 @@ def effect_study(study: dict, path: Path) -> Path:
         ax.set_xlabel("dx (m)")
         ax.set_ylabel("dy (m)")
         ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)

@@ -22,7 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from devjax.swipe import SwipeParams, as_swipe_params, mirror_x
+from devjax.world.swipe import SwipeParams, as_swipe_params, mirror_x
 
 
 @dataclasses.dataclass(frozen=True)

@@ -36,8 +36,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from devjax.predictors import SVMModel
-from devjax.run_config import MLConfig
+from devjax.stages.config import MLConfig
+from devjax.stages.predictors import SVMModel
 
 TASKS = ("svc", "svr")
 

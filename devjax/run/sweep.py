@@ -25,9 +25,11 @@ import re
 from collections.abc import Callable
 from pathlib import Path
 
-from devjax import config, pipeline
-from devjax.config import ConfigError
-from devjax.run_config import RunConfig
+from devjax.run import config, pipeline
+from devjax.run.config import ConfigError
+from devjax.stages.config import CHANNELS, RunConfig
+from devjax.stages.stage1 import Stage1Summary
+from devjax.stages.stage2 import Stage2Summary
 
 PAPER_KINDS = ("grasp", "no-touch", "push", "release")
 
@@ -65,28 +67,26 @@ def point_name(index: int, point: dict) -> str:
     return f"{index:03d}_" + re.sub(r"[^A-Za-z0-9._=,-]", "_", label)[:120]
 
 
-def metrics(summaries: dict[int, dict]) -> dict[str, object]:
-    """The flat summary metrics of a run's stage summaries."""
+def metrics(summaries: dict[int, object]) -> dict[str, object]:
+    """The flat summary metrics of a run's stage summaries (``pipeline.run``'s)."""
     out: dict[str, object] = {}
-    s1 = summaries.get(1)
-    if s1:
-        kinds = sorted({re.sub(r"-\d+$", "", n) for n in s1["primitive_names"]})
-        out["stage1.n_primitives"] = s1["n_primitives"]
-        out["stage1.kinds"] = " ".join(kinds)
-        out["stage1.paper_kinds"] = tuple(kinds) == PAPER_KINDS
-        out["stage1.executions"] = s1["exploration"]["executions"]
-        for pat, count in s1["exploration"]["patterns"].items():
+    s1: Stage1Summary | None = summaries.get(1)
+    if s1 is not None:
+        out["stage1.n_primitives"] = s1.n_primitives
+        out["stage1.kinds"] = " ".join(s1.kinds)
+        out["stage1.paper_kinds"] = s1.kinds == PAPER_KINDS
+        out["stage1.executions"] = s1.exploration["executions"]
+        for pat, count in s1.exploration["patterns"].items():
             out[f"stage1.pattern.{pat}"] = count
-        for ch, c in s1["channels"].items():
-            out[f"stage1.{ch}.clusters"] = c["n_clusters"]
-            out[f"stage1.{ch}.ari"] = round(c["ari"], 4)
-            if "purity" in c:
-                out[f"stage1.{ch}.purity"] = round(c["purity"], 4)
-    s2 = summaries.get(2)
-    if s2:
-        for b, v in s2["affordance_accuracy"].items():
+        for ch, c in s1.channels.items():
+            out[f"stage1.{ch}.clusters"] = c.n_clusters
+            out[f"stage1.{ch}.ari"] = round(c.ari, 4)
+            out[f"stage1.{ch}.purity"] = round(c.purity, 4)
+    s2: Stage2Summary | None = summaries.get(2)
+    if s2 is not None:
+        for b, v in s2.affordance_accuracy.items():
             out[f"stage2.{b}.affordance_accuracy"] = round(v, 4)
-        for b, v in s2["effect_error_cm"].items():
+        for b, v in s2.effect_error_cm.items():
             out[f"stage2.{b}.effect_error_cm"] = round(v, 3)
     return out
 
@@ -147,7 +147,7 @@ def report(spec_path: Path, rows: list[dict], keys: list[str]) -> str:
     """report.md of a sweep: per point, its overrides, the primitives' kinds and the
     clusters and ARI of each Stage I channel."""
     cols = [*keys, "stage1.n_primitives", "stage1.kinds"]
-    chans = ("visibility", "position", "raw", "compact", "dtw")
+    chans = CHANNELS
     head = cols + [f"{c} k / ARI" for c in chans]
     lines = [f"# devjax sweep: {spec_path.name}", "", f"{len(rows)} runs; CSV: summary.csv.", ""]
     lines += ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]

@@ -25,7 +25,7 @@ import math
 import mujoco
 import numpy as np
 
-from devjax.objects import ObjectSpec
+from devjax.world.objects import ObjectSpec
 
 # The table is WORLD; the floor has a bit of its own so that only objects (which may fall off
 # the table) can touch it: the hand never reaches it, and MJX would otherwise evaluate 16
@@ -102,26 +102,22 @@ class WorldConfig:
     duration: float = 4.0
     integrator: str = "implicitfast"
     solver: str = "Newton"
-    # Solver iterations, chosen by measurement (benchmarks/RESULTS.md, "Solver iterations"):
-    # MJX pays every line-search iteration for every world (a fixed-length scan) and its
-    # vmapped Newton loop runs until the slowest world is done; MuJoCo C stops both early.
-    # 6 Newton and 8 line-search iterations instead of 50 and 50: on one H100 MJX 4.8x
-    # faster at 4,096 worlds; on the CPU engine the same patterns (box5, 2,048 swipes:
-    # 1128/338/294/288 no-touch/push/grasp/release against 1128/337/297/286) and MJX-CPU
-    # agreement 98.4 % on 128 swipes (96.9 % with 50/50). 4 and 4 changed the CPU engine's
-    # grasps by a quarter.
+    # Solver iterations, chosen by measurement (docs/measured-choices.md, "Physics"): MJX
+    # pays every line-search iteration for every world (a fixed-length scan) and its
+    # vmapped Newton loop runs until the slowest world is done, while MuJoCo C stops both
+    # early; these are the fewest that keep the CPU engine's contact patterns.
     iterations: int = 6
     ls_iterations: int = 8
-    # Pyramidal, not elliptic: on the CPU engine both give the same pattern fractions (box5,
-    # 384 swipes: 43/13/11/33 % vs 43/12/11/33 %), and MJX's Newton solver builds the elliptic
-    # cone Hessian contact by contact, 10-30x slower per step (benchmarks/RESULTS.md).
+    # Pyramidal, not elliptic: both give the CPU engine the same pattern fractions, and
+    # MJX's Newton solver builds the elliptic cone's Hessian contact by contact, far slower
+    # per step (docs/measured-choices.md, "Physics").
     cone: str = "pyramidal"
     impratio: float = 10.0
     # MJX contact budget (MuJoCo C ignores both): keep at most this many contacts, the
-    # deepest, of all 76 candidates each step / this many geom pairs per collision function,
-    # nearest first (None: all). 16 contacts: 4x MJX's step rate, and on 128 box swipes
-    # the same confusion matrix against MuJoCo C as all 76 (benchmarks/RESULTS.md). Pair culling
-    # stays off: it ranks by bounding sphere, and the table's puts hand-table pairs first.
+    # deepest, of all candidates each step / this many geom pairs per collision function,
+    # nearest first (None: all). 16 contacts keep MJX's contact patterns those of MuJoCo C
+    # at a fraction of the cost; pair culling stays off, because it ranks by bounding
+    # sphere and the table's puts hand-table pairs first (docs/measured-choices.md).
     max_contact_points: int | None = 16
     max_geom_pairs: int | None = None
     prism_sides: int = 16  # cylinders are convex prisms of this many sides

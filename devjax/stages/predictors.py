@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-from devjax.perception import N_FEATURES
+from devjax.perception.features import N_FEATURES
 from kernels.precision import PRECISION, matmul
 
 EFFECT_FEATURES = (0, 1, 2, 3)  # visibility, position x, y, z

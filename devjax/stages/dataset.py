@@ -7,9 +7,9 @@ Arrays (N executions, T = 200 control steps):
   scene settles); origin (N, 3) float32 object centre at the start; object (N,) int32 into the
   sidecar's ``objects``; rerun_of (N,) int32 (-1, or the execution this one re-runs with
   the hand opening); pattern (N,) int32 (tactile.Pattern, from physics); diverged (N,) bool.
-Perception (observe.py; absent when the sidecar's ``perceived`` is false): visible (N, T)
-bool; feat_before, feat_after (N, 43) float32 (perception.py: visibility, centre, size,
-shape); NaN rows for diverged executions.
+Perception (perception/observe.py; absent when the sidecar's ``perceived`` is false):
+visible (N, T) bool; feat_before, feat_after (N, 43) float32 (perception/features.py:
+visibility, centre, size, shape); NaN rows for diverged executions.
 """
 
 from __future__ import annotations

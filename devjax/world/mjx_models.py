@@ -11,7 +11,7 @@ another, and each prism-mesh cylinder has its own (mesh vertices are static in M
 object turned in its body (a yawed box, a lying cylinder) has its inertia off the body's
 axes, which changes the sparsity of MuJoCo's mass matrix (``nC``): turned boxes are one more
 structure, and a mesh upright and lying are two. The
-rollout engine (engine_mjx.py) and the perception pass (observe.py) both use it.
+rollout engine (engine/mjx.py) and the perception pass (perception/observe.py) both use it.
 """
 
 from __future__ import annotations

@@ -1,19 +1,20 @@
-"""What a ``devjax run`` is made of: the typed config of every stage, with every default.
+"""What a ``devjax run`` (and a ``devjax explore``) is made of: the typed config of every
+stage, with every default.
 
 ``configs/paper.yaml`` is the paper's setting; a YAML file states only what differs from
-these defaults (config.py maps it onto them and checks it).
+these defaults (devjax/run/config.py maps it onto them and checks it).
 """
 
 from __future__ import annotations
 
 import dataclasses
 
-from devjax.camera import CameraConfig
-from devjax.engine import BACKENDS
-from devjax.objects import STAGE2_OBJECTS, ObjectSpec, get_object, random_objects
-from devjax.perception import PerceptionConfig
-from devjax.sampler import Stage1Sampler
-from devjax.world import WorldConfig
+from devjax.engine.backend import BACKENDS
+from devjax.perception.camera import CameraConfig, check_sees_table
+from devjax.perception.features import PerceptionConfig
+from devjax.world.objects import STAGE2_OBJECTS, ObjectSpec, get_object, random_objects
+from devjax.world.sampler import Stage1Sampler
+from devjax.world.scene import WorldConfig
 from kernels.svm import SOLVERS as ML_SOLVERS
 
 CHANNELS = ("visibility", "position", "raw", "compact", "dtw")
@@ -40,7 +41,8 @@ class Stage1Config:
       settle_steps: control intervals the scene settles after a swipe.
       batch: worlds per engine call (None: the engine's default).
       perceive: run the camera (False leaves out the visibility and position channels: on
-        a CPU the camera costs ~10x the physics, so large-N tactile studies turn it off).
+        a CPU the camera costs many times the physics, so large-N tactile studies turn it
+        off; docs/measured-choices.md, "Perception").
     """
 
     n: int = 64
@@ -245,5 +247,9 @@ class RunConfig:
     ml: MLConfig = dataclasses.field(default_factory=MLConfig)
 
     def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ValueError(f"seed must be an integer, got {self.seed!r}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {list(BACKENDS)}, got {self.backend!r}")
+        if self.stage1.perceive:
+            check_sees_table(self.camera, self.world)

@@ -1,9 +1,10 @@
 """The perception pass: what the robot's range camera saw during a batch of swipes.
 
 Both engines record the whole pose after every control interval (``Rollouts``: obj_traj,
-hand_traj, flex_traj) and after the settling time (qpos_final). From those and the start
-pose this pass rebuilds every frame's geom poses with ``mjx.kinematics``, renders them
-(camera.py) and runs the image pipeline (perception.py), on JAX's default device:
+hand_traj, flex_traj) and after the settling time (qpos_final), and the ``Batch`` they
+return carries the start poses. From those this pass rebuilds every frame's geom poses
+with ``mjx.kinematics``, renders them (camera.py) and runs the image pipeline
+(features.py), on JAX's default device:
 
 - ``feat_before`` (N, 43): full-resolution features of the object at the start pose, before
   the hand moves;
@@ -38,13 +39,12 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-from devjax.camera import CameraConfig, Frame, RangeCamera
-from devjax.engine import Rollouts, check_run_inputs, initial_qpos
-from devjax.mjx_models import ModelTable, gather_model, padded_size
-from devjax.objects import ObjectSpec
-from devjax.perception import N_FEATURES, PerceptionConfig, image_features, visibility
-from devjax.swipe import SwipeParams
-from devjax.world import WorldConfig, WorldIndex, build_model
+from devjax.engine.batch import Batch
+from devjax.perception.camera import CameraConfig, Frame, RangeCamera
+from devjax.perception.features import N_FEATURES, PerceptionConfig, image_features, visibility
+from devjax.world.mjx_models import ModelTable, gather_model, padded_size
+from devjax.world.objects import ObjectSpec
+from devjax.world.scene import WorldConfig, WorldIndex, build_model
 
 
 class Observation(NamedTuple):
@@ -63,7 +63,7 @@ class Observation(NamedTuple):
 
 
 @dataclasses.dataclass(frozen=True)
-class _Static:
+class _ObserveStatic:
     """What the traced pass treats as constant (a jit static argument)."""
 
     camera: CameraConfig
@@ -77,7 +77,7 @@ class _Static:
     visibility: bool = True  # render the T visibility frames (Stage II needs only f before/after)
 
 
-def _poses(st: _Static, qpos0: Array, hand: Array, flex: Array, obj: Array) -> Array:
+def _poses(st: _ObserveStatic, qpos0: Array, hand: Array, flex: Array, obj: Array) -> Array:
     """(..., nq) whole poses from the recorded parts: hand (..., 3), flex (..., F),
     obj (..., 7); every other coordinate as in ``qpos0`` (broadcastable to (..., nq))."""
     q = jnp.broadcast_to(qpos0, hand.shape[:-1] + qpos0.shape[-1:])
@@ -88,7 +88,7 @@ def _poses(st: _Static, qpos0: Array, hand: Array, flex: Array, obj: Array) -> A
 
 @partial(jax.jit, static_argnames=("st", "cam", "treedef", "varying"))
 def _observe_chunk(
-    st: _Static,
+    st: _ObserveStatic,
     cam: RangeCamera,
     treedef,
     varying,
@@ -200,7 +200,7 @@ class Observer:
         self.camera = RangeCamera(camera or CameraConfig(), world, self.models[0])
         self._table = ModelTable(self.models)
         idx = self.index
-        self._static = _Static(
+        self._static = _ObserveStatic(
             camera=self.camera.cfg,
             perception=perception or PerceptionConfig(),
             world=world,
@@ -212,27 +212,16 @@ class Observer:
             visibility=bool(visibility),
         )
 
-    def observe(
-        self,
-        object_index: np.ndarray,
-        params: SwipeParams,
-        origin: np.ndarray,
-        rollouts: Rollouts,
-        key: Array,
-    ) -> Observation:
-        """What the camera saw of the N swipes that produced ``rollouts``.
+    def observe(self, batch: Batch, key: Array) -> Observation:
+        """What the camera saw of the N swipes of ``batch``.
 
         Args:
-          object_index, params, origin: the engine's ``run`` inputs (N); the start poses are
-            rebuilt from them as the engines build them.
-          rollouts: what ``run`` returned for them.
+          batch: swipes an engine ran on the same world and object table.
           key: PRNG key for depth noise.
         """
-        object_index, origin = check_run_inputs(len(self.objects), object_index, params, origin)
-        n = len(object_index)
-        if rollouts.flex_traj.shape[0] != n:
-            raise ValueError(f"rollouts hold {rollouts.flex_traj.shape[0]} swipes, inputs {n}")
-        qpos_start = initial_qpos(self.models[0].qpos0, self.index, params, origin)
+        batch.swipes.check_objects(len(self.objects))
+        object_index, rollouts = batch.swipes.object_index, batch.rollouts
+        n = len(batch)
         keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(n))
         T = rollouts.hand_traj.shape[1]
         out = Observation(
@@ -242,7 +231,7 @@ class Observer:
         )
         for start in range(0, n, self.batch):
             rows = np.arange(start, min(n, start + self.batch))
-            self._chunk(object_index, qpos_start, rollouts, keys, rows, out)
+            self._chunk(object_index, batch.qpos_start, rollouts, keys, rows, out)
         bad = rollouts.diverged
         out.visible[bad] = False
         out.feat_before[bad] = np.nan

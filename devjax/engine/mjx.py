@@ -4,10 +4,10 @@ One world's swipe is a pure function (``_swipe``): a ``lax.scan`` over the T con
 each running the shared controller (controller.py) and then ``substeps`` physics steps of
 ``mjx.step`` (another scan) under a zero-order hold, exactly as the CPU engine does with
 MuJoCo C. ``jax.vmap`` maps it over the worlds of a chunk; that is the only batching in
-this file (chunks come from engine.run_in_chunks).
+this file (chunks come from chunks.ChunkedEngine.run).
 
 Objects of many kinds in one run: the object table's models are grouped by structure
-(mjx_models.py), one compiled rollout per group (all boxes share one, all spheres
+(world/mjx_models.py), one compiled rollout per group (all boxes share one, all spheres
 another, ...). A run with mixed objects makes one call per group present, its worlds
 padded to the chunk size.
 
@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from functools import partial
 
 import jax
@@ -36,24 +36,26 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-from devjax.controller import ControllerConfig, controller_config, controller_step, initial_state
-from devjax.engine import Rollouts, prepare_run, run_in_chunks
-from devjax.mjx_models import ModelTable, gather_model, padded_size
-from devjax.objects import ObjectSpec
-from devjax.swipe import SwipeParams, take_params
-from devjax.world import WorldConfig, WorldIndex, build_model
+from devjax.engine.batch import Rollouts, Swipes
+from devjax.engine.chunks import MAX_SPEED, ChunkedEngine
+from devjax.engine.controller import (
+    ControllerConfig,
+    controller_config,
+    controller_step,
+    initial_state,
+)
+from devjax.world.mjx_models import ModelTable, gather_model, padded_size
+from devjax.world.objects import ObjectSpec
+from devjax.world.scene import WorldConfig, WorldIndex, build_model
+from devjax.world.swipe import SwipeParams, take_params
 
-# Any joint speed above this (m/s or rad/s) means the world has blown up; the CPU engine
-# uses the same bound.
-MAX_SPEED = 1e3
-# On JAX's CPU backend the rollout of 64 worlds never finishes (every XLA thread waits on a
-# futex after compilation; jax/jaxlib 0.10.2, 2 cores; 8, 16 and 32 worlds run), so chunks
-# there are at most this size. MJX on a CPU is for tests and parity, not speed.
+# On JAX's CPU backend larger chunks hung after compilation (docs/measured-choices.md,
+# "Engines"), so chunks there are at most this size: MJX on a CPU is for tests and parity.
 CPU_MAX_BATCH = 32
 
 
 @dataclasses.dataclass(frozen=True)
-class _Static:
+class _RolloutStatic:
     """Everything the traced rollout treats as a constant (hashable: a jit static arg)."""
 
     ccfg: ControllerConfig
@@ -71,7 +73,7 @@ class _Static:
     finger_sensors: tuple[int, ...]
 
 
-def _step_interval(st: _Static, m, d, diverged: Array):
+def _step_interval(st: _RolloutStatic, m, d, diverged: Array):
     """``substeps`` physics steps under the current ctrl; the largest palm and finger forces
     sensed over them; the divergence check and, for a diverged world, the restart at rest.
 
@@ -105,7 +107,7 @@ def _step_interval(st: _Static, m, d, diverged: Array):
     return d, palm, finger, diverged
 
 
-def _swipe(st: _Static, m, d0, qpos: Array, params: SwipeParams, origin: Array):
+def _swipe(st: _RolloutStatic, m, d0, qpos: Array, params: SwipeParams, origin: Array):
     """One world's swipe and settling time.
 
     Args:
@@ -183,7 +185,7 @@ def _rollout_chunk(st, treedef, varying, shared, stacked, data, member, qpos, pa
     return jax.vmap(world)(member, qpos, params, origin)
 
 
-class MjxEngine:
+class MjxEngine(ChunkedEngine):
     """Runs batches of swipes on MuJoCo MJX (JAX implementation) on JAX's default device.
 
     Args:
@@ -210,7 +212,7 @@ class MjxEngine:
         self.index = WorldIndex.of(self.models[0], cfg)
         self._table = ModelTable(self.models)
         idx = self.index
-        self._static = _Static(
+        self._static = _RolloutStatic(
             ccfg=controller_config(cfg),
             substeps=cfg.substeps,
             settle_steps=0,
@@ -232,16 +234,6 @@ class MjxEngine:
         """How many compiled rollouts the object table needs (one per model structure)."""
         return len(self._table)
 
-    def close(self) -> None:
-        """Nothing to release (device buffers go with the engine); for parity with the CPU
-        engine's context manager."""
-
-    def __enter__(self) -> MjxEngine:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
     def compile(self, n: int, *, settle_steps: int = 25, object_index: int = 0) -> float:
         """Build (or find) the executable for chunks of ``n`` worlds of one object's group;
         returns the seconds it took (tracing, lowering and XLA compilation; ~0 if built)."""
@@ -255,7 +247,7 @@ class MjxEngine:
         """How many rollout executables this engine has compiled so far."""
         return len(self._compiled)
 
-    def _executable(self, st: _Static, g: int, size: int):
+    def _executable(self, st: _RolloutStatic, g: int, size: int):
         key = (st, g, size)
         if key not in self._compiled:
             group = self._table.groups[g]
@@ -279,48 +271,10 @@ class MjxEngine:
             ).compile()
         return self._compiled[key]
 
-    def run(
-        self,
-        object_index: np.ndarray,
-        params: SwipeParams,
-        origin: np.ndarray,
-        *,
-        settle_steps: int = 25,
-        initial_qpos_hook: Callable[[np.ndarray], np.ndarray] | None = None,
-        progress: Callable[[int], None] | None = None,
-    ) -> Rollouts:
-        """Run N swipes, ``batch`` worlds per jitted call (see CpuEngine.run: same
-        arguments, same outputs)."""
-        object_index, origin, qpos = prepare_run(
-            len(self.objects),
-            self.models[0].qpos0,
-            self.index,
-            object_index,
-            params,
-            origin,
-            settle_steps,
-            initial_qpos_hook,
-        )
-        st = dataclasses.replace(self._static, settle_steps=int(settle_steps))
-        return run_in_chunks(
-            lambda oi, p, o, q: self._run_chunk(st, oi, p, o, q),
-            object_index,
-            params,
-            origin,
-            qpos,
-            self.batch,
-            progress,
-        )
-
-    def _run_chunk(
-        self,
-        st: _Static,
-        object_index: np.ndarray,
-        params: SwipeParams,
-        origin: np.ndarray,
-        qpos: np.ndarray,
-    ) -> Rollouts:
+    def _run_chunk(self, swipes: Swipes, qpos: np.ndarray, settle_steps: int) -> Rollouts:
         """One chunk of at most ``batch`` worlds: one padded jitted call per object group."""
+        st = dataclasses.replace(self._static, settle_steps=int(settle_steps))
+        object_index, params, origin = swipes.object_index, swipes.params, swipes.origin
         n = len(object_index)
         T = st.ccfg.n_control
         out = Rollouts(

@@ -11,10 +11,9 @@ no data: the robot knows where its body is and removes it, and what it hides sta
 As the self-filters of real robots do, the body model is padded (``self_padding``): a
 pixel whose point lies within that distance of the robot's surface is removed too. That
 takes away the edges of the hand that calibration (here: the depth noise) would smear into
-the scene, and it is what makes an object held in the closed hand invisible: at the
-default 2.5 cm, of the 200-360 pixels of the 5 cm box that show between the fingers of a
-grasp from the default camera, at most a few dozen remain (not enough to be an object at the
-visibility resolution), while a box being pushed by the fingertips keeps most of its 300.
+the scene, and it is what makes an object held in the closed hand invisible, while a box
+being pushed by the fingertips stays in view (the default's measurement:
+docs/measured-choices.md, "Perception").
 Optional depth noise is Gaussian along the ray (the SR-4000's 1 cm: ``depth_noise=0.01``).
 """
 
@@ -31,7 +30,7 @@ import numpy as np
 from jax import Array
 from mujoco import mjx
 
-from devjax.world import WorldConfig
+from devjax.world.scene import WorldConfig
 from kernels.precision import PRECISION
 
 NO_HIT = -1.0

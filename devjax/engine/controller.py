@@ -23,8 +23,8 @@ from typing import NamedTuple
 import jax.numpy as jnp
 from jax import Array
 
-from devjax.swipe import SwipeParams, swipe_point
-from devjax.world import WorldConfig
+from devjax.world.scene import WorldConfig
+from devjax.world.swipe import SwipeParams, swipe_point
 
 
 class ControllerConfig(NamedTuple):

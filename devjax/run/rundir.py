@@ -22,9 +22,19 @@ from pathlib import Path
 
 import yaml
 
-from devjax.dataset import ensure_writable_dir
+from devjax.stages.dataset import ensure_writable_dir
 
 CONFIG_NAME = "config.yaml"
+
+
+def write_json(path: Path, obj) -> None:
+    """An artifact as indented JSON (the run directory's one JSON format)."""
+    path.write_text(json.dumps(obj, indent=2) + "\n")
+
+
+def read_json(path: Path):
+    """An artifact written by ``write_json``."""
+    return json.loads(path.read_text())
 
 
 class RunDirError(ValueError):

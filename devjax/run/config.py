@@ -1,7 +1,7 @@
 """Typed configs from YAML: plain dicts mapped onto frozen dataclasses, with errors that name
 the key path and what is allowed.
 
-Every default lives in the dataclasses (run_config.RunConfig and the configs it nests:
+Every default lives in the dataclasses (stages/config.RunConfig and the configs it nests:
 WorldConfig, CameraConfig, ...); a YAML file states only what differs from them. The rules:
 
 - an unknown key is an error that lists the keys allowed there;

@@ -39,9 +39,9 @@ robot and its camera), and longitude its angle in the horizontal plane, atan2(n_
 measured from the object's own dominant horizontal direction: the 4-fold circular mean of
 the normals' horizontal directions (the angle of sum(w e^{4i lon}) / 4, within 45 degrees
 of -x). With longitude from -x, a box's faces moved across bins with its yaw and the nearest
-centroid of boxes blurred into that of upright cylinders (85 % of four shapes told apart);
-from the object's own direction they stay put (98 %, tests/test_perception.py). The
-object's yaw is not lost: its x and y extents carry it. Bins are centred on 0, 20, ..., 340
+centroid of boxes blurred into that of upright cylinders; from the object's own direction
+they stay put (docs/measured-choices.md, "Perception"). The object's yaw is not lost: its
+x and y extents carry it. Bins are centred on 0, 20, ..., 340
 degrees, so that a face turned to the camera (or to the object's direction) or facing up is
 mid-bin, not split by noise across a bin edge. Each histogram is weighted by the normal's
 length in its plane: a normal perpendicular to the plane has no angle there, and its weight
@@ -58,7 +58,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from devjax.world import WorldConfig
+from devjax.world.scene import WorldConfig
 
 N_FEATURES = 43
 N_BINS = 18
@@ -80,9 +80,7 @@ class PerceptionConfig:
       foot_snap: a component whose lowest seen point is within this of the ROI cut stands
         on the table.
       crease_deg: the normal smoothing averages only neighbours whose normals are within
-        this angle of the centre's (20: 85 % of shapes told apart, against 81 % at 30-45
-        and 72 % smoothing the points instead, with longitude measured from -x;
-        tests/test_perception.py).
+        this angle of the centre's (why 20: docs/measured-choices.md, "Perception").
       visibility_min_pixels: at the visibility resolution, an object is visible when its
         component has at least this many pixels (no boundary removal there).
     """
@@ -152,8 +150,8 @@ def median_filter(depth: Array, size: int) -> Array:
 def window_median(win: Array) -> Array:
     """(...,) the middle value of each window (..., n), n odd: the value whose rank is
     n // 2, ties ranked by position. Counting ranks (n^2 comparisons a pixel, vectorised)
-    is exact and was 3-4x faster on the CPU than ``jnp.median``'s sort, which took half of
-    a full frame's features."""
+    is exact and faster on the CPU than ``jnp.median``'s sort (docs/measured-choices.md,
+    "Perception")."""
     n = win.shape[-1]
     earlier = jnp.tril(jnp.ones((n, n), bool), -1)  # earlier[i, j]: j comes before i
     a, b = win[..., :, None], win[..., None, :]
@@ -389,52 +387,3 @@ def visibility(depth: Array, directions: Array, camera: Array, cfg: PerceptionCo
     points = camera + jnp.maximum(depth, 0.0)[..., None] * directions
     seg = segment(points, depth > 0, dataclasses.replace(cfg, max_objects=1), world)
     return seg.count[0] >= cfg.visibility_min_pixels
-
-
-def order_by_position(features: Array) -> Array:
-    """(K, 43) the visible slots sorted by y (the camera's left to right, robot frame), then
-    the empty ones: the order for the first frame of a scene."""
-    key = jnp.where(features[:, VISIBILITY] > 0, features[:, 2], jnp.inf)
-    return features[jnp.argsort(key)]
-
-
-def track(features: Array, previous: Array, max_jump: float = 0.15) -> Array:
-    """(K, 43) this frame's object features in the slots of the previous frame's objects.
-
-    Greedy nearest-centre matching, slot by slot: slot k takes the unclaimed visible
-    component nearest to the previous frame's slot-k centre, if within ``max_jump``; the
-    components left over fill the empty slots in ``order_by_position`` order. An object that
-    disappears (hidden by the hand, fallen) leaves its slot empty (visibility 0) until it
-    reappears near where it was last seen; the caller keeps the last seen centres in
-    ``previous`` for that (``remember``).
-
-    Args:
-      features: (K, 43) from ``image_features`` (largest first).
-      previous: (K, 43) the previous frame's tracked features (or ``remember``-ed ones).
-    """
-    k = features.shape[0]
-    free = features[:, VISIBILITY] > 0
-    out = jnp.zeros_like(features)
-    filled = jnp.zeros(k, bool)
-    for slot in range(k):
-        d = jnp.linalg.norm(features[:, POSITION] - previous[slot, POSITION], axis=1)
-        d = jnp.where(free, d, jnp.inf)
-        j = jnp.argmin(d)
-        take = (previous[slot, VISIBILITY] > 0) & (d[j] < max_jump)
-        out = out.at[slot].set(jnp.where(take, features[j], 0.0))
-        filled = filled.at[slot].set(take)
-        free = free & ~((jnp.arange(k) == j) & take)
-    rest = order_by_position(jnp.where(free[:, None], features, 0.0))
-    # The leftovers, in order, into the slots still empty (and not held by a hidden object).
-    empty = ~filled & (previous[:, VISIBILITY] <= 0)
-    rank = jnp.cumsum(empty) - 1
-    n_rest = (rest[:, VISIBILITY] > 0).sum()
-    use = empty & (rank < n_rest)
-    return jnp.where(use[:, None], rest[jnp.clip(rank, 0, k - 1)], out)
-
-
-def remember(tracked: Array, previous: Array) -> Array:
-    """(K, 43) the memory for the next ``track``: this frame's features where an object is
-    visible, else the last seen ones (so a hidden object keeps its slot)."""
-    seen = tracked[:, VISIBILITY] > 0
-    return jnp.where(seen[:, None], tracked, previous)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
@@ -24,11 +24,12 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from devjax.controller import controller_config, controller_step, initial_state
-from devjax.engine import Rollouts, prepare_run, run_in_chunks
-from devjax.objects import ObjectSpec
-from devjax.swipe import SwipeParams
-from devjax.world import WorldConfig, WorldIndex, build_model
+from devjax.engine.batch import Rollouts, Swipes
+from devjax.engine.chunks import MAX_SPEED, ChunkedEngine
+from devjax.engine.controller import controller_config, controller_step, initial_state
+from devjax.world.objects import ObjectSpec
+from devjax.world.scene import WorldConfig, WorldIndex, build_model
+from devjax.world.swipe import SwipeParams
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
@@ -48,7 +49,7 @@ def _state_offsets(model: mujoco.MjModel) -> tuple[int, int, int]:
     return t, q, v
 
 
-class CpuEngine:
+class CpuEngine(ChunkedEngine):
     """Runs batches of swipes on MuJoCo C. Build once per world config; reuse for many calls.
 
     Args:
@@ -79,7 +80,7 @@ class CpuEngine:
         self.batch = int(batch)
         self.models = [build_model(cfg, o) for o in self.objects]
         self.index = WorldIndex.of(self.models[0], cfg)
-        # One MjData per thread for each object's model (see ``run``).
+        # One MjData per thread for each object's model (see ``_run_chunk``).
         self._datas = [[mujoco.MjData(m) for _ in range(self.nthread)] for m in self.models]
         self._scratch = [mujoco.MjData(m) for m in self.models]  # for building states
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
@@ -87,12 +88,6 @@ class CpuEngine:
 
     def close(self) -> None:
         self._pool.close()
-
-    def __enter__(self) -> CpuEngine:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     def warmup(self, n: int) -> float:
         """Compile the batched controller for batches of n worlds; returns the seconds taken."""
@@ -116,52 +111,9 @@ class CpuEngine:
             out.append(state)
         return np.stack(out)
 
-    def run(
-        self,
-        object_index: np.ndarray,
-        params: SwipeParams,
-        origin: np.ndarray,
-        *,
-        settle_steps: int = 25,
-        initial_qpos_hook: Callable[[np.ndarray], np.ndarray] | None = None,
-        progress: Callable[[int], None] | None = None,
-    ) -> Rollouts:
-        """Run N swipes, ``batch`` worlds at a time.
-
-        Args:
-          object_index: (N,) int index into the object table.
-          params: batched swipes (N).
-          origin: (N, 3) object centre (world) at the start; objects rest on the table there.
-          settle_steps: control intervals after the swipe, hand held still, before
-            ``obj_final`` is read (the scene comes to rest).
-          initial_qpos_hook: test hook ``f(qpos) -> qpos`` applied to the (N, nq) start poses.
-          progress: called with the number of swipes each finished batch held.
-        """
-        object_index, origin, qpos = prepare_run(
-            len(self.objects),
-            self.models[0].qpos0,
-            self.index,
-            object_index,
-            params,
-            origin,
-            settle_steps,
-            initial_qpos_hook,
-        )
-
-        def chunk(oi, p, o, q):
-            return self._run_batch(oi, p, o, q, settle_steps)
-
-        return run_in_chunks(chunk, object_index, params, origin, qpos, self.batch, progress)
-
-    def _run_batch(
-        self,
-        object_index: np.ndarray,
-        params: SwipeParams,
-        origin: np.ndarray,
-        qpos: np.ndarray,
-        settle_steps: int,
-    ) -> Rollouts:
-        """One batch of n worlds, stepped together."""
+    def _run_chunk(self, swipes: Swipes, qpos: np.ndarray, settle_steps: int) -> Rollouts:
+        """One chunk of n worlds, stepped together."""
+        object_index, params, origin = swipes.object_index, swipes.params, swipes.origin
         n = len(object_index)
         cfg, idx = self.cfg, self.index
         T, S = cfg.n_control, cfg.substeps
@@ -232,7 +184,7 @@ class CpuEngine:
             state = step_state[:, -1].copy()
             expected_t = (k + 1) * cfg.control_dt
             bad = ~np.isfinite(state).all(axis=1) | (np.abs(state[:, t_off] - expected_t) > 1e-6)
-            bad |= np.abs(state[:, v_off : v_off + m0.nv]).max(axis=1) > 1e3
+            bad |= np.abs(state[:, v_off : v_off + m0.nv]).max(axis=1) > MAX_SPEED
             newly = bad & ~diverged
             diverged |= bad
             if newly.any():

@@ -1,0 +1,85 @@
+"""The orchestrator: the stages of a run, in order, in one run directory.
+
+Each stage is a ``Step`` (run/stage1.py, run/stage2.py): a function of (config, run
+directory, partial folder, log, progress) that reads the artifacts of earlier stages from
+the directory and writes its own into the partial folder, which the run directory commits
+atomically (rundir.py), and its section of the report. ``resume`` skips stages already
+complete for this config. The pipeline only assembles: the report is the sections of the
+complete stages, in order.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NamedTuple
+
+from devjax.run import config as config_mod
+from devjax.run import stage1, stage2
+from devjax.run.rundir import RunDir
+from devjax.stages.config import RunConfig
+
+Log = Callable[[str], None]
+
+
+class Step(NamedTuple):
+    """One stage of a run: its folder's name, what runs it, how its summary is read back
+    from a complete folder, and its section of report.md."""
+
+    name: str
+    execute: Callable
+    load_summary: Callable[[Path], object]
+    report: Callable[[Path], list[str]]
+
+
+STAGES: dict[int, Step] = {
+    1: Step(stage1.NAME, stage1.execute, stage1.load_summary, stage1.report),
+    2: Step(stage2.NAME, stage2.execute, stage2.load_summary, stage2.report),
+}
+
+
+def run(
+    cfg: RunConfig,
+    out: str | Path,
+    *,
+    stages: Sequence[int] = (1, 2, 3),
+    resume: bool = False,
+    force: bool = False,
+    log: Log = print,
+    progress: bool = False,
+) -> dict[int, object]:
+    """Run the chosen stages that exist, in order; returns each stage's typed summary
+    (``Stage1Summary``, ``Stage2Summary``)."""
+    bad = [s for s in stages if s not in (1, 2, 3)]
+    if bad:
+        raise ValueError(f"stages are 1, 2 and 3, got {bad}")
+    rd = RunDir(out, config_mod.to_dict(cfg), force=force)
+    summaries = {}
+    for s in sorted(set(stages)):
+        if s not in STAGES:
+            log(f"stage {s}: not built yet, skipped")
+            continue
+        step = STAGES[s]
+        if resume and rd.is_complete(step.name):
+            log(f"stage {s}: complete, skipped (--resume)")
+            summaries[s] = step.load_summary(rd.stage_dir(step.name))
+            continue
+        t0 = time.perf_counter()
+        tmp = rd.begin(step.name)
+        summaries[s] = step.execute(cfg, rd, tmp, log, progress)
+        rd.commit(step.name, tmp, {"seconds": time.perf_counter() - t0})
+        log(f"stage {s}: done in {time.perf_counter() - t0:.1f} s -> {rd.stage_dir(step.name)}")
+    rd.write_report(report(cfg, rd))
+    return summaries
+
+
+def report(cfg: RunConfig, rd: RunDir) -> str:
+    """report.md from the complete stages of the run directory."""
+    lines = ["# devjax run", "", f"Config: `{rd.path / 'config.yaml'}` (seed {cfg.seed}).", ""]
+    for s, step in STAGES.items():
+        if rd.is_complete(step.name):
+            lines += step.report(rd.stage_dir(step.name))
+        elif s == 1:
+            lines += ["Stage I has not run in this directory.", ""]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,120 @@
+"""Stage I in a run directory: what it writes, and its section of report.md.
+
+stage1/explore/      the exploration dataset (explore.npz + explore.json)
+stage1/primitives.json, table1.json, channels.json, clusters.npz (each channel's rows and
+labels), fig7.png, fig8.png, summary.json (``Stage1Summary``)
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from devjax.run import figures
+from devjax.run.rundir import RunDir, read_json, write_json
+from devjax.stages import dataset
+from devjax.stages.config import CHANNELS, RunConfig
+from devjax.stages.stage1 import Stage1Summary, kind_of, run_stage1
+
+NAME = "stage1"
+
+
+def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> Stage1Summary:
+    """Run Stage I and write its artifacts into ``out`` (the stage's partial folder)."""
+    del run  # Stage I reads nothing of earlier stages
+    res = run_stage1(cfg, log, progress)
+    t0 = time.perf_counter()
+    dataset.save(out / "explore", res.arrays, res.meta)
+    log(f"stage 1: dataset written in {time.perf_counter() - t0:.1f} s")
+    write_json(out / "primitives.json", res.primitives)
+    write_json(out / "table1.json", res.table1)
+    channels = {k: v.to_json() for k, v in res.channels.items()}
+    write_json(out / "channels.json", {"primitive_channel": res.primitive_channel, **channels})
+    np.savez_compressed(
+        out / "clusters.npz",
+        **{f"{k}_rows": np.asarray(c.rows, np.int32) for k, c in res.clusters.items()},
+        **{f"{k}_labels": np.asarray(c.labels, np.int32) for k, c in res.clusters.items()},
+    )
+    t0 = time.perf_counter()
+    figures.object_trajectories(res.arrays, out / "fig7.png")
+    chosen = res.clusters[res.primitive_channel]
+    figures.hand_trajectories(
+        res.arrays, chosen.rows, chosen.labels, res.primitives, out / "fig8.png"
+    )
+    log(f"stage 1: figures 7 and 8 drawn in {time.perf_counter() - t0:.1f} s")
+    summary = res.summary
+    write_json(out / "summary.json", summary.to_json())
+    return summary
+
+
+def load_summary(d: Path) -> Stage1Summary:
+    """The summary of a complete Stage I folder."""
+    return Stage1Summary.from_json(read_json(d / "summary.json"))
+
+
+def _fmt(v) -> str:
+    if isinstance(v, list):
+        return "[" + ", ".join(f"{x:+.2f}" for x in v) + "]"
+    return f"{v:+.2f}" if v != -1 else "-1"
+
+
+def report(d: Path) -> list[str]:
+    """Stage I's section of report.md, from its complete folder ``d``."""
+    summary = load_summary(d)
+    table = read_json(d / "table1.json")
+    channels = read_json(d / "channels.json")
+    prims = read_json(d / "primitives.json")
+    done = read_json(d / "done.json")
+    ex = summary.exploration
+    pats = ", ".join(f"{k} {v}" for k, v in ex["patterns"].items())
+    lines = [
+        "## Stage I: behaviour primitives",
+        "",
+        f"{ex['executions']} executions ({ex['diverged']} diverged, left out) on the "
+        f"{summary.backend} engine in {done['seconds']:.1f} s. Contact patterns from the "
+        f"physics: {pats}.",
+        "",
+        "Clusters per channel (X-means, BIC; DTW: k-medoids, k by silhouette) and the "
+        "adjusted Rand index and purity (the share of executions in a cluster whose most "
+        "common pattern is theirs) against the physics' contact pattern:",
+        "",
+        "| channel | executions | clusters | ARI | purity |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for name in CHANNELS:
+        if name not in channels:
+            lines.append(f"| {name} | - | - | - | - |")
+            continue
+        c = channels[name]
+        lines.append(
+            f"| {name} | {c['n']} | {c['n_clusters']} | {c['ari']:.3f} | {c['purity']:.3f} |"
+        )
+    lines += [
+        "",
+        f"Primitives from the `{channels['primitive_channel']}` clusters (Table I analogue; "
+        "offsets in m from the object centre, close/open as trajectory fractions, -1 never; "
+        "names read from each signature; the physics' patterns of the members beside them):",
+        "",
+        "| name | size | target | end | open | close | members' patterns |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for row, p in zip(table, prims, strict=True):
+        mix = ", ".join(f"{k} {v}" for k, v in p["physics_patterns"].items() if v)
+        lines.append(
+            f"| {row['name']} | {row['size']} | {_fmt(row['target'])} | {_fmt(row['end'])} | "
+            f"{_fmt(row['open'])} | {_fmt(row['close'])} | {mix} |"
+        )
+    distinct = sorted({kind_of(p["name"]) for p in prims})
+    lines += [
+        "",
+        f"{len(prims)} primitives; the distinct kinds their signatures name: "
+        f"{', '.join(distinct)}.",
+        "",
+        "![Fig. 7 analogue: object paths](stage1/fig7.png)",
+        "",
+        "![Fig. 8 analogue: hand paths by primitive](stage1/fig8.png)",
+        "",
+    ]
+    return lines

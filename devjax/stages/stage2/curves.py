@@ -1,0 +1,155 @@
+"""Stage II's learning curves (Figs. 11, 12) and the backend comparison.
+
+For each number of training objects, ``splits`` random splits, each holding out
+``test_objects`` objects: accuracy of the affordance detector aff_b, and the error (cm)
+between predicted and measured final position of the effect predictor eff_b, on the
+held-out objects (learners.py: standardised inputs, hyper-parameters by object-grouped
+CV). The effect predictors learn the change of visibility and position (paper footnote 5)
+from the afforded (successful) executions; the position targets only from those where the
+object is seen afterwards (an unseen object has no measured position).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from devjax.stages.config import RunConfig
+from devjax.stages.learners import fit_curve_point, grouped_folds
+from devjax.stages.stage2.trials import STREAM_SPLITS
+
+
+def curve_splits(cfg: RunConfig, n_objects: int) -> np.ndarray:
+    """(splits, n_objects) int: each row a random order of the objects; the first
+    ``test_objects`` are that split's test objects, the next m its m training objects."""
+    rng = np.random.default_rng([cfg.seed, STREAM_SPLITS])
+    return np.stack([rng.permutation(n_objects) for _ in range(cfg.stage2.splits)])
+
+
+def _split_masks(groups, orders, n_test, m, n_folds):
+    """Training masks (S, N), test masks (S, N) and folds (S, N) for m training objects."""
+    train = np.stack([np.isin(groups, o[n_test : n_test + m]) for o in orders])
+    test = np.stack([np.isin(groups, o[:n_test]) for o in orders])
+    folds = np.stack([grouped_folds(groups, o[n_test : n_test + m], n_folds) for o in orders])
+    return train, test, folds
+
+
+def effect_targets(arrays: dict, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inputs (N, 46) = (f, end), targets (4, N) = (d visibility, dx, dy, dz), and which
+    targets were measured (4, N): position only where the object is seen after."""
+    fb, fa = arrays["feat_before"][rows], arrays["feat_after"][rows]
+    X = np.c_[fb, arrays["end"][rows]]
+    Y = (fa[:, :4] - fb[:, :4]).T
+    seen_after = fa[:, 0] > 0.5
+    measured = np.stack([np.ones(len(rows), bool)] + [seen_after] * 3)
+    return X, Y, measured
+
+
+def usable(arrays: dict) -> np.ndarray:
+    """Executions that did not diverge and began with the object in view."""
+    fb = arrays["feat_before"]
+    return ~arrays["diverged"] & np.isfinite(fb).all(1) & (fb[:, 0] > 0.5)
+
+
+def affordance_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) -> dict:
+    """Per primitive: accuracy on held-out objects for each number of training objects."""
+    s2, ml = cfg.stage2, cfg.ml
+    orders = curve_splits(cfg, s2.n_objects) if orders is None else orders
+    out = {}
+    for b, p in enumerate(executed):
+        rows = np.flatnonzero(usable(arrays) & (arrays["primitive"] == b))
+        X, y, groups = arrays["feat_before"][rows], arrays["success"][rows], arrays["object"][rows]
+        points, secs = [], 0.0
+        for m in sizes or s2.sizes:
+            train, test, folds = _split_masks(groups, orders, s2.test_objects, m, ml.folds)
+            ok = train.sum(1) > 0  # a split whose training objects left no usable row
+            if not ok.any():
+                continue
+            train, test, folds = train[ok], test[ok], folds[ok]
+            fit = fit_curve_point("svc", X, y[None].astype(int), train[:, None], folds, ml, backend)
+            hit = (fit.pred[:, 0] == y[None]) & test
+            acc = hit.sum(1) / np.maximum(test.sum(1), 1)
+            base = np.array([max(y[t].mean(), 1 - y[t].mean()) for t in test])
+            points.append(_point(m, acc, base=base))
+            secs += fit.seconds
+        out[p["name"]] = {"points": points, "seconds": secs, "success_rate": float(y.mean())}
+    return out
+
+
+def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) -> dict:
+    """Per primitive: error (cm) between predicted and measured final position on held-out
+    objects, and the visibility prediction accuracy, for each number of training objects."""
+    s2, ml = cfg.stage2, cfg.ml
+    orders = curve_splits(cfg, s2.n_objects) if orders is None else orders
+    out = {}
+    for b, p in enumerate(executed):
+        rows = np.flatnonzero(usable(arrays) & arrays["success"] & (arrays["primitive"] == b))
+        n_obj = len(np.unique(arrays["object"][rows]))
+        if n_obj < s2.test_objects + 1:  # no split could hold out test objects and train
+            out[p["name"]] = {"points": [], "seconds": 0.0, "n": int(len(rows)), "objects": n_obj}
+            continue
+        X, Y, measured = effect_targets(arrays, rows)
+        groups = arrays["object"][rows]
+        points, secs = [], 0.0
+        for m in sizes or s2.sizes:
+            train, test, folds = _split_masks(groups, orders, s2.test_objects, m, ml.folds)
+            masks = train[:, None] & measured[None]
+            ok = masks.sum(-1).min(1) > 0
+            if not ok.any():
+                continue
+            fit = fit_curve_point("svr", X, Y, masks[ok], folds[ok], ml, backend)
+            err, vis, still = _effect_errors(fit.pred, Y, measured, test[ok])
+            # (splits left out above: their training objects gave no measured row)
+            points.append(_point(m, err, visibility_accuracy=vis, no_motion_cm=still))
+            secs += fit.seconds
+        out[p["name"]] = {"points": points, "seconds": secs, "n": int(len(rows))}
+    return out
+
+
+def _effect_errors(pred, Y, measured, test):
+    """Per split: mean |predicted - measured| final position (cm) over held-out rows seen
+    after; visibility accuracy over held-out rows; the error of predicting no motion."""
+    pos = test & measured[1][None]
+    d = np.linalg.norm(pred[:, 1:4] - Y[None, 1:4], axis=1) * 100  # (S, N)
+    still = np.linalg.norm(Y[1:4], axis=0) * 100  # (N,)
+    n = np.maximum(pos.sum(1), 1)
+    err = np.where(pos, d, 0).sum(1) / n
+    still_err = np.where(pos, still[None], 0).sum(1) / n
+    vis_hit = ((pred[:, 0] > -0.5) == (Y[None, 0] > -0.5)) & test
+    vis = vis_hit.sum(1) / np.maximum(test.sum(1), 1)
+    return err, vis, still_err
+
+
+def _point(m: int, values: np.ndarray, **extra) -> dict:
+    out = {
+        "train_objects": int(m),
+        "mean": float(np.mean(values)),
+        "std": float(np.std(values)),
+        "per_split": np.round(values, 5).tolist(),
+    }
+    for k, v in extra.items():
+        out[k] = float(np.mean(v))
+    return out
+
+
+def compare_backends(data: dict, executed: list[dict], cfg: RunConfig, orders) -> dict:
+    """Both backends at the largest curve point on the first ``ml.compare_splits`` splits:
+    accuracy, error and time of each (the same splits, folds and grid)."""
+    sub = orders[: cfg.ml.compare_splits]
+    m = max(cfg.stage2.sizes)
+    out = {}
+    for backend in ("jax", "sklearn"):
+        aff = affordance_curves(data["affordance"], executed, cfg, backend, sub, (m,))
+        eff = effect_curves(data["effect"], executed, cfg, backend, sub, (m,))
+        out[backend] = {
+            "affordance_accuracy": {b: c["points"][0]["mean"] for b, c in aff.items()},
+            "affordance_per_split": {b: c["points"][0]["per_split"] for b, c in aff.items()},
+            "effect_error_cm": {b: c["points"][0]["mean"] for b, c in eff.items() if c["points"]},
+            "effect_per_split": {
+                b: c["points"][0]["per_split"] for b, c in eff.items() if c["points"]
+            },  # fmt: skip
+            "seconds": sum(c["seconds"] for c in aff.values())
+            + sum(c["seconds"] for c in eff.values()),
+        }
+    out["splits"] = len(sub)
+    out["train_objects"] = int(m)
+    return out

@@ -1,0 +1,198 @@
+"""Stage II's trials: which primitives run, on what, how, and whether each succeeded.
+
+- **Executed primitives**: the largest Stage I primitive of each kind (the name its
+  signature gives, ``grasp-2`` being of kind ``grasp``), except no-touch. Each runs with
+  its Table I parameters (eq. 3): Stage I's ``init``, the mean ``target`` and ``end``, and
+  ``close`` / ``open`` where the primitive has them (a commanded close, the grasp reflex
+  staying on).
+- **Planning**: every executed primitive on every object, a number of times at random
+  placements; with a random ``end`` for Stage II.b (the target plus a horizontal offset of
+  random direction and length in ``end_reach``, at the primitive's end height).
+- **Execution** (``simulate``) with the features before and after each one.
+- **Success** is the paper's result equation: the nearest signature (sum of squared
+  differences of the T x Z tactile trajectory) is of the executed primitive's kind, among
+  all Stage I signatures (``signatures: all``) or one per kind.
+
+Perception: ``stage2.self_padding`` tightens the camera's self-filter, so that an object
+held in the hand is seen where the hand carried it (Stage I's padded filter hides it, as
+the paper's robot lost grasped objects from view; Figs. 12-13 need where grasp put the
+object).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import jax
+import numpy as np
+
+from devjax.engine.batch import Swipes
+from devjax.perception.camera import CameraConfig
+from devjax.perception.tactile import contact_pattern
+from devjax.stages.config import RunConfig
+from devjax.stages.simulation import simulate
+from devjax.stages.stage1 import kind_of, zone_tactile
+from devjax.world.objects import ObjectSpec
+from devjax.world.swipe import SwipeParams
+
+Log = Callable[[str], None]
+# Stage II's random streams of the run's seed, in one place so that none is used twice.
+STREAM_AFF, STREAM_EFF, STREAM_STUDY, STREAM_SPLITS, STREAM_FOLDS = 21, 22, 23, 24, 25
+STREAM_PERCEPTION = 26
+
+
+def executed_primitives(primitives: list[dict]) -> list[dict]:
+    """The largest primitive of each kind except no-touch, in Stage I's order (largest
+    first); each named by its kind."""
+    out, seen = [], set()
+    for p in primitives:
+        k = kind_of(p["name"])
+        if k in seen or k == "no-touch":
+            continue
+        seen.add(k)
+        out.append({**p, "name": k, "stage1_name": p["name"]})
+    return out
+
+
+def signature_set(primitives: list[dict], mode: str) -> tuple[np.ndarray, list[str]]:
+    """(P, T, Z) float32 signatures success is judged against, and their kinds."""
+    chosen = primitives if mode == "all" else []
+    if mode == "representatives":
+        seen = set()
+        for p in primitives:
+            if kind_of(p["name"]) not in seen:
+                seen.add(kind_of(p["name"]))
+                chosen.append(p)
+    sigs = np.asarray([p["signature"] for p in chosen], np.float32)
+    return sigs, [kind_of(p["name"]) for p in chosen]
+
+
+def judge_success(
+    tactile: np.ndarray, executed: np.ndarray, sigs: np.ndarray, kinds: list[str]
+) -> np.ndarray:
+    """(N,) bool the paper's result: the signature nearest to each tactile trajectory
+    (N, T, Z) is of the executed kind (N,) str."""
+    t = np.asarray(tactile, np.float32)
+    d = ((t[:, None] - sigs[None]) ** 2).sum((2, 3))  # (N, P)
+    nearest = np.asarray(kinds)[np.argmin(d, axis=1)]
+    return nearest == np.asarray(executed)
+
+
+def primitive_params(p: dict, init, n: int) -> SwipeParams:
+    """n copies of primitive p's swipe (eq. 3), starting at ``init``."""
+    par = p["params"]
+
+    def rows(v, width=None):
+        a = np.asarray(v, np.float32)
+        return np.broadcast_to(a, (n, width) if width else (n,)).copy()
+
+    return SwipeParams(
+        rows(init, 3), rows(par["target"], 3), rows(par["end"], 3), rows(par["close"]),
+        rows(par["open"]),
+    )  # fmt: skip
+
+
+def placements(key, objects: list[ObjectSpec], object_index: np.ndarray, cfg: RunConfig):
+    """(N, 3) float32 object centres: uniform in the placement area, resting on the table."""
+    half = 0.5 * np.asarray(cfg.world.placement_area, np.float32)
+    xy = np.asarray(jax.random.uniform(key, (len(object_index), 2), minval=-half, maxval=half))
+    z = cfg.world.table_top + np.array([objects[i].half_height for i in object_index])
+    return np.c_[xy, z].astype(np.float32)
+
+
+def plan_trials(
+    cfg: RunConfig, executed: list[dict], objects: list[ObjectSpec], trials: int, key,
+    random_end: bool,
+) -> tuple[np.ndarray, np.ndarray, SwipeParams, np.ndarray]:  # fmt: skip
+    """Every executed primitive on every object ``trials`` times: (object_index (N,),
+    primitive_index (N,), params, origin (N, 3)); with ``random_end`` the end is the target
+    plus a random horizontal offset (Stage II.b)."""
+    n_obj, n_prim = len(objects), len(executed)
+    obj = np.repeat(np.arange(n_obj), n_prim * trials).astype(np.int32)
+    prim = np.tile(np.repeat(np.arange(n_prim), trials), n_obj).astype(np.int32)
+    k_place, k_dir, k_len = jax.random.split(key, 3)
+    parts = [primitive_params(executed[b], cfg.stage1.sampler.init, 1) for b in prim]
+    params = SwipeParams(*(np.concatenate(f) for f in zip(*parts, strict=True)))
+    if random_end:
+        n = len(obj)
+        theta = np.asarray(jax.random.uniform(k_dir, (n,), maxval=2 * np.pi))
+        lo, hi = cfg.stage2.end_reach
+        reach = np.asarray(jax.random.uniform(k_len, (n,), minval=lo, maxval=hi))
+        end = params.end.copy()
+        end[:, 0] = params.target[:, 0] + reach * np.cos(theta)
+        end[:, 1] = params.target[:, 1] + reach * np.sin(theta)
+        params = params._replace(end=end.astype(np.float32))
+    return obj, prim, params, placements(k_place, objects, obj, cfg)
+
+
+def execute(
+    cfg: RunConfig,
+    objects: list[ObjectSpec],
+    obj: np.ndarray,
+    prim: np.ndarray,
+    params: SwipeParams,
+    origin: np.ndarray,
+    key,
+    progress: bool = False,
+    seconds: dict[str, float] | None = None,
+    log: Log | None = None,
+) -> dict[str, np.ndarray]:
+    """Run and perceive the executions (simulation.py, the features before and after only);
+    the arrays of a Stage II dataset. ``seconds``, when given, gets the wall time of the
+    rollouts (``rollout_s``, engine build and compilation included) and of the perception
+    (``perception_s``)."""
+    run = simulate(
+        cfg.world,
+        objects,
+        Swipes(obj, params, origin),
+        backend=cfg.backend,
+        batch=cfg.stage2.batch,
+        settle_steps=cfg.stage1.settle_steps,
+        camera=camera_of(cfg),
+        perception=cfg.perception,
+        visibility=False,
+        key=key,
+        progress=progress,
+        log=log,
+        label="stage 2",
+    )
+    rolls, seen = run.batch.rollouts, run.seen
+    if seconds is not None:
+        seconds["rollout_s"] = run.physics_s
+        seconds["perception_s"] = run.perception_s
+    return {
+        "object": obj,
+        "primitive": prim,
+        "init": params.init,
+        "target": params.target,
+        "end": params.end,
+        "close": rolls.close,
+        "open": params.open,
+        "tactile": rolls.tactile,
+        "obj_final": rolls.obj_final,
+        "origin": origin,
+        "pattern": contact_pattern(rolls.tactile),
+        "diverged": rolls.diverged,
+        "feat_before": seen.feat_before,
+        "feat_after": seen.feat_after,
+    }
+
+
+def label_success(
+    arrays: dict, executed: list[dict], primitives: list[dict], cfg: RunConfig
+) -> None:
+    """Sets ``arrays["success"]`` (N,) bool: the paper's result (``judge_success``) of each
+    execution that did not diverge."""
+    sigs, kinds = signature_set(primitives, cfg.stage2.signatures)
+    names = np.asarray([p["name"] for p in executed])
+    tac = zone_tactile(arrays["tactile"], cfg.stage1.zones)
+    arrays["success"] = judge_success(tac, names[arrays["primitive"]], sigs, kinds)
+    arrays["success"] &= ~arrays["diverged"]
+
+
+def camera_of(cfg: RunConfig) -> CameraConfig:
+    """The camera Stage II perceives with."""
+    if cfg.stage2.self_padding is None:
+        return cfg.camera
+    return dataclasses.replace(cfg.camera, self_padding=cfg.stage2.self_padding)
