@@ -1,4 +1,5 @@
-"""Where benchmarks write: a JSON file under benchmarks/results/ and a row in RESULTS.md."""
+"""Where benchmarks write: one JSON file under benchmarks/results/ per run, then the summary
+at the top of RESULTS.md regenerated from all of them (summary.py)."""
 
 from __future__ import annotations
 
@@ -10,13 +11,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-RESULTS_MD = HERE / "RESULTS.md"
-RESULTS_DIR = HERE / "results"
-HEADER = (
-    "| figure | value | machine | card | batch | date | command |\n"
-    "| --- | --- | --- | --- | --- | --- | --- |\n"
-)
+import summary  # benchmarks/ is on sys.path when a script in it runs
+
+RESULTS_DIR = summary.RESULTS_DIR
 
 
 def machine() -> str:
@@ -50,46 +47,21 @@ def command() -> str:
     return " ".join(["python", *sys.argv])
 
 
-def _insert_rows(text: str, script: str, rows_md: str, title: str) -> str:
-    """``text`` with ``rows_md`` appended to the table of the section whose heading names
-    ``script`` (a new section, titled ``title``, at the end if there is none)."""
-    lines = text.splitlines(keepends=True)
-    head = next(
-        (i for i, ln in enumerate(lines) if ln.startswith("## ") and f"`{script}`" in ln), None
-    )
-    if head is None:
-        if not text.endswith("\n"):
-            text += "\n"
-        return text + f"\n## {title} (`{script}`)\n\n" + HEADER + rows_md
-    end = next((i for i in range(head + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
-    body = lines[head + 1 : end]
-    if not any(ln.startswith("| figure |") for ln in body):
-        # The section's first table of figures, after its text (and any table of its own).
-        while body and not body[-1].strip():
-            body.pop()
-        body.append("\n" + HEADER + rows_md + "\n")
-    else:
-        # Rows go after the section's last table row.
-        last = max(i for i, ln in enumerate(body) if ln.startswith("|"))
-        body.insert(last + 1, rows_md)
-    return "".join(lines[: head + 1] + body + lines[end:])
-
-
-def write(name: str, payload: dict, rows: list[tuple[str, str, str]], title: str = "") -> Path:
-    """Save ``payload`` as JSON (``name`` heads the file name) and add ``rows`` of (figure,
-    value, batch) to the section of RESULTS.md whose heading names the running script
-    (created, titled ``title``, if missing)."""
+def write(name: str, payload: dict, rows: list[tuple[str, str, str]] = ()) -> Path:
+    """Save ``payload`` as JSON (``name`` heads the file name: NAME-DATE-HOST.json) with the
+    machine, card, date and command, and the run's own ``rows`` of (figure, value, batch)
+    (what it printed); then regenerate RESULTS.md's summary from every JSON there."""
     today = _dt.date.today().isoformat()
     RESULTS_DIR.mkdir(exist_ok=True)
-    payload = {"machine": machine(), "card": card(), "date": today, "command": command(), **payload}
+    payload = {
+        "machine": machine(),
+        "card": card(),
+        "date": today,
+        "command": command(),
+        **payload,
+        "rows": [{"figure": f, "value": v, "batch": b} for f, v, b in rows],
+    }
     path = RESULTS_DIR / f"{name}-{today}-{platform.node() or 'host'}.json"
     path.write_text(json.dumps(payload, indent=2) + "\n")
-    text = RESULTS_MD.read_text() if RESULTS_MD.exists() else "# Benchmark results\n"
-    rows_md = "".join(
-        f"| {figure} | {value} | {payload['machine']} | {payload['card']} | {batch} | "
-        f"{today} | `{payload['command']}` |\n"
-        for figure, value, batch in rows
-    )
-    script = Path(sys.argv[0]).name
-    RESULTS_MD.write_text(_insert_rows(text, script, rows_md, title or script))
+    summary.update()
     return path

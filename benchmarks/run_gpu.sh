@@ -10,23 +10,11 @@
 #     bash benchmarks/run_gpu.sh [STEP ...]
 #   then, here: bash benchmarks/take_gpu_results.sh FILES_AT h100|h200 (the card in card.txt)
 #
-# Steps (default: parity rollout xmeans svm perception, in that order):
-# - Their limits add up to more than one call's 600 s: run "rollout xmeans svm" (570 s),
-#   then "parity perception" (400 s); or the short forms in one call, "rollout-short parity-short
-#   xmeans-short svm-short perception-short" (limits 570 s).
-# - Issue 3: "rollout-table" (550 s: MJX at 1k-64k worlds, 6/4 with dt 4 ms at 64k, the
-#   host's CPU engine for both), "parity256" (120 s), "phases64k" (130 s). rollout-ls4 and rollout-dt4: faster settings at
-#   65,536 worlds and more (with the host's CPU engine under the same settings).
-# - stage1-1e5 and stage2: the pipeline on the card, a call each.
-# - The open issues' figures still to take (2026-12-16), one call each, in this order:
-#   "stage2" (400 s: issue 8), then at once, on the warm machine, "stage1-1e5" (560 s:
-#   issue 7), then "stage2-pallas" and "xmeans-table perception-16k" if time is left. Both
-#   orders cost the same (~1,050 s of budget with one start), but stage2 first still fits
-#   when failed starts have left under ~650 s. "svm-pallas gpu-tests" ran on the H100
-#   (2026-12-15: 124 s together; issue 6's figure).
-# Times on the H100 (2026-12-15): compile 38 s a batch size; with 6 and 8 solver iterations a
-# 4,096-world rollout takes 15 s, 16,384 30 s (with the old 50 and 50, 73 s at 4,096: parity
-# and perception did not finish inside their short limits then).
+# Steps (default: parity rollout xmeans svm perception, in that order), each with its time
+# limit in seconds in the case below; a call is at most 600 s, so choose steps whose limits
+# fit it (the short forms fit together in one call). What each step measured, and on which
+# card, is in RESULTS.md and benchmarks/results/; the time a step needs on a card, in its
+# JSON and live.log.
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH="${PYTHONPATH:-$PWD}:$PWD/benchmarks"
 OUT="${OUT:-/tmp/out}"
@@ -72,13 +60,9 @@ for s in "${steps[@]}"; do
     perception) [[ -f benchmarks/bench_perception.py ]] && \
       step perception 200 python3 benchmarks/bench_perception.py --backend mjx \
       --batch 128 --swipes 4096 ;;
-    # Short forms for one 600 s call (smaller sizes, one variant; limits sum to 570 s).
-    # (on the H100: compile 38 s a batch size, then a warm-up and a timed run of each)
-    # Settings the CPU engine's patterns allow (bench_settings.py), at the largest batch, with
-    # the CPU engine under the same settings for the ratio.
-    # Issue 3's figures: parity on its 256 swipes; the rollout at 1k-16k worlds (warm-up, then
-    # a timed run) and at 65,536 (the first run after the ahead-of-time build is timed: a
-    # warm-up would be another minute); the CPU engine on the host's cores for each ratio.
+    # Parity on 256 swipes; the rollout table at 1k-64k worlds (warm-up, then a timed run,
+    # at the small sizes; the first run after the ahead-of-time build at the large ones);
+    # the CPU engine on the host's cores for each ratio.
     parity256) step parity256 120 python3 benchmarks/bench_parity.py --n 256 \
       --threads "$(nproc)" --no-warmup ;;
     # The whole table on one card, the warm-up kept at the small sizes (a one-off start-up
@@ -123,7 +107,7 @@ for s in "${steps[@]}"; do
       --threads "$(nproc)" --tag host ;;
     parity-short) step parity 130 python3 benchmarks/bench_parity.py --n 1024 \
       --threads "$(nproc)" --variant "cap16:" ;;
-    # The issue's whole table on the card: N 1e3-1e5 x D 16, 400, scikit-learn's k sweep
+    # The whole X-means table on the card: N 1e3-1e5 x D 16, 400, scikit-learn's k sweep
     # up to 1e4.
     xmeans-table) step xmeans-table 110 python3 benchmarks/bench_xmeans.py \
       --sizes 1000 10000 100000 --dims 16 400 --skip-sklearn-above 10000 ;;
@@ -145,25 +129,17 @@ for s in "${steps[@]}"; do
       --backend mjx --batch 128 --swipes 8192 ;;
     perception-16k) step perception-16k 160 python3 benchmarks/bench_perception.py \
       --backend mjx --batch 128 --swipes 16384 ;;
-    # The pipeline on the card (each about one call's 600 s): Stage I at N = 1e5, tactile
-    # only (issue 7), and the paper configuration's Stages I and II (issue 8; ml.compare
-    # fits the jitted kernels and scikit-learn in the same run).
-    # At the engine's default 4,096 worlds a call the 1e5 swipes and their re-runs did not
-    # finish inside 560 s on the H200; the card is full from 16,384 on (549 swipes/s on the
-    # H100). Stage I runs 32,768 a call: the 1e5 first swipes are 3 full chunks and one of
-    # 1,696 (padded to 2,048), the ~28,000 re-runs of grasps one chunk padded to 32,768, so
-    # two compiles and 133,120 world-swipes (149,504 at 16,384). On the H200 (2026-12-16) the
-    # exploration took 364 s (129,021 executions, 354/s with the compiles) and the run was cut
-    # off at the old 440 s limit after the compact channel's X-means (405 s); DTW, the
-    # compressed dataset (~1.1 GB raw: ~55 s on the 2-core VM) and the figures remained.
+    # The pipeline on the card, about one call each: Stage I at N = 1e5, tactile only, at
+    # 32,768 worlds a call (the card is full well below that, and fewer, larger chunks mean
+    # fewer compiles); the paper configuration's Stages I and II (ml.compare fits the jitted
+    # kernels and scikit-learn in the same run).
     stage1-1e5) step stage1-1e5 560 python3 benchmarks/bench_pipeline.py --stages 1 \
       --cold-only --set backend=mjx --set stage1.n=100000 --set stage1.perceive=false \
       --set stage1.batch=32768 ;;
     # Stage II of the paper configuration is ~900 small executions over 26 objects: on the
-    # MJX engine nearly all of it would be compiles (one per object group and chunk size,
-    # ~40 s each on the H100), so here the host's CPU engine runs the physics and the card
-    # the perception and the learning (JAX's default device); stage2-mjx puts the physics
-    # on the card too.
+    # MJX engine nearly all of it would be compiles (one per object group and chunk size),
+    # so here the host's CPU engine runs the physics and the card the perception and the
+    # learning (JAX's default device); stage2-mjx puts the physics on the card too.
     stage2) step stage2 400 python3 benchmarks/bench_pipeline.py --stages 1,2 --cold-only \
       --set backend=cpu ;;
     stage2-pallas) step stage2-pallas 400 python3 benchmarks/bench_pipeline.py --stages 1,2 \
