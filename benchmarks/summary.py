@@ -21,6 +21,8 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 HERE = Path(__file__).resolve().parent
 RESULTS_MD = HERE / "RESULTS.md"
 RESULTS_DIR = HERE / "results"
@@ -180,6 +182,25 @@ def _pipeline(p: dict, others: list[dict]) -> list[Row]:
     return out
 
 
+def _grasp(p: dict, others: list[dict]) -> list[Row]:
+    objects = p["objects"]
+    setting = ", ".join(p.get("set") or []) or "default settings"
+    out = []
+    if "box5" in objects and objects["box5"]["held_rate"] is not None:
+        b = objects["box5"]
+        out.append((f"held grasps, box5, {b['reflex_grasps']} reflex grasps of {p['n']:,} "
+                    f"swipes ({setting})", f"{100 * b['held_rate']:.1f} %", "-", "-"))  # fmt: skip
+    rated = {k: v["held_rate"] for k, v in objects.items()
+             if v.get("graspable") and v["held_rate"] is not None}  # fmt: skip
+    if len(rated) > 1:
+        worst = min(rated, key=rated.get)
+        median = 100 * float(np.median(list(rated.values())))
+        out.append((f"held grasps, median over the {len(rated)} graspable objects (smallest "
+                    f"extent 6 cm or less; {setting})", f"{median:.1f} %",
+                    f"lowest: {100 * rated[worst]:.1f} % ({worst})", "-"))  # fmt: skip
+    return out
+
+
 # In the table's order.
 HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_rollout": _rollout,
@@ -189,6 +210,7 @@ HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_xmeans": _xmeans,
     "bench_svm": _svm,
     "bench_pipeline": _pipeline,
+    "bench_grasp": _grasp,
     "bench_settings": lambda p, o: [],  # pattern counts, not a figure of merit: see below
 }
 

@@ -43,6 +43,13 @@ def test_stage1_exploration_has_every_pattern(stage1_512):
     assert total >= 512
     for name, count in s["patterns"].items():
         assert count / total >= 0.05, (name, s)
+    # What became of the grasps (stages/grasp_outcomes.py): every execution has an outcome,
+    # most reflex grasps hold, and every re-run that opens the hand lets go or drops.
+    outcomes = s["grasp_outcomes"]
+    assert sum(outcomes.values()) == total + s["diverged"]
+    assert 0.8 <= s["held_rate"] <= 1.0, s
+    reruns = len(arrays["diverged"]) - 512
+    assert outcomes["released_on_command"] + outcomes["dropped"] >= 0.9 * reruns
 
 
 def test_every_closing_swipe_is_rerun_opening_midway(stage1_512):

@@ -54,6 +54,20 @@ def load_summary(d: Path) -> Stage1Summary:
     return Stage1Summary.from_json(read_json(d / "summary.json"))
 
 
+def _grasp_lines(ex: dict) -> list[str]:
+    """What became of the grasps (stages/grasp_outcomes.py), when the summary has it."""
+    if "grasp_outcomes" not in ex:
+        return []
+    counts = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in ex["grasp_outcomes"].items() if v)
+    rate = ex["held_rate"]
+    held = "no reflex grasp" if rate is None else f"{100 * rate:.0f} % held to the end"
+    return [
+        "What became of the grasps, by the object's motion relative to the hand: "
+        f"{counts}. Of the reflex's own grasps (no opening commanded): {held}.",
+        "",
+    ]
+
+
 def _fmt(v) -> str:
     if isinstance(v, list):
         return "[" + ", ".join(f"{x:+.2f}" for x in v) + "]"
@@ -76,6 +90,7 @@ def report(d: Path) -> list[str]:
         f"{summary.backend} engine in {done['seconds']:.1f} s. Contact patterns from the "
         f"physics: {pats}.",
         "",
+        *_grasp_lines(ex),
         "Clusters per channel (X-means, BIC; DTW: k-medoids, k by silhouette) and the "
         "adjusted Rand index and purity (the share of executions in a cluster whose most "
         "common pattern is theirs) against the physics' contact pattern:",

@@ -76,6 +76,7 @@ def metrics(summaries: dict[int, object]) -> dict[str, object]:
         out["stage1.kinds"] = " ".join(s1.kinds)
         out["stage1.paper_kinds"] = s1.kinds == PAPER_KINDS
         out["stage1.executions"] = s1.exploration["executions"]
+        out["stage1.held_rate"] = s1.exploration.get("held_rate")
         for pat, count in s1.exploration["patterns"].items():
             out[f"stage1.pattern.{pat}"] = count
         for ch, c in s1.channels.items():
