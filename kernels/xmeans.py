@@ -36,6 +36,17 @@ R_k points and squared-error sums SSE_k):
   XMeans uses the paper's formula with the penalty once. With large D the paper's variance
   (D times ours) and its D-free residual make splits easier to accept; ours is the
   likelihood of the model the parameter count describes.
+- ``bic_pyclustering``, the BIC exactly as pyclustering 0.10's C++ core scores a cluster
+  set (``xmeans::bayesian_information_criterion``), for comparison with that reference:
+      sigma^2 = SSE / (R - K)   (all D dimensions pooled),
+      L_k = R_k log R_k - R_k log R - R_k log(2 pi) / 2 - R_k D log(sigma^2) / 2 - (R_k - K) / 2,
+      score = sum_k (L_k - (p / 2) log R),   p = K (D + 1);
+  the penalty, which already counts the K clusters' parameters, is subtracted once per
+  cluster, so a split (K = 1 -> 2) pays 3 (D + 1) / 2 log R instead of the BIC's
+  (D + 1) / 2 log R. Children of zero error score +inf (pyclustering splits them); a
+  split with an empty child is never taken. On data whose clusters are far apart both
+  find the same k; on near-duplicated data (Stage I's compact tactile vectors) the
+  triple penalty is what keeps pyclustering's k low (docs/stage1-findings.md).
 - ``mndl``, the minimum noiseless description length of Shahbaba & Beheshti as
   pyclustering states it (alpha = beta = 0.9 by default; lower is better): with
   sigma^2 = SSE / (R - K), W = sum_k SSE_k / R_k, Kw = (1 - K/R) sigma^2,
@@ -73,7 +84,7 @@ from kernels.kmeans import (
 )
 from kernels.precision import matmul
 
-CRITERIA = ("bic", "mndl")
+CRITERIA = ("bic", "mndl", "bic_pyclustering")
 
 
 class XMeansResult(NamedTuple):
@@ -143,9 +154,47 @@ def mndl_score(
     return jnp.where(ok, score, jnp.inf)
 
 
+def pyclustering_bic_score(sse: Array, counts: Array, dim: int, mask: Array | None = None) -> Array:
+    """pyclustering's BIC of a K-cluster model (module docstring), higher is better.
+
+    Args and shapes as ``bic_score``. Returns -inf where it is undefined (R <= K, or an
+    empty cluster) and +inf for a model of zero error."""
+    mask = jnp.ones(sse.shape, bool) if mask is None else mask
+    sse, counts = jnp.where(mask, sse, 0.0), jnp.where(mask, counts, 0.0)
+    k = mask.sum()
+    r = counts.sum()
+    ok = (r > k) & jnp.where(mask, counts > 0, True).all()
+    var = sse.sum() / jnp.maximum(r - k, 1e-30)
+    safe_r = jnp.maximum(r, 1e-30)
+    n = jnp.where(mask, jnp.maximum(counts, 1e-30), 1.0)
+    p = k * (dim + 1.0)
+    per_cluster = (
+        n * jnp.log(n)
+        - n * jnp.log(safe_r)
+        - 0.5 * n * jnp.log(2.0 * jnp.pi)
+        - 0.5 * n * dim * jnp.log(jnp.maximum(var, 0.0))
+        - 0.5 * (n - k)
+        - 0.5 * p * jnp.log(jnp.maximum(safe_r, 1.0))
+    )
+    score = jnp.where(mask, per_cluster, 0.0).sum()
+    return jnp.where(ok, jnp.where(var > 0, score, jnp.inf), -jnp.inf)
+
+
 def _gain(criterion: str, dim: int, alpha: float, beta: float, parent, children) -> Array:
     """How much splitting improves the criterion (> 0: split)."""
     (p_sse, p_n), (c_sse, c_n) = parent, children
+    if criterion == "bic_pyclustering":
+        # As pyclustering decides: split when the children score at least the parent
+        # (a tie splits), children of zero error always, an undefined one never.
+        child, par = (
+            pyclustering_bic_score(c_sse, c_n, dim),
+            pyclustering_bic_score(p_sse[None], p_n[None], dim),
+        )
+        gain = jnp.where(
+            child == jnp.inf, jnp.inf, jnp.where(par == jnp.inf, -jnp.inf, child - par)
+        )
+        gain = jnp.where(gain == 0, jnp.finfo(p_sse.dtype).tiny, gain)
+        return jnp.where(jnp.isnan(gain) | (child == -jnp.inf), -jnp.inf, gain)
     if criterion == "bic":
         gain = bic_score(c_sse, c_n, dim) - bic_score(p_sse[None], p_n[None], dim)
     else:
@@ -256,7 +305,7 @@ def _xmeans(
       key: PRNG key; the same key gives the same result.
       kmax: the largest number of clusters (static; the buffer size).
       kmin: clusters to start from (static), 1 <= kmin <= kmax.
-      criterion: "bic" or "mndl" (static).
+      criterion: "bic", "mndl" or "bic_pyclustering" (static).
       weights: (N,) >= 0 or None (all ones).
       tol: Lloyd tolerance, relative to the mean feature variance (scikit-learn's).
       max_iter: Lloyd iterations per k-means at most (static).
@@ -294,6 +343,8 @@ def _xmeans(
         sse, counts = (hit * d[:, None]).sum(0), hit.sum(0)
         if criterion == "bic":
             return bic_score(sse, counts, dim, active)
+        if criterion == "bic_pyclustering":
+            return pyclustering_bic_score(sse, counts, dim, active)
         return -mndl_score(sse, counts, alpha, beta, active)
 
     def cond(carry):

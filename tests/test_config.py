@@ -48,6 +48,8 @@ def test_round_trip_through_a_plain_mapping():
         ("stage1.object=teapot", r"stage1: unknown object 'teapot'"),
         ("backend=gpu", r"RunConfig: backend must be one of"),
         ("ml.solver=cuda", r"ml: solver must be one of \['xla', 'pallas'\]"),
+        ("stage1.criterion=aic", r"stage1: criterion must be one of \['bic', 'mndl', 'bic_py"),
+        ("stage1.full_search=sometimes", r"stage1\.full_search: expected true or false"),
         ("stage1.perceive=false", None),
         ("stage1.kmax=null", r"stage1\.kmax: expected an integer, got None"),
         ("stage1", r"not of the form key.path=value"),

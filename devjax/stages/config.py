@@ -16,6 +16,7 @@ from devjax.world.objects import STAGE2_OBJECTS, ObjectSpec, get_object, random_
 from devjax.world.sampler import Stage1Sampler
 from devjax.world.scene import WorldConfig
 from kernels.svm import SOLVERS as ML_SOLVERS
+from kernels.xmeans import CRITERIA as XMEANS_CRITERIA
 
 CHANNELS = ("visibility", "position", "raw", "compact", "dtw")
 ZONES = ("separate", "merged")
@@ -33,7 +34,11 @@ class Stage1Config:
       channel: the channel whose clusters become the primitives (the paper: compact).
       zones: ``separate`` palm and finger contact bits (the paper), or ``merged`` into one
         bit (the Discussion's test: one tactile zone).
-      kmax: X-means' largest number of clusters; criterion: ``bic`` or ``mndl``.
+      kmax: X-means' largest number of clusters; criterion: ``bic``, ``mndl`` or
+        ``bic_pyclustering`` (kernels/xmeans.py: the BIC as pyclustering scores it).
+      full_search: X-means goes on splitting past the first round without a split and
+        keeps the best model met (Pelleg & Moore); false stops at that round, as
+        pyclustering does.
       dtw_kmax: DTW clustering tries k = 2..dtw_kmax (silhouette).
       dtw_band: Sakoe-Chiba half-width in control steps (None: unconstrained).
       dtw_max_samples: DTW clusters at most this many executions (the first ones): its
@@ -51,6 +56,7 @@ class Stage1Config:
     zones: str = "separate"
     kmax: int = 20
     criterion: str = "bic"
+    full_search: bool = True
     dtw_kmax: int = 10
     dtw_band: int | None = None
     dtw_max_samples: int = 512
@@ -71,8 +77,10 @@ class Stage1Config:
             raise ValueError(f"zones must be one of {list(ZONES)}, got {self.zones!r}")
         if self.kmax < 2 or self.dtw_kmax < 2:
             raise ValueError("kmax and dtw_kmax must be >= 2")
-        if self.criterion not in ("bic", "mndl"):
-            raise ValueError(f"criterion must be 'bic' or 'mndl', got {self.criterion!r}")
+        if self.criterion not in XMEANS_CRITERIA:
+            raise ValueError(
+                f"criterion must be one of {list(XMEANS_CRITERIA)}, got {self.criterion!r}"
+            )
         if self.dtw_band is not None and self.dtw_band < 0:
             raise ValueError("dtw_band must be null or >= 0")
         if self.dtw_max_samples < 2:

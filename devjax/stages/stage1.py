@@ -227,7 +227,11 @@ def cluster_channels(
     out = {}
     for name, X in channels(arrays, s.zones).items():
         res = xmeans(
-            X[ok], jax.random.fold_in(key, _STREAM_XMEANS), kmax=s.kmax, criterion=s.criterion
+            X[ok],
+            jax.random.fold_in(key, _STREAM_XMEANS),
+            kmax=s.kmax,
+            criterion=s.criterion,
+            full_search=s.full_search,
         )
         out[name] = _scored(ok, _dense(np.asarray(res.labels)), truth)
         log(_score_line(name, out[name].score))
