@@ -68,7 +68,8 @@ def _grasp_lines(ex: dict) -> list[str]:
     ]
 
 
-def _fmt(v) -> str:
+def fmt_param(v) -> str:
+    """A swipe parameter for the report: offsets (m) as [+x.xx, ...], -1 (never) as -1."""
     if isinstance(v, list):
         return "[" + ", ".join(f"{x:+.2f}" for x in v) + "]"
     return f"{v:+.2f}" if v != -1 else "-1"
@@ -118,8 +119,9 @@ def report(d: Path) -> list[str]:
     for row, p in zip(table, prims, strict=True):
         mix = ", ".join(f"{k} {v}" for k, v in p["physics_patterns"].items() if v)
         lines.append(
-            f"| {row['name']} | {row['size']} | {_fmt(row['target'])} | {_fmt(row['end'])} | "
-            f"{_fmt(row['open'])} | {_fmt(row['close'])} | {mix} |"
+            f"| {row['name']} | {row['size']} | {fmt_param(row['target'])} | "
+            f"{fmt_param(row['end'])} | {fmt_param(row['open'])} | {fmt_param(row['close'])} | "
+            f"{mix} |"
         )
     distinct = sorted({kind_of(p["name"]) for p in prims})
     lines += [

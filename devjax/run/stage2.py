@@ -20,7 +20,7 @@ import numpy as np
 from devjax.run import figures
 from devjax.run.rundir import RunDir, read_json, write_json
 from devjax.run.stage1 import NAME as STAGE1
-from devjax.run.stage1 import _fmt
+from devjax.run.stage1 import fmt_param
 from devjax.stages.config import RunConfig
 from devjax.stages.predictors import save_predictors
 from devjax.stages.stage2 import Stage2Summary, run_stage2
@@ -149,7 +149,7 @@ def report(d: Path) -> list[str]:
             p, m = s["predicted_follow"], s["measured_follow"] or {}
             lines.append(
                 f"| {b} | {p['cos']:.2f} | {p['gain']:.2f} | {m.get('cos', float('nan')):.2f} "
-                f"| {m.get('gain', float('nan')):.2f} | {_fmt(p['mean'])} |"
+                f"| {m.get('gain', float('nan')):.2f} | {fmt_param(p['mean'])} |"
             )
         lines += ["", "![Fig. 13 analogue](stage2/fig13.png)", ""]
     if (d / "ml_comparison.json").exists():
