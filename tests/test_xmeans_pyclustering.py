@@ -31,9 +31,15 @@ def vectors():
         return [z[f"seed{s}_compact"].astype(np.float32) for s in range(SEEDS)]
 
 
+PADDED = 96  # every seed's vectors padded to one shape (weight 0): one compile, same k
+
+
 def _ours(X, criterion, **kw):
-    return [int(xmeans(X, jax.random.key(s), kmax=20, criterion=criterion, **kw).n_clusters)
-            for s in range(STARTS)]  # fmt: skip
+    n = len(X)
+    Xp = np.concatenate([X, np.repeat(X[:1], PADDED - n, axis=0)])
+    w = np.r_[np.ones(n), np.zeros(PADDED - n)].astype(np.float32)
+    return [int(xmeans(Xp, jax.random.key(s), kmax=20, criterion=criterion, weights=w,
+                       **kw).n_clusters) for s in range(STARTS)]  # fmt: skip
 
 
 def _pyclustering(X):
@@ -53,7 +59,7 @@ def _pyclustering(X):
 def test_the_data_is_degenerate(vectors):
     # The test would prove little on clean data: most vectors repeat another.
     for X in vectors:
-        assert len(np.unique(X, axis=0)) < 0.7 * len(X)
+        assert len(np.unique(X, axis=0)) < 0.7 * len(X) and len(X) <= PADDED
 
 
 def test_the_criterion_is_what_separates_the_two(vectors):
@@ -78,4 +84,6 @@ def test_pyclustering_criterion_still_finds_well_separated_blobs():
     y = rng.integers(0, 6, 600)
     X = (centers[y] + rng.normal(size=(600, 8))).astype(np.float32)
     for criterion in ("bic", "bic_pyclustering"):
-        assert _ours(X, criterion) == [6] * STARTS, criterion
+        ks = [int(xmeans(X, jax.random.key(s), kmax=20, criterion=criterion).n_clusters)
+              for s in range(STARTS)]  # fmt: skip
+        assert ks == [6] * STARTS, criterion
