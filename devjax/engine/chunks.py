@@ -8,6 +8,7 @@ chunk and never sees more than ``batch`` worlds at once.
 
 from __future__ import annotations
 
+import abc
 from collections.abc import Callable, Sequence
 
 import mujoco
@@ -21,7 +22,7 @@ from devjax.world.scene import WorldConfig, WorldIndex
 MAX_SPEED = 1e3
 
 
-class ChunkedEngine:
+class ChunkedEngine(abc.ABC):
     """The part of an engine that is not physics. Subclasses set ``cfg``, ``objects``,
     ``batch``, ``models`` and ``index`` and implement ``_run_chunk``."""
 
@@ -32,9 +33,9 @@ class ChunkedEngine:
     models: Sequence[mujoco.MjModel]
     index: WorldIndex
 
+    @abc.abstractmethod
     def _run_chunk(self, swipes: Swipes, qpos: np.ndarray, settle_steps: int) -> Rollouts:
         """The rollouts of one chunk of at most ``batch`` worlds from start poses (n, nq)."""
-        raise NotImplementedError
 
     def run(
         self,
@@ -68,7 +69,7 @@ class ChunkedEngine:
                 progress(len(part))
         return Batch(swipes, qpos, Rollouts.concatenate(parts))
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 (a default, not abstract: MJX has nothing to free)
         """Release what the engine holds (threads, buffers)."""
 
     def __enter__(self):
