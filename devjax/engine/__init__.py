@@ -1,12 +1,13 @@
 """The engine layer: batched rollouts of swipes on MuJoCo C (``cpu``) or MJX (``mjx``).
 
 The contract every layer above reads is ``Swipes`` in, ``Batch`` out (batch.py); both
-engines satisfy ``Engine`` (backend.py) and share the controller (controller.py) and the
+engines are an ``Engine`` (chunks.py) and share the controller (controller.py) and the
 chunking (chunks.py).
 """
 
-from devjax.engine.backend import BACKENDS, Engine, accelerator, make_engine, resolve_backend
+from devjax.engine.backend import BACKENDS, accelerator, make_engine, resolve_backend
 from devjax.engine.batch import Batch, Rollouts, Swipes, start_poses
+from devjax.engine.chunks import Engine
 from devjax.engine.controller import (
     Command,
     ControllerConfig,

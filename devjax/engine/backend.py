@@ -1,4 +1,4 @@
-"""The engines as one interface, and the choice of one.
+"""The choice of an engine.
 
 Two engines run the same world and the same controller (controller.py):
 
@@ -11,43 +11,17 @@ Two engines run the same world and the same controller (controller.py):
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import Protocol
+from collections.abc import Sequence
 
 import jax
-import numpy as np
 
-from devjax.engine.batch import Batch, Swipes
+from devjax.engine.chunks import Engine
 from devjax.engine.cpu import CpuEngine
 from devjax.engine.mjx import MjxEngine
 from devjax.world.objects import ObjectSpec
 from devjax.world.scene import WorldConfig
 
 BACKENDS = ("auto", "cpu", "mjx")
-
-
-class Engine(Protocol):
-    """What both engines are: built for one world and one object table, they run batches
-    of swipes (``run``) and are closed after use (a context manager)."""
-
-    name: str
-    objects: tuple[ObjectSpec, ...]
-    batch: int
-
-    def run(
-        self,
-        swipes: Swipes,
-        *,
-        settle_steps: int = 25,
-        initial_qpos_hook: Callable[[np.ndarray], np.ndarray] | None = None,
-        progress: Callable[[int], None] | None = None,
-    ) -> Batch: ...
-
-    def close(self) -> None: ...
-
-    def __enter__(self) -> Engine: ...
-
-    def __exit__(self, *exc) -> None: ...
 
 
 def accelerator() -> str | None:

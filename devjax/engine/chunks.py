@@ -22,9 +22,11 @@ from devjax.world.scene import WorldConfig, WorldIndex
 MAX_SPEED = 1e3
 
 
-class ChunkedEngine(abc.ABC):
-    """The part of an engine that is not physics. Subclasses set ``cfg``, ``objects``,
-    ``batch``, ``models`` and ``index`` and implement ``_run_chunk``."""
+class Engine(abc.ABC):
+    """What both engines are: built for one world and one object table, they run batches
+    of swipes (``run``, here: everything but the physics) and are closed after use (a
+    context manager). Subclasses set ``cfg``, ``objects``, ``batch``, ``models`` and
+    ``index`` and implement ``_run_chunk``."""
 
     name: str
     cfg: WorldConfig

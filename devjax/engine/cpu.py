@@ -25,7 +25,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from devjax.engine.batch import Rollouts, Swipes
-from devjax.engine.chunks import MAX_SPEED, ChunkedEngine
+from devjax.engine.chunks import MAX_SPEED, Engine
 from devjax.engine.controller import controller_config, controller_step, initial_state
 from devjax.world.objects import ObjectSpec
 from devjax.world.scene import WorldConfig, WorldIndex, build_model
@@ -49,7 +49,7 @@ def _state_offsets(model: mujoco.MjModel) -> tuple[int, int, int]:
     return t, q, v
 
 
-class CpuEngine(ChunkedEngine):
+class CpuEngine(Engine):
     """Runs batches of swipes on MuJoCo C. Build once per world config; reuse for many calls.
 
     Args:

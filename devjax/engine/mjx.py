@@ -4,7 +4,7 @@ One world's swipe is a pure function (``_swipe``): a ``lax.scan`` over the T con
 each running the shared controller (controller.py) and then ``substeps`` physics steps of
 ``mjx.step`` (another scan) under a zero-order hold, exactly as the CPU engine does with
 MuJoCo C. ``jax.vmap`` maps it over the worlds of a chunk; that is the only batching in
-this file (chunks come from chunks.ChunkedEngine.run).
+this file (chunks come from chunks.Engine.run).
 
 Objects of many kinds in one run: the object table's models are grouped by structure
 (world/mjx_models.py), one compiled rollout per group (all boxes share one, all spheres
@@ -37,7 +37,7 @@ import numpy as np
 from jax import Array
 
 from devjax.engine.batch import Rollouts, Swipes
-from devjax.engine.chunks import MAX_SPEED, ChunkedEngine
+from devjax.engine.chunks import MAX_SPEED, Engine
 from devjax.engine.controller import (
     ControllerConfig,
     controller_config,
@@ -185,7 +185,7 @@ def _rollout_chunk(st, treedef, varying, shared, stacked, data, member, qpos, pa
     return jax.vmap(world)(member, qpos, params, origin)
 
 
-class MjxEngine(ChunkedEngine):
+class MjxEngine(Engine):
     """Runs batches of swipes on MuJoCo MJX (JAX implementation) on JAX's default device.
 
     Args:
