@@ -43,7 +43,7 @@ def test_round_trip_through_a_plain_mapping():
         ("camera.position=[1, 2]", r"camera\.position: expected a list of 3 values, got 2"),
         ("camera.position=[1, 2, x]", r"camera\.position\[2\]: expected a number"),
         ("world=3", r"world: expected a mapping"),
-        ("world.hand.tilt_deg=100", r"world\.hand: .*tilt_deg must be in \[0, 90\]"),
+        ("world.hand.tilt_deg=100", r"world\.hand: .*tilt_deg must be in \[-90, 90\]"),
         ("stage1.channel=smell", r"stage1: channel must be one of"),
         ("stage1.object=teapot", r"stage1: unknown object 'teapot'"),
         ("backend=gpu", r"RunConfig: backend must be one of"),

@@ -27,6 +27,7 @@ from mujoco import rollout as mj_rollout
 from devjax.engine.batch import Rollouts, Swipes
 from devjax.engine.chunks import MAX_SPEED, Engine
 from devjax.engine.controller import controller_config, controller_step, initial_state
+from devjax.engine.touch import ObjectShapes, object_shapes, proximity_touch, zone_shapes
 from devjax.world.objects import ObjectSpec
 from devjax.world.scene import WorldConfig, WorldIndex, build_model
 from devjax.world.swipe import SwipeParams
@@ -39,6 +40,17 @@ def _control_batch(ccfg, state, palm, finger, params, origin):
     return jax.vmap(controller_step, in_axes=(None, 0, 0, 0, 0, 0))(
         ccfg, state, palm, finger, params, origin
     )
+
+
+@jax.jit(static_argnums=(5, 6))
+def _proximity_batch(zones, objects: ObjectShapes, sensordata, pos_adr, quat_adr, distance, kind):
+    """(palm, finger) (n,) bool; ``kind``: the objects' one shape kind, or None (mixed)."""
+
+    def world(shape, rot, sd):
+        shape = shape if kind is None else shape._replace(kind=kind)
+        return proximity_touch(zones, shape, rot, sd, pos_adr, quat_adr, distance)
+
+    return jax.vmap(world)(objects.shape, objects.rot, sensordata)
 
 
 def _state_offsets(model: mujoco.MjModel) -> tuple[int, int, int]:
@@ -85,17 +97,35 @@ class CpuEngine(Engine):
         self._scratch = [mujoco.MjData(m) for m in self.models]  # for building states
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
         self._ccfg = controller_config(cfg)
+        if cfg.touch == "proximity":
+            self._zones = zone_shapes(self.models[0], self.index)
+            self._object_shapes = object_shapes(self.objects)
 
     def close(self) -> None:
         self._pool.close()
 
     def warmup(self, n: int) -> float:
-        """Compile the batched controller for batches of n worlds; returns the seconds taken."""
+        """Compile the batched controller (and the proximity sensing) for batches of n
+        worlds; returns the seconds taken."""
         t0 = time.perf_counter()
         params = SwipeParams(*(jnp.zeros((n, 3)),) * 3, jnp.full(n, -1.0), jnp.full(n, -1.0))
         cstate = jax.vmap(lambda _: initial_state())(jnp.arange(n))
         no = jnp.zeros(n, bool)
         jax.block_until_ready(_control_batch(self._ccfg, cstate, no, no, params, jnp.zeros((n, 3))))
+        if self.cfg.touch == "proximity":
+            idx = self.index
+            shapes = self._object_shapes.take(np.zeros(n, int))
+            jax.block_until_ready(
+                _proximity_batch(
+                    self._zones,
+                    shapes,
+                    jnp.zeros((n, self.models[0].nsensordata), jnp.float32),
+                    jnp.asarray(idx.zone_pos_sensors),
+                    jnp.asarray(idx.zone_quat_sensors),
+                    float(self.cfg.touch_distance),
+                    shapes.common_kind(),
+                )
+            )
         return time.perf_counter() - t0
 
     def _initial_states(self, object_index: np.ndarray, qpos: np.ndarray) -> np.ndarray:
@@ -150,6 +180,11 @@ class CpuEngine(Engine):
         mount_q = q_off + idx.mount_qpos
         flex_q = q_off + idx.flex_qpos
         thr = cfg.tactile_threshold
+        if cfg.touch == "proximity":
+            shapes = self._object_shapes.take(object_index)
+            kind = shapes.common_kind()
+            pos_adr = jnp.asarray(idx.zone_pos_sensors)
+            quat_adr = jnp.asarray(idx.zone_quat_sensors)
 
         for k in range(T + settle_steps):
             if k < T:
@@ -194,10 +229,22 @@ class CpuEngine(Engine):
                 state[newly, t_off] = expected_t
                 state[newly, v_off : v_off + m0.nv] = 0.0
             if k < T:
-                force_palm = step_sensor[:, :, idx.palm_sensor].max(axis=1)
-                force_finger = step_sensor[:, :, idx.finger_sensors].max(axis=(1, 2))
-                palm = force_palm > thr
-                finger = force_finger > thr
+                if cfg.touch == "force":
+                    force_palm = step_sensor[:, :, idx.palm_sensor].max(axis=1)
+                    force_finger = step_sensor[:, :, idx.finger_sensors].max(axis=(1, 2))
+                    palm = force_palm > thr
+                    finger = force_finger > thr
+                else:  # the poses after the interval's last physics step
+                    near = _proximity_batch(
+                        self._zones,
+                        shapes,
+                        jnp.asarray(step_sensor[:, -1], jnp.float32),
+                        pos_adr,
+                        quat_adr,
+                        float(cfg.touch_distance),
+                        kind,
+                    )
+                    palm, finger = (np.asarray(b) for b in near)
                 tactile[:, k, 0] = palm
                 tactile[:, k, 1] = finger
                 obj_traj[:, k] = state[:, obj_q]

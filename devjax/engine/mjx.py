@@ -44,6 +44,7 @@ from devjax.engine.controller import (
     controller_step,
     initial_state,
 )
+from devjax.engine.touch import object_shapes, proximity_touch, zone_shapes
 from devjax.world.mjx_models import ModelTable, gather_model, padded_size
 from devjax.world.objects import ObjectSpec
 from devjax.world.scene import WorldConfig, WorldIndex, build_model
@@ -61,7 +62,9 @@ class _RolloutStatic:
     ccfg: ControllerConfig
     substeps: int
     settle_steps: int
-    threshold: float
+    touch: str  # "proximity" or "force" (world.touch)
+    threshold: float  # N, force touch
+    touch_distance: float  # m, proximity touch
     mount_qpos: tuple[int, ...]
     object_qpos: int
     mount_ctrl: tuple[int, ...]
@@ -71,11 +74,16 @@ class _RolloutStatic:
     flex_closed: tuple[float, ...]
     palm_sensor: int
     finger_sensors: tuple[int, ...]
+    zone_pos_sensors: tuple[int, ...]
+    zone_quat_sensors: tuple[int, ...]
+    # The object group's one shape kind (kernels.distance): the distance traces one formula.
+    object_kind: int | None = None
 
 
 def _step_interval(st: _RolloutStatic, m, d, diverged: Array):
-    """``substeps`` physics steps under the current ctrl; the largest palm and finger forces
-    sensed over them; the divergence check and, for a diverged world, the restart at rest.
+    """``substeps`` physics steps under the current ctrl; with force touch, the largest palm
+    and finger forces sensed over them (-inf otherwise); the divergence check and, for a
+    diverged world, the restart at rest.
 
     Shapes (one world): diverged (), forces () each.
     """
@@ -84,8 +92,9 @@ def _step_interval(st: _RolloutStatic, m, d, diverged: Array):
     def substep(carry, _):
         d, palm, finger = carry
         d = mjx.step(m, d)
-        palm = jnp.maximum(palm, d.sensordata[st.palm_sensor])
-        finger = jnp.maximum(finger, d.sensordata[jnp.array(st.finger_sensors)].max())
+        if st.touch == "force":
+            palm = jnp.maximum(palm, d.sensordata[st.palm_sensor])
+            finger = jnp.maximum(finger, d.sensordata[jnp.array(st.finger_sensors)].max())
         return (d, palm, finger), None
 
     start = d
@@ -107,12 +116,14 @@ def _step_interval(st: _RolloutStatic, m, d, diverged: Array):
     return d, palm, finger, diverged
 
 
-def _swipe(st: _RolloutStatic, m, d0, qpos: Array, params: SwipeParams, origin: Array):
+def _swipe(st: _RolloutStatic, m, d0, zones, shape, qpos: Array, params: SwipeParams, origin):
     """One world's swipe and settling time.
 
     Args:
       m: this world's mjx.Model.
       d0: an mjx.Data of the model's structure (its state is replaced).
+      zones: the hand's tactile zones (touch.ZoneShapes); shape: this world's object
+        (touch.ObjectShapes, unbatched; proximity touch reads them).
       qpos: (nq,) start pose; params: one swipe; origin: (3,) object centre.
 
     Returns:
@@ -139,8 +150,23 @@ def _swipe(st: _RolloutStatic, m, d0, qpos: Array, params: SwipeParams, origin: 
             ctrl = d.ctrl.at[jnp.array(st.mount_ctrl)].set(cmd.mount)
             ctrl = ctrl.at[jnp.array(st.flex_ctrl)].set(flex_open + cmd.flex * flex_span)
         d, f_palm, f_finger, diverged = _step_interval(st, m, d.replace(ctrl=ctrl), diverged)
-        palm = f_palm > st.threshold
-        finger = f_finger > st.threshold
+        if st.touch == "force":
+            palm = f_palm > st.threshold
+            finger = f_finger > st.threshold
+        else:  # the poses after the interval's last physics step, as on the CPU engine
+            with jax.named_scope("touch"):
+                obj = shape.shape
+                if st.object_kind is not None:
+                    obj = obj._replace(kind=st.object_kind)
+                palm, finger = proximity_touch(
+                    zones,
+                    obj,
+                    shape.rot,
+                    d.sensordata,
+                    jnp.array(st.zone_pos_sensors),
+                    jnp.array(st.zone_quat_sensors),
+                    st.touch_distance,
+                )
         out = (jnp.stack([palm, finger]), d.qpos[obj_q], d.qpos[mount_q], d.qpos[flex_q])
         return (d, cstate, palm, finger, diverged), out
 
@@ -170,19 +196,23 @@ def _swipe(st: _RolloutStatic, m, d0, qpos: Array, params: SwipeParams, origin: 
 
 
 @partial(jax.jit, static_argnames=("st", "treedef", "varying"))
-def _rollout_chunk(st, treedef, varying, shared, stacked, data, member, qpos, params, origin):
+def _rollout_chunk(
+    st, treedef, varying, shared, stacked, data, zones, shapes, member, qpos, params, origin
+):
     """B worlds of one object group (B = the chunk's padded size).
 
     Args:
       shared, stacked: the group's model leaves (mjx_models.ModelGroup); data: its mjx.Data.
+      zones: touch.ZoneShapes; shapes: touch.ObjectShapes stacked over the B worlds.
       member: (B,) int32 row of each world's object in ``stacked``.
       qpos: (B, nq); params: batched swipes (B); origin: (B, 3).
     """
 
-    def world(i, q, p, o):
-        return _swipe(st, gather_model(treedef, varying, shared, stacked, i), data, q, p, o)
+    def world(i, shape, q, p, o):
+        m = gather_model(treedef, varying, shared, stacked, i)
+        return _swipe(st, m, data, zones, shape, q, p, o)
 
-    return jax.vmap(world)(member, qpos, params, origin)
+    return jax.vmap(world)(member, shapes, qpos, params, origin)
 
 
 class MjxEngine(Engine):
@@ -216,7 +246,9 @@ class MjxEngine(Engine):
             ccfg=controller_config(cfg),
             substeps=cfg.substeps,
             settle_steps=0,
+            touch=cfg.touch,
             threshold=float(cfg.tactile_threshold),
+            touch_distance=float(cfg.touch_distance),
             mount_qpos=tuple(int(i) for i in idx.mount_qpos),
             object_qpos=idx.object_qpos,
             mount_ctrl=tuple(int(i) for i in idx.mount_ctrl),
@@ -226,7 +258,12 @@ class MjxEngine(Engine):
             flex_closed=tuple(float(x) for x in idx.flex_closed),
             palm_sensor=idx.palm_sensor,
             finger_sensors=tuple(int(i) for i in idx.finger_sensors),
+            zone_pos_sensors=tuple(int(i) for i in idx.zone_pos_sensors),
+            zone_quat_sensors=tuple(int(i) for i in idx.zone_quat_sensors),
         )
+        # Force touch never reads them, but one signature serves both sensings.
+        self._zones = zone_shapes(self.models[0], idx)
+        self._object_shapes = object_shapes(self.objects)
         self._compiled: dict = {}
 
     @property
@@ -238,14 +275,20 @@ class MjxEngine(Engine):
         """Build (or find) the executable for chunks of ``n`` worlds of one object's group;
         returns the seconds it took (tracing, lowering and XLA compilation; ~0 if built)."""
         t0 = time.perf_counter()
-        st = dataclasses.replace(self._static, settle_steps=int(settle_steps))
-        self._executable(st, int(self._table.group_of[object_index]), padded_size(n, self.batch))
+        g = int(self._table.group_of[object_index])
+        self._executable(self._static_for(g, settle_steps), g, padded_size(n, self.batch))
         return time.perf_counter() - t0
 
     @property
     def compile_count(self) -> int:
         """How many rollout executables this engine has compiled so far."""
         return len(self._compiled)
+
+    def _static_for(self, g: int, settle_steps: int) -> _RolloutStatic:
+        """The rollout's constants for object group ``g``."""
+        rows = np.flatnonzero(self._table.group_of == g)
+        kind = self._object_shapes.take(rows).common_kind()
+        return dataclasses.replace(self._static, settle_steps=int(settle_steps), object_kind=kind)
 
     def _executable(self, st: _RolloutStatic, g: int, size: int):
         key = (st, g, size)
@@ -257,6 +300,7 @@ class MjxEngine(Engine):
                 f32((size,), jnp.float32),
                 f32((size,), jnp.float32),
             )
+            shapes = jax.tree.map(lambda a: f32((size, *a.shape[1:]), a.dtype), self._object_shapes)
             self._compiled[key] = _rollout_chunk.lower(
                 st,
                 group.treedef,
@@ -264,6 +308,8 @@ class MjxEngine(Engine):
                 group.shared,
                 group.stacked,
                 group.data,
+                self._zones,
+                shapes,
                 f32((size,), jnp.int32),
                 f32((size, self.models[0].nq), jnp.float32),
                 params,
@@ -273,7 +319,7 @@ class MjxEngine(Engine):
 
     def _run_chunk(self, swipes: Swipes, qpos: np.ndarray, settle_steps: int) -> Rollouts:
         """One chunk of at most ``batch`` worlds: one padded jitted call per object group."""
-        st = dataclasses.replace(self._static, settle_steps=int(settle_steps))
+        st = self._static
         object_index, params, origin = swipes.object_index, swipes.params, swipes.origin
         n = len(object_index)
         T = st.ccfg.n_control
@@ -294,10 +340,12 @@ class MjxEngine(Engine):
             pad = np.concatenate([rows, np.full(size - len(rows), rows[0])])
             group = self._table.groups[g]
             p = take_params(params, pad)
-            res = self._executable(st, int(g), size)(
+            res = self._executable(self._static_for(int(g), settle_steps), int(g), size)(
                 group.shared,
                 group.stacked,
                 group.data,
+                self._zones,
+                self._object_shapes.take(object_index[pad]),
                 jnp.asarray(self._table.row_of[object_index[pad]]),
                 jnp.asarray(qpos[pad], jnp.float32),
                 SwipeParams(*(jnp.asarray(f, jnp.float32) for f in p)),

@@ -72,8 +72,8 @@ class HandConfig:
             self.thumb_lengths
         ):
             raise ValueError("hand.thumb_open/thumb_closed need one angle per thumb phalanx")
-        if not 0.0 <= self.tilt_deg <= 90.0:
-            raise ValueError(f"hand.tilt_deg must be in [0, 90], got {self.tilt_deg}")
+        if not -90.0 <= self.tilt_deg <= 90.0:
+            raise ValueError(f"hand.tilt_deg must be in [-90, 90], got {self.tilt_deg}")
         if self.flex_time <= 0:
             raise ValueError("hand.flex_time must be > 0")
 
@@ -94,8 +94,13 @@ class WorldConfig:
     # The commanded reference point is kept this high above the table top (the robot knows
     # where the table is): it stops the mount from driving the palm into the table.
     min_reference_height: float = 0.035
-    # Tactile: a zone reads 1 when its largest contact normal force with an object exceeds
-    # this threshold (N), sampled once per control step.
+    # Touch, sensed once per control step (devjax/engine/touch.py). "proximity", the
+    # paper's emulation (Section III-A.1): a zone reads 1 when the object's surface is
+    # within touch_distance (m) of the zone's surface at the end of the step. "force": a
+    # zone reads 1 when its largest contact normal force with the object over the step
+    # exceeds tactile_threshold (N). Why 5 mm: docs/measured-choices.md, "Touch".
+    touch: str = "proximity"
+    touch_distance: float = 0.005
     tactile_threshold: float = 0.05
     timestep: float = 0.002
     control_dt: float = 0.02  # 50 Hz
@@ -129,6 +134,10 @@ class WorldConfig:
         steps = self.duration / self.control_dt
         if abs(steps - round(steps)) > 1e-6:
             raise ValueError("world.duration must be a whole multiple of world.control_dt")
+        if self.touch not in ("proximity", "force"):
+            raise ValueError(f"world.touch must be 'proximity' or 'force', got {self.touch!r}")
+        if not (math.isfinite(self.touch_distance) and 0.0 <= self.touch_distance <= 0.05):
+            raise ValueError("world.touch_distance must be in [0, 0.05] m")
         if self.tactile_threshold < 0:
             raise ValueError("world.tactile_threshold must be >= 0")
         if self.prism_sides < 6:
@@ -284,11 +293,21 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
         f'<position name="{j}" joint="{j}" kp="{h.finger_kp:.9g}" ctrlrange="-0.5 3"/>'
         for j in flex_joints
     )
-    # Geom-matched contact sensors (MJX supports geom matching, not body or subtree).
-    tactile = f'<contact name="touch_palm" geom1="palm" geom2="object" {_SENSE}/>'
-    tactile += "".join(
-        f'<contact name="touch_{j}" geom1="{j}" geom2="object" {_SENSE}/>' for j in flex_joints
-    )
+    # Force touch: geom-matched contact sensors (MJX supports geom matching, not body or
+    # subtree). Proximity touch: every zone geom's pose in the object's body frame, from
+    # which engine/touch.py computes the distance. Only the sensing that runs is built.
+    zones = ["palm", *flex_joints]
+    if cfg.touch == "force":
+        tactile = "".join(
+            f'<contact name="touch_{g}" geom1="{g}" geom2="object" {_SENSE}/>' for g in zones
+        )
+    else:
+        ref = 'reftype="xbody" refname="object"'
+        tactile = "".join(
+            f'<framepos name="near_{g}_pos" objtype="geom" objname="{g}" {ref}/>'
+            f'<framequat name="near_{g}_quat" objtype="geom" objname="{g}" {ref}/>'
+            for g in zones
+        )
     tx, ty = cfg.table_half
     budget = "".join(
         f'<numeric name="{name}" data="{v}"/>'
@@ -363,8 +382,14 @@ class WorldIndex:
       flex_ctrl: ctrl indices of the finger/thumb actuators (F,).
       flex_qpos: qpos addresses of the joints those actuators drive (F,).
       flex_open, flex_closed: actuator targets for the open and the closed hand (F,).
-      palm_sensor: sensordata address of the palm's normal force.
-      finger_sensors: sensordata addresses of the phalanges' normal forces (F,), thumb included.
+      zone_geoms: geom ids of the tactile zones (1 + F,): the palm, then the phalanges in
+        flex order (thumb included).
+      palm_sensor: sensordata address of the palm's normal force (force touch; -1 else).
+      finger_sensors: sensordata addresses of the phalanges' normal forces (F,) (force
+        touch; empty else).
+      zone_pos_sensors, zone_quat_sensors: sensordata addresses of each zone's position
+        (3 values) and quaternion (4) in the object's body frame (1 + F,) (proximity touch;
+        empty else).
     """
 
     mount_qpos: np.ndarray
@@ -375,8 +400,11 @@ class WorldIndex:
     flex_qpos: np.ndarray
     flex_open: np.ndarray
     flex_closed: np.ndarray
+    zone_geoms: np.ndarray
     palm_sensor: int
     finger_sensors: np.ndarray
+    zone_pos_sensors: np.ndarray
+    zone_quat_sensors: np.ndarray
 
     @classmethod
     def of(cls, model: mujoco.MjModel, cfg: WorldConfig) -> WorldIndex:
@@ -393,7 +421,12 @@ class WorldIndex:
             flex.append(model.actuator(f"thumb_{j + 1}").id)
             open_.append(h.thumb_open[j])
             closed.append(h.thumb_closed[j])
-        fingers = [f"touch_{model.actuator(a).name}" for a in flex]
+        zones = ["palm", *(model.actuator(a).name for a in flex)]
+        force = cfg.touch == "force"
+
+        def adr(name: str) -> int:
+            return int(model.sensor(name).adr[0])
+
         obj_joint = model.joint("object")
         return cls(
             mount_qpos=mount_qpos,
@@ -404,6 +437,11 @@ class WorldIndex:
             flex_qpos=model.jnt_qposadr[model.actuator_trnid[np.array(flex), 0]],
             flex_open=np.array(open_),
             flex_closed=np.array(closed),
-            palm_sensor=int(model.sensor("touch_palm").adr[0]),
-            finger_sensors=np.array([model.sensor(n).adr[0] for n in fingers]),
+            zone_geoms=np.array([model.geom(z).id for z in zones]),
+            palm_sensor=adr("touch_palm") if force else -1,
+            finger_sensors=np.array([adr(f"touch_{z}") for z in zones[1:]] if force else [], int),
+            zone_pos_sensors=np.array([] if force else [adr(f"near_{z}_pos") for z in zones], int),
+            zone_quat_sensors=np.array(
+                [] if force else [adr(f"near_{z}_quat") for z in zones], int
+            ),
         )
