@@ -7,7 +7,15 @@ import pytest
 from canonical import ORIGIN, canonical_params
 from devjax.engine import Swipes
 from devjax.perception import Pattern
-from devjax.stages.grasp_outcomes import HOLD_RADIUS, Outcome, grasp_outcomes, held_rate
+from devjax.stages.grasp_outcomes import (
+    HOLD_RADIUS,
+    MOVED,
+    Outcome,
+    grasp_outcomes,
+    held_rate,
+    motion_pattern,
+    pattern_agreement,
+)
 
 T = 40
 
@@ -61,6 +69,31 @@ def test_a_break_in_the_hold_is_a_drop_and_divergence_wins():
     assert held_rate(_dataset(_one())) is None  # no closure: no rate
 
 
+def test_motion_patterns_from_hand_made_trajectories():
+    """Grasp: in the hand to the end (kept after an opening too); release: closed, not in
+    it at the end; push: no closure and the object moved; no touch: neither."""
+    pushed = _one()
+    pushed["obj_traj"][20:, 1] += MOVED + 0.001
+    nudged = _one()
+    nudged["obj_traj"][20:, 1] += MOVED - 0.001
+    cases = [
+        (_one(), Pattern.NO_TOUCH),
+        (nudged, Pattern.NO_TOUCH),
+        (pushed, Pattern.PUSH),
+        (_one(close=0.25), Pattern.RELEASE),  # never enclosed
+        (_one(close=0.25, near=slice(12, 30)), Pattern.RELEASE),  # dropped
+        (_one(close=0.25, opening=0.75, near=slice(12, 31)), Pattern.RELEASE),
+        (_one(close=0.25, near=slice(15, T)), Pattern.GRASP),  # held away from the palm
+        (_one(close=0.25, near=slice(10, T), palm_end=True), Pattern.GRASP),
+        (_one(close=0.25, opening=0.75, near=slice(12, T)), Pattern.GRASP),  # kept
+    ]
+    data = _dataset(*(c for c, _ in cases))
+    assert [Pattern(p) for p in motion_pattern(data)] == [p for _, p in cases]
+    agree = pattern_agreement(np.array([0, 1, 2, 3]), np.array([0, 1, 3, 3]))
+    pairs = {"no_touch->no_touch": 1, "push->push": 1, "grasp->release": 1, "release->release": 1}
+    assert agree == {"share": 0.75, "pairs": pairs}
+
+
 def test_the_radius_is_from_the_reference_point():
     data = _dataset(_one(close=0.25, near=slice(10, T)))
     data["obj_traj"][0, 10:, 0] = HOLD_RADIUS + 0.001  # just outside
@@ -73,7 +106,10 @@ def test_the_canonical_swipes(box_engine):
     rolls = box_engine.run(Swipes(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)))).rollouts
     data = {"obj_traj": rolls.obj_traj, "hand_traj": rolls.hand_traj, "tactile": rolls.tactile,
             "close": rolls.close, "open": params.open, "diverged": rolls.diverged}  # fmt: skip
+    data["origin"] = np.tile(ORIGIN, (n, 1))
     got = dict(zip(pats, (Outcome(g) for g in grasp_outcomes(data)), strict=True))
+    # On the canonical swipes the object's motion gives the touch bits' pattern.
+    assert [Pattern(p) for p in motion_pattern(data)] == list(pats)
     assert got == {
         Pattern.NO_TOUCH: Outcome.NO_CLOSURE,
         Pattern.PUSH: Outcome.NO_CLOSURE,

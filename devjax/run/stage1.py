@@ -68,6 +68,25 @@ def _grasp_lines(ex: dict) -> list[str]:
     ]
 
 
+def _motion_lines(ex: dict) -> list[str]:
+    """The patterns by the object's motion and their agreement with the touch bits'."""
+    if "motion_patterns" not in ex:
+        return []
+    pats = ", ".join(f"{k} {v}" for k, v in ex["motion_patterns"].items())
+    agree = ex["pattern_agreement"]
+    off = ", ".join(
+        f"{k.replace('->', ' read as ')} by motion {v}"
+        for k, v in agree["pairs"].items()
+        if k.split("->")[0] != k.split("->")[1]
+    )
+    return [
+        f"The same patterns by the object's motion relative to the hand: {pats}; "
+        f"{100 * agree['share']:.1f} % of executions agree"
+        + (f" (touch pattern read as motion pattern: {off})." if off else "."),
+        "",
+    ]
+
+
 def fmt_param(v) -> str:
     """A swipe parameter for the report: offsets (m) as [+x.xx, ...], -1 (never) as -1."""
     if isinstance(v, list):
@@ -88,9 +107,10 @@ def report(d: Path) -> list[str]:
         "## Stage I: behaviour primitives",
         "",
         f"{ex['executions']} executions ({ex['diverged']} diverged, left out) on the "
-        f"{summary.backend} engine in {done['seconds']:.1f} s. Contact patterns from the "
-        f"physics: {pats}.",
+        f"{summary.backend} engine in {done['seconds']:.1f} s. Touch sensed by "
+        f"{summary.touch or 'force'}. Contact patterns from the touch bits: {pats}.",
         "",
+        *_motion_lines(ex),
         *_grasp_lines(ex),
         "Clusters per channel (X-means, BIC; DTW: k-medoids, k by silhouette) and the "
         "adjusted Rand index and purity (the share of executions in a cluster whose most "

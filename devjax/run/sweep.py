@@ -77,6 +77,9 @@ def metrics(summaries: dict[int, object]) -> dict[str, object]:
         out["stage1.paper_kinds"] = s1.kinds == PAPER_KINDS
         out["stage1.executions"] = s1.exploration["executions"]
         out["stage1.held_rate"] = s1.exploration.get("held_rate")
+        out["stage1.touch"] = s1.touch
+        agree = s1.exploration.get("pattern_agreement")
+        out["stage1.pattern_agreement"] = None if agree is None else round(agree["share"], 4)
         for pat, count in s1.exploration["patterns"].items():
             out[f"stage1.pattern.{pat}"] = count
         for ch, c in s1.channels.items():

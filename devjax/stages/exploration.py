@@ -27,7 +27,13 @@ from devjax.engine.batch import Batch, Swipes
 from devjax.perception.tactile import Pattern, compact_batch, contact_pattern
 from devjax.stages import dataset
 from devjax.stages.config import RunConfig
-from devjax.stages.grasp_outcomes import grasp_outcomes, held_rate, outcome_counts
+from devjax.stages.grasp_outcomes import (
+    grasp_outcomes,
+    held_rate,
+    motion_pattern,
+    outcome_counts,
+    pattern_agreement,
+)
 from devjax.stages.simulation import simulate
 from devjax.world.objects import get_object
 from devjax.world.sampler import sample_stage1
@@ -146,8 +152,9 @@ def explore(
 
 def summary(arrays: dict[str, np.ndarray]) -> dict:
     """Counts of each contact pattern among executions that did not diverge; what became
-    of the grasps by the object's motion relative to the hand (grasp_outcomes.py), and
-    the share of the reflex's own grasps held to the end; and, when the dataset was
+    of the grasps by the object's motion relative to the hand (grasp_outcomes.py), the
+    share of the reflex's own grasps held to the end, the patterns by that motion and
+    how they agree with the touch bits'; and, when the dataset was
     perceived, the mean fraction of control steps the object was visible in executions
     of each pattern."""
     ok = ~arrays["diverged"]
@@ -157,6 +164,9 @@ def summary(arrays: dict[str, np.ndarray]) -> dict:
     outcomes = grasp_outcomes(arrays)
     out["grasp_outcomes"] = outcome_counts(outcomes)
     out["held_rate"] = held_rate(arrays, outcomes)
+    motion = motion_pattern(arrays, outcomes)[ok]
+    out["motion_patterns"] = {p.name.lower(): int((motion == p).sum()) for p in Pattern}
+    out["pattern_agreement"] = pattern_agreement(pats, motion)
     if "visible" in arrays:
         vis = arrays["visible"][ok].mean(axis=1)
         out["visible_fraction"] = {

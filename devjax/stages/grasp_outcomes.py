@@ -33,6 +33,8 @@ import enum
 
 import numpy as np
 
+from devjax.perception.tactile import Pattern
+
 HOLD_RADIUS = 0.05  # m from the reference point: a held 4-6 cm object's centre is within it
 TAIL = 5  # control steps at the end that say whether the palm still feels the object
 
@@ -102,3 +104,47 @@ def held_rate(arrays: dict[str, np.ndarray], outcomes: np.ndarray | None = None)
     if not reflex.any():
         return None
     return float(np.isin(outcomes[reflex], HELD).mean())
+
+
+# An object whose centre moved less than this (m) over a swipe without closure was not
+# pushed: the touch-free reading of "no touch". The table's contact settles a resting
+# object by well under a millimetre.
+MOVED = 0.005
+
+
+def motion_pattern(arrays: dict[str, np.ndarray], outcomes: np.ndarray | None = None) -> np.ndarray:
+    """(N,) int32 ``Pattern`` of every execution by the object's motion, not by the touch
+    bits: the ground truth of the touch patterns (perception/tactile.contact_pattern),
+    computed the other way so that the two can be compared.
+
+    GRASP: in the hand to the end (held, or kept after a commanded opening); RELEASE: the
+    hand closed (its palm sensed the object) and the object is not in it at the end;
+    PUSH: no closure, and the object's centre moved ``MOVED`` or more from where it stood;
+    NO_TOUCH: no closure and no such motion. Diverged executions come out NO_TOUCH (leave
+    them out, as the summaries do)."""
+    outcomes = grasp_outcomes(arrays) if outcomes is None else outcomes
+    obj = np.asarray(arrays["obj_traj"], np.float64)[..., :3]
+    start = (
+        np.asarray(arrays["origin"], np.float64)[:, None, :] if "origin" in arrays else obj[:, :1]
+    )
+    moved = np.nan_to_num(np.linalg.norm(obj - start, axis=-1), nan=0.0).max(axis=1) >= MOVED
+    out = np.where(moved, Pattern.PUSH, Pattern.NO_TOUCH)
+    out = np.where(outcomes != Outcome.NO_CLOSURE, Pattern.RELEASE, out)
+    out = np.where(np.isin(outcomes, (*HELD, Outcome.KEPT_AFTER_OPENING)), Pattern.GRASP, out)
+    out = np.where(outcomes == Outcome.DIVERGED, Pattern.NO_TOUCH, out)
+    return out.astype(np.int32)
+
+
+def pattern_agreement(touch: np.ndarray, motion: np.ndarray) -> dict:
+    """How the touch patterns and the motion patterns (both (N,) ``Pattern``) agree: the
+    share of executions where they are equal, and the count of every (touch, motion)
+    pair that occurs, keyed ``"touch->motion"``."""
+    touch, motion = np.asarray(touch), np.asarray(motion)
+    pairs = {}
+    for t in Pattern:
+        for m in Pattern:
+            c = int(((touch == t) & (motion == m)).sum())
+            if c:
+                pairs[f"{t.name.lower()}->{m.name.lower()}"] = c
+    share = float((touch == motion).mean()) if len(touch) else None
+    return {"share": share, "pairs": pairs}

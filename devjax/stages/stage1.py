@@ -97,12 +97,14 @@ class Stage1Summary:
       exploration: the explore job's counts (``explore.summary``: executions, diverged,
         patterns, visibility).
       backend: the engine that ran the exploration.
+      touch: how the hand sensed touch (``world.touch`` and its distance or threshold).
     """
 
     channels: dict[str, ChannelScore]
     primitive_names: tuple[str, ...]
     exploration: dict
     backend: str
+    touch: str = ""
 
     @property
     def n_primitives(self) -> int:
@@ -120,6 +122,7 @@ class Stage1Summary:
             "primitive_names": list(self.primitive_names),
             "exploration": self.exploration,
             "backend": self.backend,
+            "touch": self.touch,
         }
 
     @classmethod
@@ -129,6 +132,7 @@ class Stage1Summary:
             tuple(d["primitive_names"]),
             d["exploration"],
             d["backend"],
+            d.get("touch", ""),
         )
 
 
@@ -166,7 +170,15 @@ class Stage1Result:
             tuple(p["name"] for p in self.primitives),
             self.meta["summary"],
             self.meta["backend"],
+            touch_description(self.meta["config"]["world"]),
         )
+
+
+def touch_description(world: dict) -> str:
+    """How the hand sensed touch, from a resolved world config (a dict): the report's words."""
+    if world.get("touch", "force") == "force":
+        return f"force (contact normal force over {world['tactile_threshold']:g} N)"
+    return f"proximity (object within {1000 * world['touch_distance']:g} mm of a zone)"
 
 
 def zone_tactile(tactile: np.ndarray, zones: str) -> np.ndarray:
