@@ -94,13 +94,17 @@ def test_zone_distances_match_mujoco_on_the_hand(name):
     """The engines' proximity: every zone of the real hand (palm, 14 phalanges) against a
     library object at random poses near the palm, from the model's own frame sensors,
     against mj_geomDistance between the same geoms (a cylinder's prism mesh: its flats lie
-    within 1 % of the radius, so the tolerance adds that)."""
+    within 1 % of the radius, so the tolerance adds that). The palm's zone is its whole
+    inner face here (palm_pad 1, 1), compared where MuJoCo's nearest point of the palm box
+    lies on that face."""
     cfg = WorldConfig()
     obj = get_object(name)
     m = build_model(cfg, obj)
     idx = WorldIndex.of(m, cfg)
     d = mujoco.MjData(m)
-    zones = zone_shapes(m, idx)
+    zones = zone_shapes(m, idx, (1.0, 1.0))
+    palm = int(idx.zone_geoms[0])
+    face_z = m.geom_size[palm][2]
     shapes = object_shapes([obj])
     shape = jax.tree.map(lambda a: a[0], shapes.shape)
     f = jax.jit(lambda p, q: zone_distances(zones, shape, shapes.rot[0], p, q))
@@ -122,11 +126,48 @@ def test_zone_distances_match_mujoco_on_the_hand(name):
         pos = np.stack([sd[a : a + 3] for a in idx.zone_pos_sensors])
         quat = np.stack([sd[a : a + 4] for a in idx.zone_quat_sensors])
         got = np.asarray(f(jnp.asarray(pos, jnp.float32), jnp.asarray(quat, jnp.float32)))
-        ref = np.array(
-            [mujoco.mj_geomDistance(m, d, int(g), obj_geom, 0.05, fromto) for g in idx.zone_geoms]
-        )
-        near = (ref > 0) & (ref < 0.02)
+        ref, on_face = [], []
+        for g in idx.zone_geoms:
+            ref.append(mujoco.mj_geomDistance(m, d, int(g), obj_geom, 0.05, fromto))
+            local = d.geom_xmat[palm].reshape(3, 3).T @ (fromto[:3] - d.geom_xpos[palm])
+            on_face.append(g != palm or abs(local[2] - face_z) < 1e-6)
+        ref = np.array(ref)
+        near = (ref > 0) & (ref < 0.02) & np.array(on_face)
         checked += near.sum()
         assert (np.abs(got[near] - ref[near]) < tol).all(), (got[near] - ref[near]).max()
-        assert (got[ref < 0] < tol).all()
+        assert (got[(ref < 0) & np.array(on_face)] < tol).all()
     assert checked > 40
+
+
+def test_the_palm_zone_is_its_central_pad():
+    """A sphere 3 mm off the palm's inner face reads near over the pad (the central half of
+    the face by default) and not over the rim; with the whole face as the pad, both."""
+    cfg = WorldConfig()
+    obj = get_object("sphere5")
+    m = build_model(cfg, obj)
+    idx = WorldIndex.of(m, cfg)
+    d = mujoco.MjData(m)
+    shapes = object_shapes([obj])
+    shape = jax.tree.map(lambda a: a[0], shapes.shape)
+    palm = int(idx.zone_geoms[0])
+    half = m.geom_size[palm]
+    r = 0.5 * obj.size[0]
+    got = {}
+    for pad in (cfg.hand.palm_pad, (1.0, 1.0)):
+        zones = zone_shapes(m, idx, pad)
+        for where, x in (("centre", 0.0), ("rim", 0.9 * half[0])):
+            mujoco.mj_resetData(m, d)
+            mujoco.mj_kinematics(m, d)
+            rot = d.geom_xmat[palm].reshape(3, 3)
+            centre = d.geom_xpos[palm] + rot @ (x, 0.0, half[2] + r + 0.003)
+            d.qpos[idx.object_qpos : idx.object_qpos + 3] = centre
+            mujoco.mj_forward(m, d)
+            sd = d.sensordata
+            pos = np.stack([sd[a : a + 3] for a in idx.zone_pos_sensors])
+            quat = np.stack([sd[a : a + 4] for a in idx.zone_quat_sensors])
+            dist = zone_distances(zones, shape, shapes.rot[0], jnp.asarray(pos), jnp.asarray(quat))
+            got[pad, where] = float(dist[0])
+    default = cfg.hand.palm_pad
+    assert got[default, "centre"] == pytest.approx(0.003, abs=1e-4)
+    assert got[default, "rim"] > cfg.touch_distance
+    assert got[(1.0, 1.0), "rim"] == pytest.approx(0.003, abs=1e-4)

@@ -98,7 +98,7 @@ class CpuEngine(Engine):
         self._pool = mj_rollout.Rollout(nthread=self.nthread)
         self._ccfg = controller_config(cfg)
         if cfg.touch == "proximity":
-            self._zones = zone_shapes(self.models[0], self.index)
+            self._zones = zone_shapes(self.models[0], self.index, cfg.hand.palm_pad)
             self._object_shapes = object_shapes(self.objects)
 
     def close(self) -> None:

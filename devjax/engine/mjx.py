@@ -262,7 +262,7 @@ class MjxEngine(Engine):
             zone_quat_sensors=tuple(int(i) for i in idx.zone_quat_sensors),
         )
         # Force touch never reads them, but one signature serves both sensings.
-        self._zones = zone_shapes(self.models[0], idx)
+        self._zones = zone_shapes(self.models[0], idx, cfg.hand.palm_pad)
         self._object_shapes = object_shapes(self.objects)
         self._compiled: dict = {}
 

@@ -6,13 +6,16 @@ in the paper (Section III-A.1).
 - ``proximity`` (``world.touch``, the default). The paper's palm sensors failed, and it
   emulated touch by comparing the object's position with the palm's and the fingers'. Here
   a zone reads 1 when the object's surface is within ``world.touch_distance`` of the zone's
-  surface at the end of the control step. The poses come from MuJoCo itself, frame sensors
+  surface at the end of the control step; the palm's zone is the central part of its
+  inner face (``world.hand.palm_pad``), the fingers' their whole phalanges. The poses
+  come from MuJoCo itself, frame sensors
   of every zone geom in the object's body frame (world/scene.py), read from the last
   physics step of the interval by both engines; the distance is kernels/distance.py's,
-  between the zone's primitive (the palm's box, each phalanx's capsule) and the object's
+  between the zone's primitive (the palm's pad, each phalanx's capsule) and the object's
   (box, sphere, or the cylinder that its prism mesh approximates).
 - ``force``: a zone reads 1 when its largest contact normal force with the object over
-  the interval's physics steps exceeds ``world.tactile_threshold``.
+  the interval's physics steps exceeds ``world.tactile_threshold``; the palm's zone is
+  then the whole palm geom.
 
 Everything here is for one world; the engines vmap it.
 """
@@ -44,11 +47,14 @@ class ZoneShapes(NamedTuple):
     """The hand's tactile zones as primitives (arrays, shared by every world).
 
     Fields:
-      palm: the palm's box (unbatched Shape).
+      palm: the palm's pad, a flat box on its inner face (unbatched Shape, in a frame
+        parallel to the palm geom's).
+      palm_centre: (3,) float32 the pad's centre in the palm geom's frame.
       phalanges: the F phalanges' capsules (a Shape stacked over F).
     """
 
     palm: Shape
+    palm_centre: Array
     phalanges: Shape
 
 
@@ -75,8 +81,12 @@ class ObjectShapes(NamedTuple):
         return int(kinds[0]) if len(kinds) == 1 else None
 
 
-def zone_shapes(model: mujoco.MjModel, index: WorldIndex) -> ZoneShapes:
-    """The zones' primitives from the compiled model's geoms (palm box, phalanx capsules)."""
+def zone_shapes(
+    model: mujoco.MjModel, index: WorldIndex, palm_pad: tuple[float, float]
+) -> ZoneShapes:
+    """The zones' primitives from the compiled model's geoms: the central ``palm_pad``
+    fractions (x, y) of the palm box's inner face (+z, the side that faces the object),
+    and the phalanx capsules."""
     palm, *phalanges = (int(g) for g in index.zone_geoms)
     if model.geom_type[palm] != mujoco.mjtGeom.mjGEOM_BOX:
         raise ValueError("the palm zone must be a box geom")
@@ -85,8 +95,11 @@ def zone_shapes(model: mujoco.MjModel, index: WorldIndex) -> ZoneShapes:
     caps = [make_shape("capsule", model.geom_size[g], ZONE_SPACING) for g in phalanges]
     n = max(len(c.points) for c in caps)
     caps = [make_shape("capsule", model.geom_size[g], ZONE_SPACING, n) for g in phalanges]
+    half = np.asarray(model.geom_size[palm], np.float64)
+    pad = (palm_pad[0] * half[0], palm_pad[1] * half[1], 0.0)
     return ZoneShapes(
-        palm=make_shape("box", model.geom_size[palm], ZONE_SPACING),
+        palm=make_shape("box", pad, ZONE_SPACING),
+        palm_centre=jnp.asarray([0.0, 0.0, half[2]], jnp.float32),
         phalanges=jax.tree.map(lambda *a: jnp.stack(a), *caps),
     )
 
@@ -135,7 +148,8 @@ def zone_distances(
     pos = zone_pos @ obj_rot
     rot = jnp.einsum("ji,zjk->zik", obj_rot, jax.vmap(quat_to_mat)(zone_quat))
     # The zones' kinds are known here: bound as Python ints, each traces one formula.
-    palm = shape_distance(zones.palm._replace(kind=BOX), pos[0], rot[0], obj)
+    pad = pos[0] + rot[0] @ zones.palm_centre
+    palm = shape_distance(zones.palm._replace(kind=BOX), pad, rot[0], obj)
 
     def phalanx(size, points, radius, p, r):
         return shape_distance(Shape(CAPSULE, size, points, radius), p, r, obj)

@@ -43,15 +43,18 @@ class HandConfig:
     reference_offset: float = 0.03
     tilt_deg: float = 30.0
     finger_offsets: tuple[float, ...] = (-0.030, -0.010, 0.010, 0.030)
-    finger_lengths: tuple[float, ...] = (0.040, 0.030, 0.025)
+    # Fingers long enough to wrap a 5-6 cm object onto the palm, and a thumb that reaches
+    # across to them: shorter ones held a grasped box in a pinch of fingertips and thumb,
+    # 1-2 cm off the palm (docs/stage1-findings.md, "A grasp that holds").
+    finger_lengths: tuple[float, ...] = (0.050, 0.040, 0.030)
     finger_radius: float = 0.009
-    thumb_lengths: tuple[float, ...] = (0.035, 0.030)
+    thumb_lengths: tuple[float, ...] = (0.045, 0.035)
     thumb_radius: float = 0.010
     # Finger joint targets at full flexion (per phalanx) and the thumb's when open / closed.
     finger_closed: tuple[float, ...] = (1.2, 1.2, 0.9)
     thumb_open: tuple[float, ...] = (0.9, 0.0)
     thumb_closed: tuple[float, ...] = (1.8, 0.8)
-    finger_kp: float = 0.5  # N m / rad, one actuator per joint, one shared command
+    finger_kp: float = 1.0  # N m / rad, one actuator per joint, one shared command
     finger_damping: float = 0.02
     finger_armature: float = 0.001
     forearm_length: float = 0.25
@@ -64,6 +67,12 @@ class HandConfig:
     friction: float = 1.5
     # Seconds for the flexion command to travel from open to closed (or back).
     flex_time: float = 0.25
+    # Proximity touch: the palm's zone is the central part of its inner face, this
+    # fraction of the face's extent along the fingers (x) and across them (y): "in the
+    # palm", where the paper's emulation compared the object's position with the palm's
+    # (its centre, the arm's end effector). An object met at the palm's rim is not in it,
+    # and a reflex grasp taken there cannot hold (docs/stage1-findings.md).
+    palm_pad: tuple[float, float] = (0.5, 0.5)
 
     def __post_init__(self) -> None:
         if len(self.finger_closed) != len(self.finger_lengths):
@@ -76,6 +85,8 @@ class HandConfig:
             raise ValueError(f"hand.tilt_deg must be in [-90, 90], got {self.tilt_deg}")
         if self.flex_time <= 0:
             raise ValueError("hand.flex_time must be > 0")
+        if len(self.palm_pad) != 2 or not all(0.0 < f <= 1.0 for f in self.palm_pad):
+            raise ValueError(f"hand.palm_pad must be two fractions in (0, 1], got {self.palm_pad}")
 
 
 @dataclasses.dataclass(frozen=True)
