@@ -35,11 +35,14 @@ from devjax.world.objects import ObjectSpec
 from devjax.world.scene import WorldIndex
 from kernels.distance import BOX, CAPSULE, Shape, make_shape, quat_to_mat, shape_distance
 
-# Sample spacing along the zones' edges and axes (m): it bounds the distance's excess
-# between two crossing edges (kernels/distance.py) to well under a millimetre at the
-# touch distance. The objects carry only their vertices (boxes), centre (spheres) and rims
-# (cylinders, at OBJECT_SPACING), which is enough against densely sampled zones.
-ZONE_SPACING = 0.003
+# Sample spacing along the palm pad's edges and the phalanges' axes (m). It bounds the
+# distance's excess where two edges cross (kernels/distance.py) by
+# sqrt((d + r)^2 + (s/2)^2) - (d + r) at distance d from a zone of radius r: 0.3 mm at
+# the 5 mm touch distance for the pad's edges (r = 0, s = 3 mm) and for a phalanx's axis
+# (r = 9 mm, s = 6 mm). The objects carry only their vertices (boxes), centre (spheres)
+# and rims (cylinders, at OBJECT_SPACING), which is enough against densely sampled zones.
+PAD_SPACING = 0.003
+PHALANX_SPACING = 0.006
 OBJECT_SPACING = 0.01
 
 
@@ -92,13 +95,13 @@ def zone_shapes(
         raise ValueError("the palm zone must be a box geom")
     if any(model.geom_type[g] != mujoco.mjtGeom.mjGEOM_CAPSULE for g in phalanges):
         raise ValueError("every phalanx zone must be a capsule geom")
-    caps = [make_shape("capsule", model.geom_size[g], ZONE_SPACING) for g in phalanges]
+    caps = [make_shape("capsule", model.geom_size[g], PHALANX_SPACING) for g in phalanges]
     n = max(len(c.points) for c in caps)
-    caps = [make_shape("capsule", model.geom_size[g], ZONE_SPACING, n) for g in phalanges]
+    caps = [make_shape("capsule", model.geom_size[g], PHALANX_SPACING, n) for g in phalanges]
     half = np.asarray(model.geom_size[palm], np.float64)
     pad = (palm_pad[0] * half[0], palm_pad[1] * half[1], 0.0)
     return ZoneShapes(
-        palm=make_shape("box", pad, ZONE_SPACING),
+        palm=make_shape("box", pad, PAD_SPACING),
         palm_centre=jnp.asarray([0.0, 0.0, half[2]], jnp.float32),
         phalanges=jax.tree.map(lambda *a: jnp.stack(a), *caps),
     )
