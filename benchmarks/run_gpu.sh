@@ -133,6 +133,26 @@ for s in "${steps[@]}"; do
     # 32,768 worlds a call (the card is full well below that, and fewer, larger chunks mean
     # fewer compiles); the paper configuration's Stages I and II (ml.compare fits the jitted
     # kernels and scikit-learn in the same run).
+    # Touch by proximity and the new hand (issue 30) against the code before them, side
+    # by side on this card: MJX-CPU contact-pattern agreement under both sensings, and MJX
+    # throughput. The code before is 129a6ec, unpacked by the caller into .before/ (git
+    # archive 129a6ec | tar -x -C .before; carry it); its JSON is tagged before-touch.
+    touch) step touch-parity 170 python3 benchmarks/bench_parity.py --n 2048 \
+      --threads "$(nproc)" --variant "proximity:" --variant "force:touch=force"
+      step touch-rollout 150 python3 benchmarks/bench_rollout.py --backend mjx \
+      --batches 16384 --no-warmup --tag proximity
+      [[ -d .before ]] && step touch-rollout-before 150 env \
+        PYTHONPATH="$PWD/.site:$PWD/.before" python3 .before/benchmarks/bench_rollout.py \
+        --backend mjx --batches 16384 --no-warmup --tag before-touch \
+        && cp .before/benchmarks/results/*before-touch* benchmarks/results/ && save ;;
+    # Stage I at N = 10,000 over the ten seeds (tactile channels), resumable: a call cut
+    # off at its limit leaves the finished seeds in runs/, and the next call (on the warm
+    # machine) goes on from there. The sweep's summaries come back in sweep_seeds_1e4.tgz.
+    stage1-seeds-1e4) step stage1-seeds-1e4 540 python3 -m devjax.cli sweep \
+      configs/sweep_seeds.yaml --stages 1 --resume --quiet --out runs/sweep_seeds_1e4 \
+      backend=mjx stage1.n=10000 stage1.perceive=false stage1.batch=10000
+      (cd runs && find sweep_seeds_1e4 \( -name '*.json' -o -name '*.csv' -o -name '*.md' \) \
+        -print0 | tar czf "$OUT/sweep_seeds_1e4.tgz" --null -T -) ;;
     stage1-1e5) step stage1-1e5 560 python3 benchmarks/bench_pipeline.py --stages 1 \
       --cold-only --set backend=mjx --set stage1.n=100000 --set stage1.perceive=false \
       --set stage1.batch=32768 ;;

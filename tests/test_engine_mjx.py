@@ -14,7 +14,8 @@ from devjax.world import as_swipe_params
 
 BATCH = 8
 FLEX_TOL = 0.05  # rad: finger joints of the two engines, over most of a calm swipe
-FLEX_PEAK_TOL = 0.15  # rad: at any one control step
+FLEX_PEAK_TOL = 0.15  # rad: at any one control step, up to a shift of FLEX_SHIFT steps
+FLEX_SHIFT = 10  # control steps (0.2 s): how far apart one finger's slip may come
 
 
 @pytest.fixture(scope="module")
@@ -62,14 +63,19 @@ def test_whole_pose_is_recorded_alike(canonical_both, mjx_engine):
         q = r.qpos_final[:, idx.object_qpos : idx.object_qpos + 7]
         np.testing.assert_array_equal(q, r.obj_final)
         assert r.flex_traj.shape == (len(rows), r.tactile.shape[1], len(idx.flex_qpos))
+    T = mjx.flex_traj.shape[1]
+    near = np.clip(np.arange(T)[:, None] + np.arange(-FLEX_SHIFT, FLEX_SHIFT + 1), 0, T - 1)
     for p in (Pattern.NO_TOUCH, Pattern.GRASP):
         i = rows[p]
         per_step = np.abs(mjx.flex_traj[i] - cpu.flex_traj[i]).max(1)  # (T,) rad
+        # Each joint's distance to the other engine's same joint within FLEX_SHIFT steps:
+        # a finger that slips past the box's edge does so in both engines, but not at the
+        # same step (docs/measured-choices.md, "Engines").
+        shifted = np.abs(mjx.flex_traj[i][:, None] - cpu.flex_traj[i][near]).min(1).max(1)
         # The two solvers differ most for a few steps while the fingers squeeze the box, and
-        # how much depends on the host CPU (docs/measured-choices.md, "Engines"); a pose
-        # recorded wrongly (a joint out of order, open for closed) is off by far more, and
-        # over most of the swipe.
-        assert per_step.max() < FLEX_PEAK_TOL and np.median(per_step) < FLEX_TOL, p
+        # how much depends on the host CPU; a pose recorded wrongly (a joint out of order,
+        # open for closed) is off by far more, and over most of the swipe.
+        assert shifted.max() < FLEX_PEAK_TOL and np.median(per_step) < FLEX_TOL, p
         np.testing.assert_allclose(mjx.qpos_final[i, idx.mount_qpos],
                                    cpu.qpos_final[i, idx.mount_qpos], atol=0.01)  # fmt: skip
 
