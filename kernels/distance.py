@@ -23,6 +23,8 @@ vertex or edge point of one of them. The only approximation is between two edges
 cross; sampling the edges of one shape every ``spacing`` bounds the excess by
 ``sqrt(d^2 + (spacing/2)^2) - d`` at true distance ``d`` (0.4 mm at d = 3 mm,
 spacing = 3 mm), measured against MuJoCo's ``mj_geomDistance`` in tests/test_distance.py.
+Inside, the result is an estimate of the penetration; a shallow one by an edge whose ends
+lie outside the other shape may read a fraction of a millimetre apart.
 
 Samples are built on the host (numpy) once per shape and padded to a common count, so a
 batch of worlds with different objects shares one compiled function. Functions here are
