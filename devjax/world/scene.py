@@ -51,7 +51,9 @@ class HandConfig:
     thumb_lengths: tuple[float, ...] = (0.045, 0.035)
     thumb_radius: float = 0.010
     # Finger joint targets at full flexion (per phalanx) and the thumb's when open / closed.
-    finger_closed: tuple[float, ...] = (1.2, 1.2, 0.9)
+    # The fingers stop where the object blocks them; targets this deep let them wrap a
+    # 4 cm box too (docs/stage1-findings.md, "A grasp that holds").
+    finger_closed: tuple[float, ...] = (1.4, 1.4, 1.2)
     thumb_open: tuple[float, ...] = (0.9, 0.0)
     thumb_closed: tuple[float, ...] = (1.8, 0.8)
     finger_kp: float = 1.0  # N m / rad, one actuator per joint, one shared command
