@@ -52,8 +52,8 @@ def _ratio(a: float, b: float) -> str:
 
 
 def _rollout(p: dict, others: list[dict]) -> list[Row]:
-    if p["backend"] != "mjx":
-        return []  # the CPU engine is the MJX rows' peer
+    if p["backend"] != "mjx" or _is_baseline(p):
+        return []  # the CPU engine, or the code before a change, is an MJX row's peer
     best = max(p["runs"], key=lambda r: r["swipes_per_s"])
     peers = [
         max(o["runs"], key=lambda r: r["swipes_per_s"])
@@ -66,6 +66,19 @@ def _rollout(p: dict, others: list[dict]) -> list[Row]:
     ]
     figure = f"MJX engine swipes/s, box5, {best['batch']:,} worlds ({_settings(p)})"
     value = f"{best['swipes_per_s']:.1f}"
+    before = [
+        run
+        for o in others
+        if o.get("benchmark_name") == "bench_rollout" and _is_baseline(o)
+        and o["card"] == p["card"] and o["date"] == p["date"]
+        for run in o["runs"]
+        if run["batch"] == best["batch"]
+    ]  # fmt: skip
+    if not peers and before:
+        b = max(before, key=lambda r: r["swipes_per_s"])
+        tag = _tag(next(o for o in others if b in o.get("runs", [])))
+        return [(figure, value, f"the code before ({tag}), same card: {b['swipes_per_s']:.1f}",
+                 _ratio(best["swipes_per_s"], b["swipes_per_s"]))]  # fmt: skip
     if not peers:
         return [(figure, value, "-", "-")]
     peer = max(peers, key=lambda r: r["swipes_per_s"])
@@ -77,6 +90,18 @@ def _rollout(p: dict, others: list[dict]) -> list[Row]:
             _ratio(best["swipes_per_s"], peer["swipes_per_s"]),
         )
     ]
+
+
+def _tag(p: dict) -> str:
+    """The ``--tag`` a benchmark's command gave, or ''."""
+    words = p.get("command", "").split()
+    return words[words.index("--tag") + 1] if "--tag" in words[:-1] else ""
+
+
+def _is_baseline(p: dict) -> bool:
+    """A run of the code before a change, kept as the peer of the run after it: its tag
+    starts with ``before-`` (run_gpu.sh's touch step)."""
+    return _tag(p).startswith("before-")
 
 
 def _parity(p: dict, others: list[dict]) -> list[Row]:
