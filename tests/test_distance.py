@@ -155,6 +155,7 @@ def test_the_palm_zone_is_its_central_pad():
     got = {}
     for pad in (cfg.hand.palm_pad, (1.0, 1.0)):
         zones = zone_shapes(m, idx, pad)
+        near = jax.jit(lambda p, q, z=zones: zone_distances(z, shape, shapes.rot[0], p, q))
         for where, x in (("centre", 0.0), ("rim", 0.9 * half[0])):
             mujoco.mj_resetData(m, d)
             mujoco.mj_kinematics(m, d)
@@ -165,7 +166,7 @@ def test_the_palm_zone_is_its_central_pad():
             sd = d.sensordata
             pos = np.stack([sd[a : a + 3] for a in idx.zone_pos_sensors])
             quat = np.stack([sd[a : a + 4] for a in idx.zone_quat_sensors])
-            dist = zone_distances(zones, shape, shapes.rot[0], jnp.asarray(pos), jnp.asarray(quat))
+            dist = near(jnp.asarray(pos, jnp.float32), jnp.asarray(quat, jnp.float32))
             got[pad, where] = float(dist[0])
     default = cfg.hand.palm_pad
     assert got[default, "centre"] == pytest.approx(0.003, abs=1e-4)
