@@ -23,8 +23,8 @@ import devjax
 from devjax.stages.exploration import explore, summary
 from devjax.world import LIBRARY
 
-# An object is graspable when its smallest extent fits the hand's aperture (palm to curled
-# fingertips, about 7 cm: devjax/world/objects.py) with room to spare.
+# An object is graspable when its smallest extent is at most this (m): the closed fingers
+# wrap a 4-6 cm object onto the palm (devjax/world/objects.py).
 GRASPABLE = 0.06
 
 

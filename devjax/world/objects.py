@@ -113,8 +113,9 @@ def _lib(*specs: ObjectSpec) -> dict[str, ObjectSpec]:
     return {s.name: s for s in specs}
 
 
-# From easily graspable (4-6 cm) to too large for the hand (12 cm and more). The hand's
-# grasp aperture (palm to curled fingertips) is about 7 cm.
+# From easily graspable (4-6 cm: the closed fingers wrap them onto the palm) to too large
+# for the hand (12 cm and more); what the hand holds of each: docs/stage1-findings.md,
+# "A grasp that holds".
 LIBRARY: dict[str, ObjectSpec] = _lib(
     ObjectSpec("box4", "box", (0.04, 0.04, 0.04), mass=0.06),
     ObjectSpec("box5", "box", (0.05, 0.05, 0.05), mass=0.10),
