@@ -47,8 +47,7 @@ def _proximity_batch(zones, objects: ObjectShapes, sensordata, pos_adr, quat_adr
     """(palm, finger) (n,) bool; ``kind``: the objects' one shape kind, or None (mixed)."""
 
     def world(shape, rot, sd):
-        shape = shape if kind is None else shape._replace(kind=kind)
-        return proximity_touch(zones, shape, rot, sd, pos_adr, quat_adr, distance)
+        return proximity_touch(zones, shape, rot, sd, pos_adr, quat_adr, distance, kind)
 
     return jax.vmap(world)(objects.shape, objects.rot, sensordata)
 

@@ -155,17 +155,15 @@ def _swipe(st: _RolloutStatic, m, d0, zones, shape, qpos: Array, params: SwipePa
             finger = f_finger > st.threshold
         else:  # the poses after the interval's last physics step, as on the CPU engine
             with jax.named_scope("touch"):
-                obj = shape.shape
-                if st.object_kind is not None:
-                    obj = obj._replace(kind=st.object_kind)
                 palm, finger = proximity_touch(
                     zones,
-                    obj,
+                    shape.shape,
                     shape.rot,
                     d.sensordata,
                     jnp.array(st.zone_pos_sensors),
                     jnp.array(st.zone_quat_sensors),
                     st.touch_distance,
+                    st.object_kind,
                 )
         out = (jnp.stack([palm, finger]), d.qpos[obj_q], d.qpos[mount_q], d.qpos[flex_q])
         return (d, cstate, palm, finger, diverged), out

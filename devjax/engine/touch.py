@@ -7,10 +7,10 @@ in the paper (Section III-A.1).
   emulated touch by comparing the object's position with the palm's and the fingers'. Here
   a zone reads 1 when the object's surface is within ``world.touch_distance`` of the zone's
   surface at the end of the control step; the palm's zone is the central part of its
-  inner face (``world.hand.palm_pad``), the fingers' their whole phalanges. The poses
-  come from MuJoCo itself, frame sensors
-  of every zone geom in the object's body frame (world/scene.py), read from the last
-  physics step of the interval by both engines; the distance is kernels/distance.py's,
+  inner face (``world.hand.palm_pad``), the fingers' their whole phalanges. The poses come
+  from MuJoCo itself, frame sensors of every zone geom in the object's body frame
+  (world/scene.py), read from the last physics step of the interval by both engines; the
+  distance is kernels/distance.py's,
   between the zone's primitive (the palm's pad, each phalanx's capsule) and the object's
   (box, sphere, or the cylinder that its prism mesh approximates).
 - ``force``: a zone reads 1 when its largest contact normal force with the object over
@@ -170,10 +170,15 @@ def proximity_touch(
     pos_adr: Array,
     quat_adr: Array,
     distance: float,
+    kind: int | None = None,
 ) -> tuple[Array, Array]:
     """(palm, finger) () bool: is the object within ``distance`` of the palm, of any
     phalanx, by the frame sensors in ``sensordata`` (nsensordata,) at addresses
-    ``pos_adr``, ``quat_adr`` (1 + F,) (WorldIndex.zone_pos_sensors / zone_quat_sensors)."""
+    ``pos_adr``, ``quat_adr`` (1 + F,) (WorldIndex.zone_pos_sensors / zone_quat_sensors).
+    ``kind``: the object's shape kind when the caller knows it statically (one formula is
+    traced; ``ObjectShapes.common_kind``), else None."""
+    if kind is not None:
+        obj = obj._replace(kind=kind)
     pos = sensordata[pos_adr[:, None] + jnp.arange(3)]
     quat = sensordata[quat_adr[:, None] + jnp.arange(4)]
     d = zone_distances(zones, obj, obj_rot, pos, quat)
