@@ -34,6 +34,8 @@ from devjax.world.scene import WorldConfig
 from kernels.precision import PRECISION
 
 NO_HIT = -1.0
+# As plain ints: NumPy compares an array with a MuJoCo enum object element by element.
+_BOX, _CAPSULE = int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_CAPSULE)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -136,12 +138,23 @@ def distance_to_geoms(points: Array, frame: Frame, geoms: np.ndarray, types: np.
         frame.geom_xmat[geoms],
         precision=PRECISION,  # TF32 on a GPU would move points by ~1 mm (kernels/precision.py)
     )
-    q = jnp.abs(local) - sizes[:, :3]
-    box = jnp.linalg.norm(jnp.maximum(q, 0.0), axis=-1) + jnp.minimum(q.max(-1), 0.0)
-    along = jnp.where(types == mujoco.mjtGeom.mjGEOM_CAPSULE, sizes[:, 1], 0.0)
-    axis_pt = jnp.clip(local[..., 2], -along, along)
-    rounded = jnp.linalg.norm(local.at[..., 2].add(-axis_pt), axis=-1) - sizes[:, 0]
-    return jnp.where(types == mujoco.mjtGeom.mjGEOM_BOX, box, rounded).min(-1)
+    return distance_in_geom_frames(local, types, sizes, jnp)
+
+
+def distance_in_geom_frames(local, types: np.ndarray, sizes, xp=np):
+    """(P,) the nearest of G' geoms' signed distances, from points given in each geom's own
+    frame, ``local`` (P, G', 3); geoms as in ``distance_to_geoms``, their ``types`` (G',)
+    and ``sizes`` (G', 3), or (P, G') and (P, G', 3) for a geom of its own per point. ``xp``
+    is the array module (``numpy`` or ``jax.numpy``): the one formula for both executions of
+    the robot's padding (the JAX camera here, the MuJoCo C one in camera_mujoco.py)."""
+    q = xp.abs(local) - sizes[..., :3]
+    box = xp.linalg.norm(xp.maximum(q, 0.0), axis=-1) + xp.minimum(q.max(-1), 0.0)
+    along = xp.where(types == _CAPSULE, sizes[..., 1], 0.0)
+    axis_pt = xp.clip(local[..., 2], -along, along)
+    # The offset from the nearest point of the segment (a sphere's is its centre).
+    lateral = xp.stack([local[..., 0], local[..., 1], local[..., 2] - axis_pt], axis=-1)
+    rounded = xp.linalg.norm(lateral, axis=-1) - sizes[..., 0]
+    return xp.where(types == _BOX, box, rounded).min(-1)
 
 
 def check_sees_table(cfg: CameraConfig, world: WorldConfig) -> None:
