@@ -1,14 +1,18 @@
 """The perception layer: what the robot senses of a batch of swipes.
 
 - tactile.py: the raw and compact tactile encodings and the contact pattern of a swipe;
-- camera.py: the simulated range camera (ray cast, the robot's own body removed);
+- camera.py: the simulated range camera (ray cast in JAX, the robot's own body removed);
+- camera_mujoco.py: the same camera ray cast by MuJoCo C (the CPU engine's);
 - features.py: a range image to 43-D object features (visibility, centre, size, shape);
+- features_host.py: the same features executed in NumPy and SciPy (the CPU engine's);
 - tracking.py: per-object features kept in their slots from frame to frame;
 - observe.py: the perception pass over an engine's ``Batch`` (features before and after,
-  visibility at every control step).
+  visibility at every control step), in JAX on its device (the MJX engine's);
+- observe_cpu.py: the same pass on MuJoCo C and NumPy, threaded (the CPU engine's).
 """
 
 from devjax.perception.camera import CameraConfig, Frame, RangeCamera, check_sees_table
+from devjax.perception.camera_mujoco import MujocoRangeCamera
 from devjax.perception.features import (
     N_FEATURES,
     POSITION,
@@ -20,6 +24,7 @@ from devjax.perception.features import (
     visibility,
 )
 from devjax.perception.observe import Observation, Observer
+from devjax.perception.observe_cpu import CpuObserver
 from devjax.perception.tactile import (
     FINGER,
     PALM,
@@ -40,7 +45,9 @@ __all__ = [
     "SIZE",
     "VISIBILITY",
     "CameraConfig",
+    "CpuObserver",
     "Frame",
+    "MujocoRangeCamera",
     "Observation",
     "Observer",
     "Pattern",

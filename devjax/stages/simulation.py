@@ -4,8 +4,9 @@ does it (Stage I's exploration, Stage II's executions, the Fig. 13 study).
 It builds the engine the run's backend names, runs the swipes (and, when asked, a second
 pass the first one decides: Stage I re-runs every grasp opening the hand), reports progress
 to a bar and a log, closes the engine, then renders what the range camera saw of every
-execution (perception/observe.py). The result is one ``Batch`` of every pass in order, its
-``Observation`` and the seconds each part took.
+execution: on the CPU engine with MuJoCo C and NumPy (perception/observe_cpu.py), on the MJX
+engine with JAX on its device (perception/observe.py). The result is one ``Batch`` of every
+pass in order, its ``Observation`` and the seconds each part took.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from devjax.engine.batch import Batch, Swipes
 from devjax.perception.camera import CameraConfig
 from devjax.perception.features import PerceptionConfig
 from devjax.perception.observe import Observation, Observer
+from devjax.perception.observe_cpu import CpuObserver
 from devjax.world.objects import ObjectSpec
 from devjax.world.scene import WorldConfig
 
@@ -136,7 +138,12 @@ def simulate(
         if key is None:
             raise ValueError("simulate: perceiving needs a PRNG key for the depth noise")
         t1 = time.perf_counter()
-        observer = Observer(world, objects, camera, perception, visibility=visibility)
-        seen = observer.observe(done, key)
+        if name == "cpu":
+            with CpuObserver(world, objects, camera, perception, workers=nthread,
+                             visibility=visibility) as observer:  # fmt: skip
+                seen = observer.observe(done, key)
+        else:
+            observer = Observer(world, objects, camera, perception, visibility=visibility)
+            seen = observer.observe(done, key)
         perception_s = time.perf_counter() - t1
     return Simulated(done, seen, name, why, physics_s, first_pass_s, perception_s)
