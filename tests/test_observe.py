@@ -10,12 +10,24 @@ import pytest
 
 from canonical import BOX_HALF, ORIGIN, canonical_params
 from devjax.engine import Batch, Rollouts, Swipes
-from devjax.perception import POSITION, SIZE, VISIBILITY, CameraConfig, Observer, Pattern
+from devjax.perception import (
+    POSITION,
+    SIZE,
+    VISIBILITY,
+    CameraConfig,
+    CpuObserver,
+    Observer,
+    Pattern,
+)
 from devjax.world import get_object
 
 BATCH = 8  # one compiled pass for every test here
 CHUNKING_TOL = 0.01  # features of the same frames, compiled for different batch sizes
 POSE_TOL = 0.01  # m: centre and size of the box in plain view (the perception tests' bound)
+# The CPU pass against the JAX one: the same frames, ray cast and filtered by two executions
+# (tests/test_perception_cpu.py has the per-pixel and per-feature comparison).
+CPU_POINT_TOL = 1e-4  # m: centre and size
+CPU_SHAPE_TOL = 0.05  # per histogram bin: weight moved across a bin edge by rounding
 
 
 @pytest.fixture(scope="module")
@@ -111,6 +123,24 @@ def test_noisy_observation_is_the_same_whatever_the_chunking(canonical, world_cf
     np.testing.assert_allclose(a.feat_after, b.feat_after, atol=CHUNKING_TOL)
     c = whole.observe(short, jax.random.key(4))
     assert not np.array_equal(a.feat_before, c.feat_before)  # the noise follows the key
+    # The CPU pass draws the same noise for the same frames.
+    _same_observation(
+        CpuObserver(world_cfg, obj, noisy, workers=1).observe(short, jax.random.key(3)), a
+    )
+
+
+def _same_observation(got, ref):
+    np.testing.assert_array_equal(got.visible, ref.visible)
+    for g, r in ((got.feat_before, ref.feat_before), (got.feat_after, ref.feat_after)):
+        np.testing.assert_array_equal(g[:, VISIBILITY], r[:, VISIBILITY])
+        np.testing.assert_allclose(g[:, 1:7], r[:, 1:7], atol=CPU_POINT_TOL)
+        np.testing.assert_allclose(g[:, 7:], r[:, 7:], atol=CPU_SHAPE_TOL)
+
+
+def test_the_cpu_pass_sees_what_the_jax_pass_sees(canonical, world_cfg):
+    _, batch, _, seen, _ = canonical
+    got = CpuObserver(world_cfg, [get_object("box5")], workers=1).observe(batch, jax.random.key(0))
+    _same_observation(got, seen)
 
 
 def test_mismatched_rollouts_are_an_error(canonical):
