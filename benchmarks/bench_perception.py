@@ -1,61 +1,85 @@
-"""Perception speed: range frames per second (worlds x frames) at full resolution (with the
-43-D features) and at the visibility resolution (visibility only), and what perception
-would add to a swipe.
+"""Perception speed: range frames per second at full resolution (depth and the 43-D
+features) and at the visibility resolution, on both executions of the camera, and the
+perception pass of a swipe against the swipe's physics, side by side.
 
   python benchmarks/bench_perception.py [--batch 64] [--swipes 64] [--backend cpu|mjx]
-      [--observe-batch B]
+      [--threads N] [--observe-batch B] [--no-jax-pass]
 
-Scene: the 5 cm box in plain view, the hand beside it. B worlds are rendered at once
-(``jax.vmap`` over worlds, and inside each frame over pixels); compile reported on its own,
-then one timed call ending in ``block_until_ready``. A swipe needs 2 full frames (before
-and after) and 200 visibility frames (one per control step); that cost is set against the
-physics of the same number of swipes on the chosen engine, timed in the same run; then
-the real perception pass (perception/observe.py) runs over those swipes' rollouts and is timed the
-same way, which is the measured figure (the frame rates are its parts).
+Scene: the 5 cm box at random places in the placement area, the hand beside it.
+
+- JAX (camera.py, features.py; the MJX engine's): B frames rendered at once (``jax.vmap``
+  over frames, and inside each over pixels); compile on its own, then one timed call ending
+  in ``block_until_ready``.
+- MuJoCo C and the host (camera_mujoco.py, features_host.py; the CPU engine's, with
+  ``--backend cpu``): its frame rates are those of the real pass (observe_cpu.py, on
+  ``--threads`` worker processes) over the swipes below, with and without the visibility
+  frames; its parts on one thread over the B frames: the ray cast, beside the OpenGL
+  renderer's depth and segmentation buffers for the same camera where a headless context
+  can be made (EGL); the host features, beside the JAX features jitted over a batch of the
+  same depth images.
+
+A swipe needs 2 full frames (before and after) and 200 visibility frames (one per control
+step). The swipes' physics runs on the chosen engine, timed in the same run (after a warm-up
+call); then the real perception pass over those rollouts (observe.py, and observe_cpu.py on
+the CPU engine), timed the same way: that pass against the physics is the figure.
 Writes benchmarks/results/bench_perception-*.json (and regenerates RESULTS.md's summary).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import time
 
-import jax
-import jax.numpy as jnp
-import mujoco
-import numpy as np
-from mujoco import mjx
+os.environ.setdefault("MUJOCO_GL", "egl")  # the renderer's peer runs headless (entry point)
 
-import _results
-from devjax.engine import Swipes, make_engine
-from devjax.perception import (
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from mujoco import mjx  # noqa: E402
+
+import _results  # noqa: E402
+from devjax.engine import Swipes, make_engine  # noqa: E402
+from devjax.perception import (  # noqa: E402
     CameraConfig,
+    CpuObserver,
     Frame,
+    MujocoRangeCamera,
     Observer,
     PerceptionConfig,
     RangeCamera,
     image_features,
     visibility,
 )
-from devjax.world import WorldConfig, build_model, get_object, sample_stage1
+from devjax.perception import features_host as host  # noqa: E402
+from devjax.world import WorldConfig, build_model, get_object, sample_stage1  # noqa: E402
 
 
-def frames(m, d, batch: int, rng) -> Frame:
-    """(B,) frames of the box at random places in the placement area."""
+def poses(m, batch: int, rng) -> np.ndarray:
+    """(B, nq) the box at random places in the placement area, the hand beside it."""
     oq, mq = m.joint("object").qposadr[0], m.joint("mount_x").qposadr[0]
+    out = np.repeat(m.qpos0[None], batch, axis=0)
+    xy = rng.uniform([-0.1, -0.05], [0.1, 0.05], (batch, 2))
+    out[:, oq : oq + 2] = xy
+    out[:, mq : mq + 3] = np.c_[xy[:, 0] - 0.1, xy[:, 1] - 0.1, np.full(batch, 0.1)]
+    return out
+
+
+def frames_of(m, qs) -> Frame:
+    d = mujoco.MjData(m)
     xpos, xmat = [], []
-    for _ in range(batch):
-        xy = rng.uniform([-0.1, -0.05], [0.1, 0.05])
-        d.qpos[:] = m.qpos0
-        d.qpos[oq : oq + 2] = xy
-        d.qpos[mq : mq + 3] = (xy[0] - 0.1, xy[1] - 0.1, 0.1)
-        mujoco.mj_forward(m, d)
+    for q in qs:
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
         xpos.append(d.geom_xpos.copy())
         xmat.append(d.geom_xmat.reshape(-1, 3, 3).copy())
-    return Frame(jnp.asarray(np.array(xpos)), jnp.asarray(np.array(xmat)))
+    return Frame(jnp.asarray(np.array(xpos), jnp.float32), jnp.asarray(np.array(xmat), jnp.float32))
 
 
 def timed(fn, *args) -> tuple[float, float]:
+    """(seconds of a warm call, seconds the first call took beyond it: compile)."""
     t0 = time.perf_counter()
     jax.block_until_ready(fn(*args))
     first = time.perf_counter() - t0
@@ -65,12 +89,86 @@ def timed(fn, *args) -> tuple[float, float]:
     return wall, first - wall
 
 
+def gl_peer(m, cam_cfg: CameraConfig, qs) -> dict:
+    """The OpenGL renderer's depth and segmentation buffers of the same camera (a pinhole of
+    the same pitch; timing only), frames/s on one thread, or why it cannot run here."""
+    try:
+        r = mujoco.Renderer(m, cam_cfg.height, cam_cfg.width)
+    except Exception as e:  # no GL context here: say so in the JSON
+        return {"available": False, "why": f"{type(e).__name__}: {e}"}
+    try:
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        axis = np.subtract(cam_cfg.look_at, cam_cfg.position)
+        cam.lookat[:] = cam_cfg.look_at
+        cam.distance = float(np.linalg.norm(axis))
+        cam.azimuth = math.degrees(math.atan2(axis[1], axis[0]))
+        cam.elevation = math.degrees(math.atan2(axis[2], np.linalg.norm(axis[:2])))
+        pitch = math.tan(math.radians(cam_cfg.resolution_deg))
+        m.vis.global_.fovy = 2 * math.degrees(math.atan(0.5 * cam_cfg.height * pitch))
+        d = mujoco.MjData(m)
+
+        def frame(q):
+            d.qpos[:] = q
+            mujoco.mj_kinematics(m, d)
+            r.update_scene(d, camera=cam)
+            r.enable_depth_rendering()
+            depth = r.render()
+            r.disable_depth_rendering()
+            r.enable_segmentation_rendering()
+            seg = r.render()
+            r.disable_segmentation_rendering()
+            return depth, seg
+
+        frame(qs[0])
+        t0 = time.perf_counter()
+        for q in qs:
+            frame(q)
+        wall = time.perf_counter() - t0
+        return {"available": True, "frames_per_s": len(qs) / wall, "gl": os.environ["MUJOCO_GL"]}
+    finally:
+        r.close()
+
+
+def cpu_parts(m, world, cam, pc, qs) -> dict:
+    """One thread's parts of the CPU execution on the frames ``qs`` (B, nq): the MuJoCo C
+    ray cast (camera_mujoco.py), the host features (features_host.py) and, on the same depth
+    images, the JAX features jitted over the batch (the alternative for the CPU)."""
+    cpu = MujocoRangeCamera(cam, m)
+    dirs, eye = cam.directions(), np.asarray(cam.origin, np.float32)
+    data = mujoco.MjData(m)
+    cpu.render(m, data, qs[:1])  # the static image, once
+    t0 = time.perf_counter()
+    depths, _ = cpu.render(m, data, qs)
+    cast_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for d in depths:
+        host.image_features(d, dirs, eye, pc, world)
+    host_features_s = time.perf_counter() - t0
+    jax_features = jax.jit(
+        jax.vmap(lambda dd: image_features(dd, jnp.asarray(dirs), jnp.asarray(eye), pc, world)[0])
+    )
+    jax_features_s, jax_features_c = timed(jax_features, jnp.asarray(depths))
+    n = len(qs)
+    return {
+        "ray_cast_frames_per_s_one_thread": n / cast_s,
+        "host_features_ms_per_frame_one_thread": 1e3 * host_features_s / n,
+        "jax_features_ms_per_frame_batched": 1e3 * jax_features_s / n,
+        "jax_features_compile_s": jax_features_c,
+        "renderer": gl_peer(m, cam.cfg, qs),
+    }
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--batch", type=int, default=64, help="worlds rendered at once")
+    p.add_argument("--batch", type=int, default=64, help="frames rendered at once")
     p.add_argument("--swipes", type=int, default=64, help="swipes for the physics peer")
     p.add_argument("--backend", choices=["cpu", "mjx"], default="cpu")
-    p.add_argument("--observe-batch", type=int, default=None, help="worlds per observe call")
+    p.add_argument("--threads", type=int, default=os.cpu_count(),
+                   help="the CPU perception pass's worker processes")  # fmt: skip
+    p.add_argument("--observe-batch", type=int, default=None, help="worlds per JAX observe call")
+    p.add_argument("--no-jax-pass", action="store_true",
+                   help="on the CPU engine, skip the JAX pass (the CPU pass's peer)")  # fmt: skip
     p.add_argument("--no-write", action="store_true")
     args = p.parse_args()
     world, cam_cfg, pc = WorldConfig(), CameraConfig(), PerceptionConfig()
@@ -82,7 +180,8 @@ def main() -> None:
     full_dirs = jnp.asarray(cam.directions())
     s = cam_cfg.visibility_stride
     low_dirs = jnp.asarray(cam.directions(s))
-    batch = frames(m, mujoco.MjData(m), args.batch, np.random.default_rng(0))
+    qs = poses(m, args.batch, np.random.default_rng(0))
+    batch = frames_of(m, qs)
 
     @jax.jit
     def full(fr):
@@ -103,7 +202,7 @@ def main() -> None:
     full_s, full_c = timed(full, batch)
     low_s, low_c = timed(low, batch)
     fps_full, fps_low = args.batch / full_s, args.batch / low_s
-    per_swipe = 2 / fps_full + 200 / fps_low  # s of perception per swipe
+    cpu = cpu_parts(m, world, cam, pc, qs) if args.backend == "cpu" else None
 
     n = args.swipes
     params, placement = sample_stage1(jax.random.key(0), n)
@@ -115,14 +214,35 @@ def main() -> None:
     batch_run = engine.run(swipes)
     physics = (time.perf_counter() - t0) / n
     engine.close()
-    # The real pass over those swipes (perception/observe.py), as exploration runs it.
-    observer = Observer(world, [box], cam_cfg, pc, batch=args.observe_batch)
-    t0 = time.perf_counter()
-    observer.observe(batch_run, jax.random.key(0))
-    observe_first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    seen = observer.observe(batch_run, jax.random.key(0))
-    observe = (time.perf_counter() - t0) / n
+
+    def pass_s(observer) -> tuple[float, float, float]:
+        """(s per swipe warm, compile s, visible share) of a perception pass."""
+        t0 = time.perf_counter()
+        observer.observe(batch_run, jax.random.key(0))
+        first = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        seen = observer.observe(batch_run, jax.random.key(0))
+        per = (time.perf_counter() - t0) / n
+        return per, first - per * n, float(seen.visible.mean())
+
+    jax_pass = None
+    if args.backend == "mjx" or not args.no_jax_pass:
+        jax_pass = pass_s(Observer(world, [box], cam_cfg, pc, batch=args.observe_batch))
+    cpu_pass = None
+    if args.backend == "cpu":
+        # The pass, and the same without its visibility frames: the frame rates of the two.
+        with CpuObserver(world, [box], cam_cfg, pc, workers=args.threads) as observer:
+            cpu_pass = pass_s(observer)
+        with CpuObserver(world, [box], cam_cfg, pc, workers=args.threads,
+                         visibility=False) as observer:  # fmt: skip
+            t0 = time.perf_counter()
+            observer.observe(batch_run, jax.random.key(0))
+            observer.observe(batch_run, jax.random.key(0))  # the pool started and warm
+            t0 = time.perf_counter()
+            observer.observe(batch_run, jax.random.key(0))
+            full_only = (time.perf_counter() - t0) / n
+        cpu.update(workers=args.threads, frames_per_s_full_with_features=2 / full_only,
+                   frames_per_s_visibility=200 / max(cpu_pass[0] - full_only, 1e-9))  # fmt: skip
     device = jax.devices()[0].device_kind
     h, w = low_dirs.shape[:2]
     res = {
@@ -134,38 +254,60 @@ def main() -> None:
         "frames_per_s_visibility": fps_low,
         "compile_s_full": full_c,
         "compile_s_visibility": low_c,
-        "perception_s_per_swipe": per_swipe,
+        "perception_s_per_swipe": 2 / fps_full + 200 / fps_low,
         "physics_s_per_swipe": physics,
         "physics_backend": engine.name,
-        "added_fraction": per_swipe / physics,
         "swipes": n,
-        "observe_batch": observer.batch,
-        "observe_s_per_swipe": observe,
-        "observe_compile_s": observe_first - observe * n,
-        "observe_added_fraction": observe / physics,
-        "visible_fraction": float(seen.visible.mean()),
+        "cpu_execution": cpu,
     }
-    print(
-        f"full {cam_cfg.width}x{cam_cfg.height}: {fps_full:8.1f} frames/s  visibility {w}x{h}: "
-        f"{fps_low:8.1f} frames/s  perception {1e3 * per_swipe:.1f} ms/swipe against "
-        f"{engine.name} physics {1e3 * physics:.1f} ms/swipe (+{100 * res['added_fraction']:.0f} %)"
-    )
-    print(
-        f"observe pass on {n} swipes: {1e3 * observe:.1f} ms/swipe "
-        f"(+{100 * res['observe_added_fraction']:.0f} % over the physics), "
-        f"compile {res['observe_compile_s']:.1f} s"
-    )
+    if jax_pass is not None:
+        jax_batch = Observer(world, [box], cam_cfg, pc, batch=args.observe_batch).batch
+        res.update(
+            observe_batch=jax_batch,
+            observe_s_per_swipe=jax_pass[0],
+            observe_compile_s=jax_pass[1],
+            observe_added_fraction=jax_pass[0] / physics,
+            visible_fraction=jax_pass[2],
+        )
+    if cpu_pass is not None:
+        res.update(cpu_observe_s_per_swipe=cpu_pass[0], cpu_observe_first_call_extra_s=cpu_pass[1],
+                   cpu_observe_added_fraction=cpu_pass[0] / physics,
+                   cpu_visible_fraction=cpu_pass[2])  # fmt: skip
+    print(f"JAX on {device}: full {cam_cfg.width}x{cam_cfg.height} {fps_full:.1f} frames/s, "
+          f"visibility {w}x{h} {fps_low:.1f} frames/s")  # fmt: skip
     rows = [
         (f"range frames/s with features, {cam_cfg.width}x{cam_cfg.height}, JAX on {device}",
          f"{fps_full:.1f}", str(args.batch)),
         (f"range frames/s, visibility only, {w}x{h}, JAX on {device}", f"{fps_low:.1f}",
          str(args.batch)),
-        (f"perception time added to a swipe (2 full + 200 visibility frames) over the "
-         f"{engine.name} engine's physics", f"+{100 * res['added_fraction']:.0f} %", str(n)),
-        (f"observe pass added to a swipe over the {engine.name} engine's physics, "
-         f"measured", f"+{100 * res['observe_added_fraction']:.0f} %", str(n)),
-        ("observe pass compile s", f"{res['observe_compile_s']:.1f}", str(observer.batch)),
     ]  # fmt: skip
+    if cpu is not None:
+        gl = cpu["renderer"]
+        gl_txt = f"{gl['frames_per_s']:.1f} frames/s" if gl["available"] else gl["why"]
+        c = cpu
+        print(f"MuJoCo C + host, {c['workers']} processes: full "
+              f"{c['frames_per_s_full_with_features']:.1f} frames/s, visibility "
+              f"{c['frames_per_s_visibility']:.1f} frames/s; one thread: ray cast "
+              f"{c['ray_cast_frames_per_s_one_thread']:.1f} frames/s (OpenGL depth + "
+              f"segmentation: {gl_txt}), features {c['host_features_ms_per_frame_one_thread']:.2f}"
+              f" ms/frame (JAX jitted over {args.batch}: "
+              f"{c['jax_features_ms_per_frame_batched']:.2f})")  # fmt: skip
+        rows += [
+            (f"range frames/s with features, MuJoCo C + NumPy, {cpu['workers']} processes",
+             f"{cpu['frames_per_s_full_with_features']:.1f}", str(2 * n)),
+            (f"range frames/s, visibility only, MuJoCo C + NumPy, {cpu['workers']} processes",
+             f"{cpu['frames_per_s_visibility']:.1f}", str(200 * n)),
+        ]  # fmt: skip
+    if jax_pass is not None:
+        print(f"JAX perception pass: {1e3 * jax_pass[0]:.1f} ms/swipe against {engine.name} "
+              f"physics {1e3 * physics:.1f} ms/swipe ({jax_pass[0] / physics:.2f}x)")  # fmt: skip
+        rows.append((f"JAX observe pass s per swipe, {engine.name} engine's physics "
+                     f"{physics:.4f}", f"{jax_pass[0]:.4f}", str(n)))  # fmt: skip
+    if cpu_pass is not None:
+        print(f"CPU perception pass: {1e3 * cpu_pass[0]:.1f} ms/swipe against cpu physics "
+              f"{1e3 * physics:.1f} ms/swipe ({cpu_pass[0] / physics:.2f}x)")  # fmt: skip
+        rows.append((f"CPU observe pass s per swipe, cpu engine's physics {physics:.4f}",
+                     f"{cpu_pass[0]:.4f}", str(n)))  # fmt: skip
     if not args.no_write:
         path = _results.write("bench_perception", res, rows)
         print(f"wrote {path}")

@@ -169,20 +169,33 @@ def _svm(p: dict, others: list[dict]) -> list[Row]:
 
 
 def _perception(p: dict, others: list[dict]) -> list[Row]:
-    return [
-        (
-            "range camera + 43-D features, full 176 x 144 frames/s",
-            f"{p['frames_per_s_full_with_features']:.1f}",
-            "-",
-            "-",
-        ),
-        (
-            f"perception pass s per swipe ({p['swipes']:,} swipes)",
+    out = []
+    cpu = p.get("cpu_execution")
+    jax_full, jax_low = p["frames_per_s_full_with_features"], p["frames_per_s_visibility"]
+    if cpu:  # the CPU engine's execution, the JAX one on the same CPU its peer
+        full, low = cpu["frames_per_s_full_with_features"], cpu["frames_per_s_visibility"]
+        out += [
+            (f"range camera + 43-D features, full 176 x 144 frames/s, MuJoCo C + NumPy, "
+             f"{cpu['workers']} processes", f"{full:.1f}", f"JAX, same CPU: {jax_full:.1f}",
+             _ratio(full, jax_full)),
+            (f"range camera visibility frames/s, 44 x 36, MuJoCo C + NumPy, {cpu['workers']} "
+             f"processes", f"{low:.1f}", f"JAX, same CPU: {jax_low:.1f}", _ratio(low, jax_low)),
+            (f"perception pass s per swipe, MuJoCo C + NumPy ({p['swipes']:,} swipes)",
+             f"{p['cpu_observe_s_per_swipe']:.4f}",
+             f"cpu engine physics: {p['physics_s_per_swipe']:.4f}",
+             _ratio(p["cpu_observe_s_per_swipe"], p["physics_s_per_swipe"])),
+        ]  # fmt: skip
+    else:
+        out.append(("range camera + 43-D features, full 176 x 144 frames/s", f"{jax_full:.1f}",
+                    "-", "-"))  # fmt: skip
+    if "observe_s_per_swipe" in p:
+        out.append((
+            f"perception pass s per swipe, JAX ({p['swipes']:,} swipes)",
             f"{p['observe_s_per_swipe']:.4f}",
             f"{p['physics_backend']} engine physics: {p['physics_s_per_swipe']:.4f}",
             _ratio(p["observe_s_per_swipe"], p["physics_s_per_swipe"]),
-        ),
-    ]
+        ))  # fmt: skip
+    return out
 
 
 def _pipeline(p: dict, others: list[dict]) -> list[Row]:
