@@ -231,16 +231,12 @@ def main() -> None:
     cpu_pass = None
     if args.backend == "cpu":
         # The pass, and the same without its visibility frames: the frame rates of the two.
-        with CpuObserver(world, [box], cam_cfg, pc, workers=args.threads) as observer:
-            cpu_pass = pass_s(observer)
-        with CpuObserver(world, [box], cam_cfg, pc, workers=args.threads,
-                         visibility=False) as observer:  # fmt: skip
-            t0 = time.perf_counter()
-            observer.observe(batch_run, jax.random.key(0))
-            observer.observe(batch_run, jax.random.key(0))  # the pool started and warm
-            t0 = time.perf_counter()
-            observer.observe(batch_run, jax.random.key(0))
-            full_only = (time.perf_counter() - t0) / n
+        cpu_pass = pass_s(CpuObserver(world, [box], cam_cfg, pc, workers=args.threads))
+        observer = CpuObserver(world, [box], cam_cfg, pc, workers=args.threads, visibility=False)
+        observer.observe(batch_run, jax.random.key(0))  # the workers warm
+        t0 = time.perf_counter()
+        observer.observe(batch_run, jax.random.key(0))
+        full_only = (time.perf_counter() - t0) / n
         cpu.update(workers=args.threads, frames_per_s_full_with_features=2 / full_only,
                    frames_per_s_visibility=200 / max(cpu_pass[0] - full_only, 1e-9))  # fmt: skip
     device = jax.devices()[0].device_kind

@@ -15,7 +15,7 @@ from devjax.perception import CameraConfig, Frame, PerceptionConfig, RangeCamera
 from devjax.perception import features_host as host
 from devjax.perception.camera_mujoco import MujocoRangeCamera
 from devjax.perception.features import SHAPE, image_features, visibility
-from devjax.perception.observe_cpu import CpuObserver, geoms_in_reach
+from devjax.perception.observe_cpu import CpuObserver, geoms_in_reach, stop_workers
 from devjax.world import WorldConfig, build_model
 from devjax.world.objects import LIBRARY
 
@@ -275,8 +275,8 @@ def test_one_process_and_two_give_the_same_observation(box_engine):
     batch = box_engine.run(Swipes(np.zeros(4, int), params, np.tile(ORIGIN, (4, 1))))
     obj = [get_object("box5")]
     a = CpuObserver(WORLD, obj, workers=1, chunk=3).observe(batch, jax.random.key(0))
-    with CpuObserver(WORLD, obj, workers=2, chunk=1) as pool:
-        b = pool.observe(batch, jax.random.key(0))
+    b = CpuObserver(WORLD, obj, workers=2, chunk=1).observe(batch, jax.random.key(0))
+    stop_workers()
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x, y)
     short = dataclasses.replace(batch.swipes, object_index=np.ones(4, int))

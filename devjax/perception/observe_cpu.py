@@ -1,28 +1,27 @@
 """The perception pass on the CPU: observe.py's ``Observation`` of a batch of swipes, from
 MuJoCo C ray casts (camera_mujoco.py) and the host execution of the image pipeline
-(features_host.py), one world at a time on a thread pool.
+(features_host.py), in chunks of worlds on worker processes.
 
 It gives what ``Observer`` gives (the same frames, the same definition of the features and
 of visibility, the same depth noise: each world's draws come from ``fold_in(key, row)``
 split into the same per-frame keys) at a fraction of its cost on a CPU, where the JAX pass
 is ray cast and filtered in XLA (benchmarks/RESULTS.md, "Perception"). The MJX engine keeps
-``Observer``, on its device. Worlds are perceived in chunks by worker processes
-(``CpuObserver``).
+``Observer``, on its device.
 
-Visibility frames cast only the rays that can meet an object. The outcome of a visibility
-frame depends on its ROI pixels only (points between ``roi_margin`` and ``roi_height`` above
-the table top, within its edges, not the robot), and without depth noise those are pixels
-whose first hit is a geom that can reach into the ROI: not the robot, and, if static, with
-its top above the ROI's floor (``geoms_in_reach``; in today's world: the objects). A ray
-that cannot meet one of those is ROI-free, whatever it meets, so it is not cast. With depth
-noise a table pixel can be lifted into the ROI, and every ray is cast.
+Visibility frames render only the pixels of the objects. The outcome of a visibility frame
+depends on its ROI pixels only (points between ``roi_margin`` and ``roi_height`` above the
+table top, within its edges, not the robot), and without depth noise those are pixels whose
+first hit is a geom that can reach into the ROI: not the robot, and, if static, with its
+top above the ROI's floor (``geoms_in_reach``; in today's world: the objects). Every other
+pixel is left out of the frame (camera_mujoco.py's ``only``). With depth noise a table
+pixel can be lifted into the ROI, and every pixel is rendered.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
-import weakref
+import threading
 from collections.abc import Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from functools import partial
@@ -128,29 +127,59 @@ class _Perceiver:
         return feats, vis
 
 
-_WORKER: _Perceiver | None = None  # a worker process's own perceiver (``_start_worker``)
+# Worker processes are shared by every CpuObserver of this process and started once: a
+# worker starts in seconds (it imports JAX, MuJoCo and SciPy), longer than the paper's
+# Stage I takes to perceive. Each keeps the perceivers of the last configurations it served.
+_POOL: ProcessPoolExecutor | None = None
+_POOL_SIZE = 0
+_POOL_LOCK = threading.Lock()
+_PERCEIVERS: dict[tuple, _Perceiver] = {}  # in a worker: by configuration
+_KEEP = 4  # configurations a worker keeps
 
 
-def _start_worker(*args) -> None:
-    global _WORKER
-    _WORKER = _Perceiver(*args)
+def _worker_pool(workers: int) -> ProcessPoolExecutor:
+    """The shared pool, (re)started with ``workers`` processes."""
+    global _POOL, _POOL_SIZE
+    with _POOL_LOCK:
+        if _POOL is None or _POOL_SIZE != workers:
+            if _POOL is not None:
+                _POOL.shutdown()
+            # spawn: JAX's threads and fork do not mix
+            _POOL = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+            _POOL_SIZE = workers
+        return _POOL
 
 
-def _work(*args):
-    return _WORKER.worlds(*args)
+def stop_workers() -> None:
+    """Stop the CPU perception's worker processes (the next pass starts new ones)."""
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is not None:
+            _POOL.shutdown()
+            _POOL = None
+
+
+def _work(config: tuple, *args):
+    """A worker's chunk of worlds (``_Perceiver.worlds``) under ``config``."""
+    if config not in _PERCEIVERS:
+        while len(_PERCEIVERS) >= _KEEP:
+            _PERCEIVERS.pop(next(iter(_PERCEIVERS)))
+        _PERCEIVERS[config] = _Perceiver(*config)
+    return _PERCEIVERS[config].worlds(*args)
 
 
 class CpuObserver:
     """Renders and perceives batches of recorded swipes on the CPU (``Observer``'s interface).
 
-    Worlds go in chunks to a pool of worker processes, each with its own models and camera:
-    MuJoCo C's ray casts would run in threads (it releases the GIL), but the image pipeline
-    is many small NumPy operations, which hold it. The pool starts (``spawn``: JAX's
-    threads and ``fork`` do not mix) at the first ``observe`` and lives until ``close``.
+    Worlds go in chunks to worker processes, each with its own models and camera: MuJoCo
+    C's ray casts would run in threads (it releases the GIL), but the image pipeline is
+    many small NumPy operations, which hold it. The workers are started at the first pass
+    that needs them and shared by every observer of the process (``stop_workers`` stops
+    them); a pass of fewer than two chunks runs in this process.
 
     Args:
       world, objects, camera, perception, visibility: as ``Observer``.
-      workers: processes (None: one per core; 1: in this process, no pool).
+      workers: processes (None: one per core; 1: always in this process).
       chunk: worlds a worker takes at a time (their noise draws, 1.5 MB a world at the
         default camera, travel with them).
     """
@@ -181,34 +210,13 @@ class CpuObserver:
         self._here = _Perceiver(*self._args)  # also checks the camera sees the table
         self.cfg = self._here.cfg
         self.index = self._here.index
-        self._pool: ProcessPoolExecutor | None = None
 
-    def close(self) -> None:
-        """Stop the worker processes (a later ``observe`` starts new ones)."""
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
-
-    def __enter__(self) -> CpuObserver:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def _submit(self, *args):
-        if self.workers == 1:
+    def _submit(self, pool: ProcessPoolExecutor | None, *args) -> Future:
+        if pool is None:
             done = Future()
             done.set_result(self._here.worlds(*args))
             return done
-        if self._pool is None:
-            self._pool = ProcessPoolExecutor(
-                self.workers,
-                mp_context=multiprocessing.get_context("spawn"),
-                initializer=_start_worker,
-                initargs=self._args,
-            )
-            weakref.finalize(self, self._pool.shutdown, wait=False)
-        return self._pool.submit(_work, *args)
+        return pool.submit(_work, self._args, *args)
 
     def observe(self, batch: Batch, key: jax.Array) -> Observation:
         """What the camera saw of the N swipes of ``batch`` (as ``Observer.observe``)."""
@@ -230,6 +238,7 @@ class CpuObserver:
         noisy = self.cfg.depth_noise > 0
         r_full = len(self._here.dirs_full.reshape(-1, 3))
         r_vis = len(self._here.dirs_vis.reshape(-1, 3))
+        pool = _worker_pool(self.workers) if self.workers > 1 and n >= 2 * self.chunk else None
         jobs = []
         for start in range(0, n, self.chunk):
             rows = np.arange(start, min(n, start + self.chunk))
@@ -239,7 +248,7 @@ class CpuObserver:
                 nf, nv = (np.asarray(a) for a in _noise_draws(keys, T, r_full, r_vis))
             args = (object_index[rows], q_start[rows], q_final[rows], hand[rows], flex[rows],
                     obj[rows], nf, nv)  # fmt: skip
-            jobs.append((rows, self._submit(*args)))
+            jobs.append((rows, self._submit(pool, *args)))
         for rows, job in jobs:
             feats, vis = job.result()
             out.feat_before[rows], out.feat_after[rows] = feats[:, 0], feats[:, 1]

@@ -45,9 +45,9 @@ class Stage1Config:
         distance matrix grows as N^2 T^2.
       settle_steps: control intervals the scene settles after a swipe.
       batch: worlds per engine call (None: the engine's default).
-      perceive: run the camera (False leaves out the visibility and position channels: on
-        a CPU the camera costs many times the physics, so large-N tactile studies turn it
-        off; docs/measured-choices.md, "Perception").
+      perceive: run the camera (False leaves out the visibility and position channels and
+        the features; on the CPU engine the camera costs less than the physics,
+        docs/measured-choices.md, "Perception").
     """
 
     n: int = 64

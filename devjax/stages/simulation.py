@@ -139,11 +139,10 @@ def simulate(
             raise ValueError("simulate: perceiving needs a PRNG key for the depth noise")
         t1 = time.perf_counter()
         if name == "cpu":
-            with CpuObserver(world, objects, camera, perception, workers=nthread,
-                             visibility=visibility) as observer:  # fmt: skip
-                seen = observer.observe(done, key)
+            observer = CpuObserver(world, objects, camera, perception, workers=nthread,
+                                   visibility=visibility)  # fmt: skip
         else:
             observer = Observer(world, objects, camera, perception, visibility=visibility)
-            seen = observer.observe(done, key)
+        seen = observer.observe(done, key)
         perception_s = time.perf_counter() - t1
     return Simulated(done, seen, name, why, physics_s, first_pass_s, perception_s)
