@@ -44,9 +44,10 @@ they stay put (docs/measured-choices.md, "Perception"). The object's yaw is not 
 x and y extents carry it. Bins are centred on 0, 20, ..., 340
 degrees, so that a face turned to the camera (or to the object's direction) is mid-bin, not
 split by noise across a bin edge; a face facing up (90 degrees, 4.5 bins) is on the edge
-between two bins, which rounding decides (docs/measured-choices.md, "Perception"). Each histogram is weighted by the normal's
-length in its plane: a normal perpendicular to the plane has no angle there, and its weight
-is spread uniformly over the 18 bins instead of falling in an arbitrary one. Both
+between two bins, which rounding decides (docs/measured-choices.md, "Perception"). Each
+histogram is weighted by the normal's length in its plane: a normal perpendicular to the
+plane has no angle there, and its weight is spread uniformly over the 18 bins instead of
+falling in an arbitrary one. Both
 histograms sum to 1.
 """
 

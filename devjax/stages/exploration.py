@@ -6,8 +6,8 @@ closed, with the hand opening midway between target and end (``open`` = 0.75: th
 reaches the target at 0.5 and the end at 1.0), as the paper's footnote 3 does. The
 perception pass renders what the range camera saw of every execution: ``visible`` at every
 control step, ``feat_before`` and ``feat_after`` (``stage1.perceive: false`` leaves them
-out, for tactile-only runs). The dataset's layout is the same whichever engine wrote it; its sidecar says
-which ran and why.
+out, for tactile-only runs). The dataset's layout is the same whichever engine wrote it;
+its sidecar says which ran and why.
 
 ``devjax explore`` and Stage I of ``devjax run`` read the same typed config (``RunConfig``:
 ``seed``, ``backend``, ``world``, ``camera``, ``perception`` and ``stage1``).
