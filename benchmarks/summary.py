@@ -37,6 +37,11 @@ SUPERSEDED = {
     "bench_xmeans-2026-12-14-vm.json": "before the skipped reseed top-k",
     "bench_perception-2026-12-14-vm.json": "an earlier perception pass",
     "bench_pipeline-2026-12-14-vm.json": "Stage I only, 50/50 solver iterations",
+    "bench_pipeline-2026-12-15-vm.json": "before issue 30's hand and touch, and the CPU perception",
+    "bench_pipeline-i6ls8-2026-12-15-vm.json": "before issue 30's hand and touch, and the CPU "
+    "perception",
+    "bench_perception-2026-12-15-vm.json": "the JAX pass on the CPU engine, since measured again "
+    "beside the CPU pass",
 }
 
 Row = tuple[str, str, str, str]  # figure, value, peer, ratio
@@ -93,7 +98,9 @@ def _rollout(p: dict, others: list[dict]) -> list[Row]:
 
 
 def _tag(p: dict) -> str:
-    """The ``--tag`` a benchmark's command gave, or ''."""
+    """The ``--tag`` a benchmark's command gave (or its JSON's ``tag``), or ''."""
+    if p.get("tag"):
+        return p["tag"]
     words = p.get("command", "").split()
     return words[words.index("--tag") + 1] if "--tag" in words[:-1] else ""
 
@@ -209,12 +216,24 @@ def _pipeline(p: dict, others: list[dict]) -> list[Row]:
                 "-",
             )
         ]
+    if _is_baseline(p):
+        return []  # the code before a change: the peer of the run after it
+    before = [
+        o for o in others
+        if o.get("benchmark_name") == "bench_pipeline" and _is_baseline(o)
+        and o["machine"] == p["machine"] and o["date"] == p["date"]
+        and o.get("config") == p.get("config") and o.get("stages") == p.get("stages")
+    ]  # fmt: skip
     out = []
     for name in ("cold", "warm"):
         r = p.get(name)
         if not r:
             continue
         figure = f"devjax run paper config, stages {p['stages']}, {name} cache, wall s"
+        if before and before[0].get(name):
+            peer = f"the code before ({_tag(before[0])})"
+            out.append(_timed(figure, r["wall_s"], peer, before[0][name]["wall_s"], ".1f"))
+            continue
         sk = (p.get("sklearn") or {}) if name == "warm" else {}
         out.append(_timed(figure, r["wall_s"], "ml.backend=sklearn", sk.get("wall_s"), ".1f"))
     return out
