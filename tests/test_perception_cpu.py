@@ -103,7 +103,7 @@ def _edges(geom: np.ndarray) -> np.ndarray:
 
 
 def test_depth_images_match_the_jax_ray_cast_on_every_library_object(library_frames):
-    differ_total = 0
+    differ_total, worst = 0, 0.0
     for f in library_frames:
         hit_j, hit_c = f["jax"] > 0, f["c"] > 0
         both = hit_j & hit_c
@@ -116,7 +116,11 @@ def test_depth_images_match_the_jax_ray_cast_on_every_library_object(library_fra
         assert (_edges(f["c_geom"]) | _edges(f["jax_geom"]))[differ].all(), f["name"]
         assert differ.mean() <= EDGE_SHARE, (f["name"], int(differ.sum()))
         differ_total += int(differ.sum())
-    print(f"hit/no-hit differs at {differ_total} of {len(library_frames) * hit_j.size} pixels")
+        worst = max(worst, float(np.abs(f["c"][both] - f["jax"][both]).max()))
+    print(
+        f"hit/no-hit differs at {differ_total} of {len(library_frames) * hit_j.size} pixels; "
+        f"depth differs by at most {worst:.2e} m where both hit"
+    )
 
 
 def test_every_library_object_is_in_view_in_some_frame(library_frames):
@@ -153,9 +157,11 @@ def test_host_features_match_jax_features_on_every_library_object(library_frames
     np.testing.assert_array_equal(got[..., 0], ref[..., 0])
     np.testing.assert_allclose(got[..., 1:7], ref[..., 1:7], atol=POINT_TOL)
     np.testing.assert_allclose(got[..., SHAPE], ref[..., SHAPE], atol=SHAPE_TOL)
+    worst = 0.0
     for half in (slice(7, 25), slice(25, 43)):  # latitude, longitude
         moved = np.abs(np.cumsum(got[..., half] - ref[..., half], axis=-1)).sum(-1)
         assert moved.max() <= SHAPE_EMD_TOL, moved.max()
+        worst = max(worst, float(moved.max()))
     edges = np.abs(got[..., SHAPE] - ref[..., SHAPE]) > 1e-3
     print(
         f"shape bins differing by > 0.001: {edges.sum()} of {edges.size}, at feature indices "
