@@ -71,16 +71,30 @@ def dtw_distance(a: Array, b: Array, band: int | None = None) -> Array:
     return jnp.sqrt(last[t - 1])
 
 
+MEMORY_PER_BLOCK = 1 << 29  # bytes: the cost matrices one block of ``dtw_matrix`` holds
+
+
+def dtw_block(n: int, m: int, t: int, u: int, memory: int = MEMORY_PER_BLOCK) -> int:
+    """Rows of an (n, m) DTW matrix of (T = t)- by (U = u)-step sequences to compute at once:
+    each of a block's rows holds m (t, u) float32 cost matrices, so as many as fit in
+    ``memory`` bytes (at least 1, at most n). A fixed 256 rows took 21 GB at m = 512 and
+    t = u = 200 (Stage I's DTW subsample)."""
+    return int(max(1, min(n, memory // max(1, m * t * u * 4))))
+
+
 @partial(jax.jit, static_argnames=("band", "block"))
 def dtw_matrix(
-    X: Array, Y: Array | None = None, band: int | None = None, block: int = 256
+    X: Array, Y: Array | None = None, band: int | None = None, block: int | None = None
 ) -> Array:
     """(N, M) DTW distances between the sequences of X (N, T, C) and Y (M, U, C) (Y = X if
-    None), computed ``block`` rows at a time (``lax.map``) to bound memory."""
+    None), computed ``block`` rows at a time (``lax.map``; None: ``dtw_block``'s, which
+    bounds the memory)."""
     X = jnp.asarray(X, jnp.float32)
     Y = X if Y is None else jnp.asarray(Y, jnp.float32)
     row = jax.vmap(lambda x: jax.vmap(lambda y: dtw_distance(x, y, band))(Y))
     n = X.shape[0]
+    if block is None:
+        block = dtw_block(n, Y.shape[0], X.shape[1], Y.shape[1])
     pad = (-n) % block
     Xp = jnp.concatenate([X, jnp.zeros((pad, *X.shape[1:]), X.dtype)]) if pad else X
     out = jax.lax.map(row, Xp.reshape(-1, block, *X.shape[1:]))

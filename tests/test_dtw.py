@@ -49,6 +49,19 @@ def test_matrix_is_symmetric_with_zero_diagonal():
     assert D[2, 7] == pytest.approx(_reference(X[2], X[7], 5), abs=DTW_ATOL)
 
 
+def test_the_default_block_bounds_memory_and_gives_the_same_matrix():
+    from kernels.dtw import MEMORY_PER_BLOCK, dtw_block
+
+    # Stage I's DTW subsample: 512 x 512 pairs of 200-step trajectories.
+    rows = dtw_block(512, 512, 200, 200)
+    assert 1 <= rows < 256 and rows * 512 * 200 * 200 * 4 <= MEMORY_PER_BLOCK
+    assert dtw_block(3, 3, 10, 10) == 3  # small problems in one block
+    assert dtw_block(5, 10**6, 10**3, 10**3) == 1  # never below one row
+    X = np.random.default_rng(2).integers(0, 2, size=(7, 30, 2)).astype(np.float32)
+    np.testing.assert_allclose(np.asarray(dtw_matrix(X)), np.asarray(dtw_matrix(X, block=3)),
+                               atol=1e-6)  # fmt: skip
+
+
 def test_silhouette_matches_sklearn():
     rng = np.random.default_rng(1)
     P = np.r_[rng.normal(size=(15, 2)), rng.normal(size=(15, 2)) + 4]
