@@ -168,7 +168,9 @@ def test_host_features_match_jax_features_on_every_library_object(library_frames
     edges = np.abs(got[..., SHAPE] - ref[..., SHAPE]) > 1e-3
     print(
         f"shape bins differing by > 0.001: {edges.sum()} of {edges.size}, at feature indices "
-        f"{sorted(set((np.nonzero(edges)[-1] + 7).tolist()))}"
+        f"{sorted(set((np.nonzero(edges)[-1] + 7).tolist()))}; earth mover's distance at most "
+        f"{worst:.4f} bins; centre and size at most "
+        f"{np.abs(got[..., 1:7] - ref[..., 1:7]).max():.2e} m"
     )
 
 
