@@ -77,8 +77,8 @@ MEMORY_PER_BLOCK = 1 << 29  # bytes: the cost matrices one block of ``dtw_matrix
 def dtw_block(n: int, m: int, t: int, u: int, memory: int = MEMORY_PER_BLOCK) -> int:
     """Rows of an (n, m) DTW matrix of (T = t)- by (U = u)-step sequences to compute at once:
     each of a block's rows holds m (t, u) float32 cost matrices, so as many as fit in
-    ``memory`` bytes (at least 1, at most n). A fixed 256 rows took 21 GB at m = 512 and
-    t = u = 200 (Stage I's DTW subsample)."""
+    ``memory`` bytes (at least 1, at most n). A fixed block of 256 rows exhausted the memory
+    at Stage I's DTW subsample (docs/stage1-findings.md, "N = 10,000 on the CPU")."""
     return int(max(1, min(n, memory // max(1, m * t * u * 4))))
 
 

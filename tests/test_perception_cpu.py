@@ -23,9 +23,9 @@ WORLD = WorldConfig()
 PERCEPTION = PerceptionConfig()
 CAMERA = CameraConfig()
 POSES = 2  # per library object: the hand out of the way, then near the object
-# m: float32 (JAX) against float64 (MuJoCo C) ray intersection. Largest near a sphere's
-# silhouette, where a grazing ray's depth is the square root of a small difference: 9e-5 m
-# on sphere14 (2026-12-17); elsewhere under 2e-5.
+# m: float32 (JAX) against float64 (MuJoCo C) ray intersection, loosest near a large
+# sphere's silhouette, where a grazing ray's depth is the square root of a small difference
+# (the test prints the largest difference).
 DEPTH_TOL = 2e-4
 EDGE_SHARE = 0.002  # at most this share of a frame's pixels differ in hit/no-hit (edges)
 POINT_TOL = 1e-4  # m: centre and size, the two feature executions on the same image
