@@ -174,6 +174,22 @@ def test_host_features_match_jax_features_on_every_library_object(library_frames
     )
 
 
+def test_host_features_follow_a_wider_gaussian(library_frames):
+    """The host crops and pads each component by the config's reach, not a fixed one."""
+    import dataclasses as dc
+
+    wide = dc.replace(PERCEPTION, gaussian=7, gaussian_sigma=2.0)
+    cam = RangeCamera(CAMERA, WORLD, _any_model())
+    dirs, eye = cam.directions(), np.asarray(cam.origin, np.float32)
+    depth = library_frames[0]["c"]
+    ref = np.asarray(image_features(jnp.asarray(depth), jnp.asarray(dirs), jnp.asarray(eye),
+                                    wide, WORLD)[0])  # fmt: skip
+    got = host.image_features(depth, dirs, eye, wide, WORLD)
+    assert ref[0, 0] == 1
+    np.testing.assert_allclose(got[:, :7], ref[:, :7], atol=POINT_TOL)
+    np.testing.assert_allclose(got[:, SHAPE], ref[:, SHAPE], atol=SHAPE_TOL)
+
+
 def test_host_visibility_matches_jax_and_culled_frames_match_full_ones(library_frames):
     cam = RangeCamera(CAMERA, WORLD, _any_model())
     dirs = cam.directions(CAMERA.visibility_stride)

@@ -29,7 +29,11 @@ from scipy import ndimage
 from devjax.perception.features import N_BINS, N_FEATURES, PerceptionConfig
 from devjax.world.scene import WorldConfig
 
-_PAD = 2  # pixels: the widest reach of a per-component step (the 5 x 5 windows, tangents)
+
+def _reach(cfg: PerceptionConfig) -> int:
+    """Pixels: the widest reach of a per-component step (the Gaussian windows; the tangents
+    look 2 pixels along each axis)."""
+    return max(2, cfg.gaussian // 2)
 
 
 def median_filter(depth: np.ndarray, size: int, need: np.ndarray | None = None) -> np.ndarray:
@@ -130,22 +134,22 @@ def largest_components(labels: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarr
     return lab[order].astype(np.int32), count[order]
 
 
-def _padded(x: np.ndarray, fill) -> np.ndarray:
-    """x (h, w, ...) with _PAD pixels of ``fill`` around its first two axes."""
-    pad = [(_PAD, _PAD), (_PAD, _PAD)] + [(0, 0)] * (x.ndim - 2)
-    return np.pad(x, pad, constant_values=fill)
+def _padded(x: np.ndarray, fill, r: int) -> np.ndarray:
+    """x (h, w, ...) with r pixels of ``fill`` around its first two axes."""
+    return np.pad(x, [(r, r), (r, r)] + [(0, 0)] * (x.ndim - 2), constant_values=fill)
 
 
-def _moved(xp: np.ndarray, di: int, dj: int) -> np.ndarray:
-    """From ``_padded(x)``: x[r + di, c + dj] at (r, c) (the fill outside), a view."""
-    h, w = xp.shape[0] - 2 * _PAD, xp.shape[1] - 2 * _PAD
-    return xp[_PAD + di : _PAD + di + h, _PAD + dj : _PAD + dj + w]
+def _moved(xp: np.ndarray, di: int, dj: int, r: int) -> np.ndarray:
+    """From ``_padded(x, fill, r)``: x[row + di, col + dj] at (row, col) (the fill outside),
+    a view (|di|, |dj| <= r)."""
+    h, w = xp.shape[0] - 2 * r, xp.shape[1] - 2 * r
+    return xp[r + di : r + di + h, r + dj : r + dj + w]
 
 
-def _along(xp: np.ndarray, k: int, axis: int) -> np.ndarray:
-    """From ``_padded(x)``: x moved by k pixels along image axis 0 or 1 (result[i] =
-    x[i + k]; features.py's ``_shift``)."""
-    return _moved(xp, k, 0) if axis == 0 else _moved(xp, 0, k)
+def _along(xp: np.ndarray, k: int, axis: int, r: int) -> np.ndarray:
+    """From ``_padded(x, fill, r)``: x moved by k pixels along image axis 0 or 1 (result[i]
+    = x[i + k]; features.py's ``_shift``)."""
+    return _moved(xp, k, 0, r) if axis == 0 else _moved(xp, 0, k, r)
 
 
 def _offsets(size: int, sigma: float):
@@ -157,27 +161,28 @@ def _offsets(size: int, sigma: float):
 
 def _smooth_points(p: np.ndarray, mask: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
     """(h, w, 3) features.py's ``_smooth_points`` for one component's ``mask`` (h, w)."""
-    pp, mp = _padded(p, 0.0), _padded(mask, False)
+    r = _reach(cfg)
+    pp, mp = _padded(p, 0.0, r), _padded(mask, False, r)
     num = np.zeros_like(p)
     den = np.zeros(mask.shape, p.dtype)
     for di, dj, g in _offsets(cfg.gaussian, cfg.gaussian_sigma):
-        wt = (_moved(mp, di, dj) & mask) * g
-        num += _moved(pp, di, dj) * wt[..., None]
+        wt = (_moved(mp, di, dj, r) & mask) * g
+        num += _moved(pp, di, dj, r) * wt[..., None]
         den += wt
     return num / np.maximum(den, np.float32(1e-12))[..., None]
 
 
 def _tangent(p: np.ndarray, mask: np.ndarray, axis: int) -> np.ndarray:
     """(h, w, 3) features.py's ``_tangent`` for one component."""
-    pp, mp = _padded(p, 0.0), _padded(mask, False)
+    pp, mp = _padded(p, 0.0, 2), _padded(mask, False, 2)
 
     def same(k):
-        return (mask & _along(mp, k, axis))[..., None]
+        return (mask & _along(mp, k, axis, 2))[..., None]
 
-    fwd = _along(pp, 1, axis) - p
-    bwd = p - _along(pp, -1, axis)
-    fwd2 = _along(pp, 2, axis) - _along(pp, 1, axis)
-    bwd2 = _along(pp, -1, axis) - _along(pp, -2, axis)
+    fwd = _along(pp, 1, axis, 2) - p
+    bwd = p - _along(pp, -1, axis, 2)
+    fwd2 = _along(pp, 2, axis, 2) - _along(pp, 1, axis, 2)
+    bwd2 = _along(pp, -1, axis, 2) - _along(pp, -2, axis, 2)
     ok_f, ok_b = same(1), same(-1)
     bend_f = np.where(ok_f & same(2), np.linalg.norm(fwd - fwd2, axis=-1, keepdims=True), np.inf)
     bend_b = np.where(ok_b & same(-2), np.linalg.norm(bwd - bwd2, axis=-1, keepdims=True), np.inf)
@@ -196,11 +201,12 @@ def _normals(p: np.ndarray, mask: np.ndarray, camera: np.ndarray, cfg: Perceptio
     n = np.where(((camera - p) * n).sum(-1, keepdims=True) < 0, -n, n)
     cos = np.cos(np.radians(np.float32(cfg.crease_deg)))
     m = np.zeros_like(n)
-    npad, mp = _padded(n, 0.0), _padded(mask, False)
+    r = _reach(cfg)
+    npad, mp = _padded(n, 0.0, r), _padded(mask, False, r)
     for di, dj, g in _offsets(cfg.gaussian, cfg.gaussian_sigma):
-        nb = _moved(npad, di, dj)
+        nb = _moved(npad, di, dj, r)
         close = (nb * n).sum(-1) > cos
-        m += nb * ((_moved(mp, di, dj) & mask & close) * g)[..., None]
+        m += nb * ((_moved(mp, di, dj, r) & mask & close) * g)[..., None]
     return _unit(m)
 
 
@@ -231,7 +237,7 @@ def shape_histograms(normals: np.ndarray, weight: np.ndarray) -> np.ndarray:
 
 def _component(points, mask, camera, cfg: PerceptionConfig, world: WorldConfig) -> np.ndarray:
     """(43,) features of one component ``mask`` (h, w) of ``points`` (h, w, 3): the crop of
-    its bounding box widened by ``_PAD`` (features.py's ``component_features``, one slot)."""
+    its bounding box widened by ``_reach`` (features.py's ``component_features``, one slot)."""
     p = _smooth_points(points, mask, cfg)
     inner = _erode(mask)
     if inner.sum() < cfg.min_pixels:
@@ -274,8 +280,9 @@ def image_features(depth: np.ndarray, directions: np.ndarray, camera: np.ndarray
     h, w = depth.shape
     for slot, lab in enumerate(chosen):
         rows, cols = np.nonzero(labels == lab)
-        r0, r1 = max(rows.min() - _PAD, 0), min(rows.max() + _PAD + 1, h)
-        c0, c1 = max(cols.min() - _PAD, 0), min(cols.max() + _PAD + 1, w)
+        r = _reach(cfg)
+        r0, r1 = max(rows.min() - r, 0), min(rows.max() + r + 1, h)
+        c0, c1 = max(cols.min() - r, 0), min(cols.max() + r + 1, w)
         crop = (slice(r0, r1), slice(c0, c1))
         out[slot] = _component(points[crop], labels[crop] == lab, camera, cfg, world)
     return out
