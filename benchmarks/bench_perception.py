@@ -227,7 +227,8 @@ def main() -> None:
 
     jax_pass = None
     if args.backend == "mjx" or not args.no_jax_pass:
-        jax_pass = pass_s(Observer(world, [box], cam_cfg, pc, batch=args.observe_batch))
+        jax_observer = Observer(world, [box], cam_cfg, pc, batch=args.observe_batch)
+        jax_pass = pass_s(jax_observer)
     cpu_pass = None
     if args.backend == "cpu":
         # The pass, and the same without its visibility frames: the frame rates of the two.
@@ -257,9 +258,8 @@ def main() -> None:
         "cpu_execution": cpu,
     }
     if jax_pass is not None:
-        jax_batch = Observer(world, [box], cam_cfg, pc, batch=args.observe_batch).batch
         res.update(
-            observe_batch=jax_batch,
+            observe_batch=jax_observer.batch,
             observe_s_per_swipe=jax_pass[0],
             observe_compile_s=jax_pass[1],
             observe_added_fraction=jax_pass[0] / physics,

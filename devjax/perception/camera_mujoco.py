@@ -65,6 +65,16 @@ def _sphere_centres(xpos: np.ndarray, xmat: np.ndarray, owner, offset) -> np.nda
     return xpos[..., owner, :] + np.einsum("...sij,sj->...si", xmat[..., owner, :, :], offset)
 
 
+def _box_mask(boxes: np.ndarray, h: int, w: int) -> np.ndarray:
+    """(F, h, w) bool the union of each frame's pixel boxes (F, S, 4) (rows [r0, r1),
+    columns [c0, c1))."""
+    mask = np.zeros((len(boxes), h, w), bool)
+    for f, frame_boxes in enumerate(boxes):
+        for r0, r1, c0, c1 in frame_boxes:
+            mask[f, r0:r1, c0:c1] = True
+    return mask
+
+
 class MujocoRangeCamera:
     """Renders ``camera``'s range images with MuJoCo C.
 
@@ -261,10 +271,7 @@ class MujocoRangeCamera:
         else:
             dist = np.full((F, R), -1.0)
             geom = np.full((F, R), -1, np.int32)
-        cast = np.zeros((F, h, w), bool)
-        for f in range(F):
-            for r0, r1, c0, c1 in cast_boxes[f]:
-                cast[f, r0:r1, c0:c1] = True
+        cast = _box_mask(cast_boxes, h, w)
         for f, rows in enumerate(np.flatnonzero(c) for c in cast.reshape(F, R)):
             if len(rows) == 0:
                 continue
@@ -290,11 +297,7 @@ class MujocoRangeCamera:
             relevant = None
             if only is None:  # the pixels in the boxes of the robot's padded spheres
                 boxes = self.sphere_pixel_boxes(self_centres, self_radius + pad, stride)
-                inside = np.zeros((F, h, w), bool)
-                for f in range(F):
-                    for r0, r1, c0, c1 in boxes[f]:
-                        inside[f, r0:r1, c0:c1] = True
-                candidate &= inside.reshape(F, R)
+                candidate &= _box_mask(boxes, h, w).reshape(F, R)
             else:  # the robot's spheres that come that near a sphere of interest
                 gap = np.linalg.norm(centres[:, :, None] - self_centres[:, None], axis=-1)
                 reach = radius[:, None] + self_radius[None] + pad

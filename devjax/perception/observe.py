@@ -61,6 +61,23 @@ class Observation(NamedTuple):
     feat_before: np.ndarray
     feat_after: np.ndarray
 
+    @classmethod
+    def blank(cls, n: int, T: int) -> Observation:
+        """N swipes of T steps to fill in: nothing visible, zero features."""
+        return cls(
+            visible=np.zeros((n, T), bool),
+            feat_before=np.zeros((n, N_FEATURES), np.float32),
+            feat_after=np.zeros((n, N_FEATURES), np.float32),
+        )
+
+    def finished(self, diverged: np.ndarray, visibility: bool) -> Observation:
+        """Diverged worlds (N,) made not visible with NaN features (in place), and
+        ``visible`` None unless the visibility frames were rendered."""
+        self.visible[diverged] = False
+        self.feat_before[diverged] = np.nan
+        self.feat_after[diverged] = np.nan
+        return self if visibility else self._replace(visible=None)
+
 
 @dataclasses.dataclass(frozen=True)
 class _ObserveStatic:
@@ -224,19 +241,11 @@ class Observer:
         n = len(batch)
         keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(n))
         T = rollouts.hand_traj.shape[1]
-        out = Observation(
-            visible=np.zeros((n, T), bool),
-            feat_before=np.zeros((n, N_FEATURES), np.float32),
-            feat_after=np.zeros((n, N_FEATURES), np.float32),
-        )
+        out = Observation.blank(n, T)
         for start in range(0, n, self.batch):
             rows = np.arange(start, min(n, start + self.batch))
             self._chunk(object_index, batch.qpos_start, rollouts, keys, rows, out)
-        bad = rollouts.diverged
-        out.visible[bad] = False
-        out.feat_before[bad] = np.nan
-        out.feat_after[bad] = np.nan
-        return out if self._static.visibility else out._replace(visible=None)
+        return out.finished(rollouts.diverged, self._static.visibility)
 
     def _chunk(self, object_index, qpos_start, rollouts, keys, rows, out) -> None:
         groups = self._table.group_of[object_index[rows]]

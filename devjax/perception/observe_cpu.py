@@ -223,11 +223,7 @@ class CpuObserver:
         batch.swipes.check_objects(len(self.objects))
         object_index, rollouts = batch.swipes.object_index, batch.rollouts
         n, T = len(batch), rollouts.hand_traj.shape[1]
-        out = Observation(
-            visible=np.zeros((n, T), bool),
-            feat_before=np.zeros((n, N_FEATURES), np.float32),
-            feat_after=np.zeros((n, N_FEATURES), np.float32),
-        )
+        out = Observation.blank(n, T)
 
         # observe.py renders float32 poses with NaN as 0 (a diverged world's are NaN).
         def f32(a):
@@ -254,8 +250,4 @@ class CpuObserver:
             out.feat_before[rows], out.feat_after[rows] = feats[:, 0], feats[:, 1]
             if vis is not None:
                 out.visible[rows] = vis
-        bad = rollouts.diverged
-        out.visible[bad] = False
-        out.feat_before[bad] = np.nan
-        out.feat_after[bad] = np.nan
-        return out if self.visibility else out._replace(visible=None)
+        return out.finished(rollouts.diverged, self.visibility)
