@@ -123,8 +123,8 @@ def test_zone_distances_match_mujoco_on_the_hand(name):
         d.qpos[idx.object_qpos + 3 : idx.object_qpos + 7] = _random_quat(rng)
         mujoco.mj_forward(m, d)
         sd = d.sensordata
-        pos = np.stack([sd[a : a + 3] for a in idx.zone_pos_sensors])
-        quat = np.stack([sd[a : a + 4] for a in idx.zone_quat_sensors])
+        pos = np.stack([sd[a : a + 3] for a in idx.zone_pos_sensors[0]])
+        quat = np.stack([sd[a : a + 4] for a in idx.zone_quat_sensors[0]])
         got = np.asarray(f(jnp.asarray(pos, jnp.float32), jnp.asarray(quat, jnp.float32)))
         ref, on_face = [], []
         for g in idx.zone_geoms:
@@ -164,8 +164,8 @@ def test_the_palm_zone_is_its_central_pad():
             d.qpos[idx.object_qpos : idx.object_qpos + 3] = centre
             mujoco.mj_forward(m, d)
             sd = d.sensordata
-            pos = np.stack([sd[a : a + 3] for a in idx.zone_pos_sensors])
-            quat = np.stack([sd[a : a + 4] for a in idx.zone_quat_sensors])
+            pos = np.stack([sd[a : a + 3] for a in idx.zone_pos_sensors[0]])
+            quat = np.stack([sd[a : a + 4] for a in idx.zone_quat_sensors[0]])
             dist = near(jnp.asarray(pos, jnp.float32), jnp.asarray(quat, jnp.float32))
             got[pad, where] = float(dist[0])
     default = cfg.hand.palm_pad

@@ -2,7 +2,8 @@
 once an engine has run it (``Batch``). Every layer above the engine reads these two types
 and nothing of an engine's internals.
 
-Axes: N swipes, T control steps, F finger and thumb joints, nq the world's qpos size.
+Axes: N swipes, T control steps, F finger and thumb joints, K objects in a world, nq the
+world's qpos size.
 """
 
 from __future__ import annotations
@@ -18,18 +19,33 @@ from devjax.world.swipe import SwipeParams, check_swipe_params, stack_params, ta
 
 @dataclasses.dataclass(frozen=True)
 class Swipes:
-    """N swipes to run: on which object, how, and where it stands. Checked once, here.
+    """N swipes to run: in which world, on which of its objects, how, and from what state.
+    Checked once, here.
+
+    A swipe starts either from rest (``start`` None: the hand open at ``origin + init``,
+    the world's one object upright at ``origin``) or from a given whole pose (``start``: a
+    step of a sequence, a scene of several objects), at rest, with the hand open or closed
+    (``hand_closed``: an object in the hand stays there).
 
     Attributes:
-      object_index: (N,) int64 index into the object table of the engine that runs them.
+      object_index: (N,) int64 index into the object table (of objects or scenes) of the
+        engine that runs them.
       params: batched swipe parameters (N).
-      origin: (N, 3) float64 object centre (world) at the start; the object rests on the
-        table there.
+      origin: (N, 3) float64 the acted-on object's centre (world) at the start, from which
+        the offsets are measured (without ``start``, the object rests on the table there).
+      actor: (N,) int64 which of the world's K objects the swipe acts on (its trajectory is
+        recorded); default 0.
+      start: (N, nq) float64 the whole start pose, or None.
+      hand_closed: (N,) bool the hand starts closed (its controller then counts as closed
+        from the start, ``close`` 0); default False.
     """
 
     object_index: np.ndarray
     params: SwipeParams
     origin: np.ndarray
+    actor: np.ndarray | None = None
+    start: np.ndarray | None = None
+    hand_closed: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         index = np.asarray(self.object_index)
@@ -47,34 +63,75 @@ class Swipes:
             raise ValueError("object_index out of range of the object table")
         if not np.isfinite(origin).all():
             raise ValueError("origin must be finite")
+        actor = np.zeros(n, np.int64) if self.actor is None else np.asarray(self.actor)
+        if actor.shape != (n,) or not np.issubdtype(actor.dtype, np.integer):
+            raise ValueError(f"actor must be ({n},) integers, got {actor.dtype} {actor.shape}")
+        if n and actor.min() < 0:
+            raise ValueError(f"actor[{int(np.argmin(actor))}] = {int(actor.min())} is negative")
+        closed = np.zeros(n, bool) if self.hand_closed is None else np.asarray(self.hand_closed)
+        if closed.shape != (n,) or closed.dtype != bool:
+            raise ValueError(f"hand_closed must be ({n},) bool, got {closed.dtype} {closed.shape}")
+        if self.start is not None:
+            start = np.asarray(self.start, np.float64)
+            if start.ndim != 2 or len(start) != n:
+                raise ValueError(f"start must be (N, nq) with N = {n}, got {start.shape}")
+            if not np.isfinite(start).all():
+                raise ValueError(
+                    f"start[{int(np.argmax(~np.isfinite(start).all(1)))}] is not finite"
+                )
+            object.__setattr__(self, "start", start)
         object.__setattr__(self, "object_index", index.astype(np.int64))
         object.__setattr__(self, "origin", origin)
+        object.__setattr__(self, "actor", actor.astype(np.int64))
+        object.__setattr__(self, "hand_closed", closed)
 
     def __len__(self) -> int:
         return len(self.object_index)
 
-    def check_objects(self, n_objects: int) -> None:
-        """ValueError unless every object index is in an object table of ``n_objects``."""
+    def check_objects(self, n_objects: int, index: WorldIndex | None = None) -> None:
+        """ValueError unless every object index is in an object table of ``n_objects`` and,
+        given the world's ``index``, every actor is one of its K objects."""
         if len(self) and self.object_index.max() >= n_objects:
             raise ValueError("object_index out of range of the object table")
+        if index is None or not len(self):
+            return
+        k = index.n_objects
+        if self.actor.max() >= k:
+            i = int(np.argmax(self.actor >= k))
+            raise ValueError(
+                f"actor[{i}] = {int(self.actor[i])} is out of range: the world holds {k} object(s)"
+            )
 
     def take(self, rows) -> Swipes:
         """The swipes at ``rows`` (indices or a slice)."""
-        return Swipes(self.object_index[rows], take_params(self.params, rows), self.origin[rows])
+        return Swipes(
+            self.object_index[rows],
+            take_params(self.params, rows),
+            self.origin[rows],
+            self.actor[rows],
+            None if self.start is None else self.start[rows],
+            self.hand_closed[rows],
+        )
 
     @staticmethod
     def concatenate(parts: Sequence[Swipes]) -> Swipes:
-        """The swipes of several batches, in order."""
+        """The swipes of several batches, in order (all with start poses or none)."""
+        starts = [p.start for p in parts]
+        if any(s is None for s in starts) and not all(s is None for s in starts):
+            raise ValueError("batches with and without start poses cannot be concatenated")
         return Swipes(
             np.concatenate([p.object_index for p in parts]),
             stack_params(*(p.params for p in parts)),
             np.concatenate([p.origin for p in parts]),
+            np.concatenate([p.actor for p in parts]),
+            None if starts[0] is None else np.concatenate(starts),
+            np.concatenate([p.hand_closed for p in parts]),
         )
 
 
 def start_poses(qpos0: np.ndarray, index: WorldIndex, swipes: Swipes) -> np.ndarray:
-    """(N, nq) float64 start poses: reference point at origin + init, hand open, object
-    upright at rest at origin.
+    """(N, nq) float64 start poses: ``swipes.start`` when given, else the reference point
+    at origin + init, hand open, the one object upright at rest at origin.
 
     Args:
       qpos0: (nq,) the model's default pose (the same for every object: the object's part
@@ -82,6 +139,16 @@ def start_poses(qpos0: np.ndarray, index: WorldIndex, swipes: Swipes) -> np.ndar
       index: addresses into qpos.
       swipes: the N swipes.
     """
+    nq = len(qpos0)
+    if swipes.start is not None:
+        if swipes.start.shape[1] != nq:
+            raise ValueError(f"start poses have {swipes.start.shape[1]} values, the world {nq}")
+        return swipes.start.copy()
+    if index.n_objects > 1:
+        raise ValueError(
+            f"a world of {index.n_objects} objects starts from given poses (Swipes.start, "
+            "e.g. from devjax.world.scene_start)"
+        )
     origin = swipes.origin
     q = np.tile(np.asarray(qpos0, np.float64), (len(origin), 1))
     q[:, index.mount_qpos] = origin + np.asarray(swipes.params.init, np.float64)
@@ -108,8 +175,16 @@ class Rollouts:
         perception renders the scene from.
       obj_final: (N, 7) float32 object pose after the settling time that follows the swipe.
       qpos_final: (N, nq) float32 the whole pose after the settling time.
-      close: (N,) float32 trajectory fraction at which the hand closed, or -1.
+      close: (N,) float32 trajectory fraction at which the hand closed, or -1 (0 for a
+        swipe that started with the hand closed).
       diverged: (N,) bool.
+      hand_closed: (N,) bool the hand is closed at the end (told to close, never to open).
+      touching: (N, K) bool each object touches the hand at the end of the settling time
+        (the touch sense of the world, any zone): with ``hand_closed``, the object in the
+        hand.
+
+    ``obj_traj`` and ``obj_final`` are the acted-on object's (``Swipes.actor``); the other
+    objects' final poses are in ``qpos_final``.
     """
 
     tactile: np.ndarray
@@ -120,6 +195,8 @@ class Rollouts:
     qpos_final: np.ndarray
     close: np.ndarray
     diverged: np.ndarray
+    hand_closed: np.ndarray
+    touching: np.ndarray
 
     @staticmethod
     def concatenate(parts: Sequence[Rollouts]) -> Rollouts:

@@ -15,22 +15,36 @@ import mujoco
 import numpy as np
 
 from devjax.engine.batch import Batch, Rollouts, Swipes, start_poses
-from devjax.world.objects import ObjectSpec
-from devjax.world.scene import WorldConfig, WorldIndex
+from devjax.world.scene import Scene, WorldConfig, WorldIndex, scene_objects
 
 # Any joint speed above this (m/s or rad/s) means a world has blown up, on either engine.
 MAX_SPEED = 1e3
 
 
+def object_table(objects: Sequence[Scene]) -> tuple[Scene, ...]:
+    """An engine's object table, checked: at least one entry, every entry one object or a
+    scene of the same number of objects K (one world structure for the batch)."""
+    table = tuple(objects)
+    if not table:
+        raise ValueError("an engine needs at least one object")
+    sizes = {len(scene_objects(o)) for o in table}
+    if len(sizes) != 1:
+        raise ValueError(
+            f"every world of an engine holds the same number of objects, got {sorted(sizes)}"
+        )
+    return table
+
+
 class Engine(abc.ABC):
-    """What both engines are: built for one world and one object table, they run batches
-    of swipes (``run``, here: everything but the physics) and are closed after use (a
-    context manager). Subclasses set ``cfg``, ``objects``, ``batch``, ``models`` and
+    """What both engines are: built for one world and one object table (objects, or scenes
+    of K objects each: world/scene.py's ``Scene``), they run batches of swipes (``run``,
+    here: everything but the physics) and are closed after use (a context manager).
+    Subclasses set ``cfg``, ``objects``, ``batch``, ``models`` and
     ``index`` and implement ``_run_chunk``."""
 
     name: str
     cfg: WorldConfig
-    objects: tuple[ObjectSpec, ...]
+    objects: tuple[Scene, ...]
     batch: int
     models: Sequence[mujoco.MjModel]
     index: WorldIndex
@@ -56,7 +70,7 @@ class Engine(abc.ABC):
           initial_qpos_hook: test hook ``f(qpos) -> qpos`` applied to the (N, nq) start poses.
           progress: called with the number of swipes each finished chunk held.
         """
-        swipes.check_objects(len(self.objects))
+        swipes.check_objects(len(self.objects), self.index)
         if settle_steps < 0:
             raise ValueError("settle_steps must be >= 0")
         qpos = start_poses(self.models[0].qpos0, self.index, swipes)

@@ -13,7 +13,9 @@ Behaviour:
 - ``open >= 0`` opens the hand at that fraction; after opening, the reflex is off (an opened
   hand lets the object go rather than grasping it again);
 - the flexion command moves at a bounded rate (full travel in ``flex_time`` seconds);
-- the set-point's height is kept ``z_min`` above the table (the robot knows its table).
+- the set-point's height is kept ``z_min`` above the table (the robot knows its table);
+- a swipe may start with the hand closed (``initial_state(True)``: an object in the hand
+  stays there until ``open``).
 """
 
 from __future__ import annotations
@@ -71,14 +73,17 @@ class Command(NamedTuple):
     flex: Array
 
 
-def initial_state() -> ControllerState:
-    """The state before the first control step: hand open, nothing sensed."""
+def initial_state(hand_closed: Array | bool = False) -> ControllerState:
+    """The state before the first control step: hand open, nothing sensed; or, with
+    ``hand_closed`` () bool, the hand closed from the start (a sequence's step with an
+    object in the hand: closed at fraction 0, the reflex already spent)."""
+    closed = jnp.asarray(hand_closed, bool)
     return ControllerState(
         step=jnp.zeros((), jnp.int32),
-        closed=jnp.zeros((), bool),
+        closed=closed,
         opened=jnp.zeros((), bool),
-        close_frac=jnp.full((), -1.0, jnp.float32),
-        flex=jnp.zeros((), jnp.float32),
+        close_frac=jnp.where(closed, 0.0, -1.0).astype(jnp.float32),
+        flex=closed.astype(jnp.float32),
     )
 
 

@@ -25,14 +25,18 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from devjax.engine.batch import Rollouts, Swipes
-from devjax.engine.chunks import MAX_SPEED, Engine
+from devjax.engine.chunks import MAX_SPEED, Engine, object_table
 from devjax.engine.controller import controller_config, controller_step, initial_state
-from devjax.engine.touch import ObjectShapes, object_shapes, proximity_touch, zone_shapes
-from devjax.world.objects import ObjectSpec
-from devjax.world.scene import WorldConfig, WorldIndex, build_model
+from devjax.engine.touch import ObjectShapes, proximity_touch, scene_shapes, zone_shapes
+from devjax.world.scene import Scene, WorldConfig, WorldIndex, build_model, scene_objects
 from devjax.world.swipe import SwipeParams
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+@jax.jit
+def _initial_batch(hand_closed):
+    return jax.vmap(initial_state)(hand_closed)
 
 
 @jax.jit(static_argnums=0)
@@ -44,7 +48,8 @@ def _control_batch(ccfg, state, palm, finger, params, origin):
 
 @jax.jit(static_argnums=(5, 6))
 def _proximity_batch(zones, objects: ObjectShapes, sensordata, pos_adr, quat_adr, distance, kind):
-    """(palm, finger) (n,) bool; ``kind``: the objects' one shape kind, or None (mixed)."""
+    """(palm, finger) (n,) bool and near (n, K) bool; ``kind``: the objects' one shape kind,
+    or None (mixed)."""
 
     def world(shape, rot, sd):
         return proximity_touch(zones, shape, rot, sd, pos_adr, quat_adr, distance, kind)
@@ -65,7 +70,8 @@ class CpuEngine(Engine):
 
     Args:
       cfg: the world.
-      objects: the object table; ``run`` refers to it by index.
+      objects: the object table (objects, or scenes of K objects); ``run`` refers to it
+        by index.
       nthread: worker threads (default: every core).
       batch: the most worlds stepped at once (larger runs go in chunks of this many).
     """
@@ -75,14 +81,12 @@ class CpuEngine(Engine):
     def __init__(
         self,
         cfg: WorldConfig,
-        objects: Sequence[ObjectSpec],
+        objects: Sequence[Scene],
         nthread: int | None = None,
         batch: int = 1024,
     ):
-        if not objects:
-            raise ValueError("the CPU engine needs at least one object")
         self.cfg = cfg
-        self.objects = tuple(objects)
+        self.objects = object_table(objects)
         self.nthread = int(nthread or os.cpu_count() or 1)
         if self.nthread < 1:
             raise ValueError(f"nthread must be >= 1, got {nthread}")
@@ -98,7 +102,7 @@ class CpuEngine(Engine):
         self._ccfg = controller_config(cfg)
         if cfg.touch == "proximity":
             self._zones = zone_shapes(self.models[0], self.index, cfg.hand.palm_pad)
-            self._object_shapes = object_shapes(self.objects)
+            self._object_shapes = scene_shapes([scene_objects(o) for o in self.objects])
 
     def close(self) -> None:
         self._pool.close()
@@ -108,7 +112,7 @@ class CpuEngine(Engine):
         worlds; returns the seconds taken."""
         t0 = time.perf_counter()
         params = SwipeParams(*(jnp.zeros((n, 3)),) * 3, jnp.full(n, -1.0), jnp.full(n, -1.0))
-        cstate = jax.vmap(lambda _: initial_state())(jnp.arange(n))
+        cstate = _initial_batch(jnp.zeros(n, bool))
         no = jnp.zeros(n, bool)
         jax.block_until_ready(_control_batch(self._ccfg, cstate, no, no, params, jnp.zeros((n, 3))))
         if self.cfg.touch == "proximity":
@@ -165,7 +169,7 @@ class CpuEngine(Engine):
 
         jparams = SwipeParams(*(jnp.asarray(f, jnp.float32) for f in params))
         jorigin = jnp.asarray(origin, jnp.float32)
-        cstate = jax.vmap(lambda _: initial_state())(jnp.arange(n))
+        cstate = _initial_batch(jnp.asarray(swipes.hand_closed))
         palm = np.zeros(n, bool)
         finger = np.zeros(n, bool)
 
@@ -175,7 +179,11 @@ class CpuEngine(Engine):
         flex_traj = np.zeros((n, T, len(idx.flex_qpos)), np.float32)
         diverged = np.zeros(n, bool)
         flex_span = idx.flex_closed - idx.flex_open
-        obj_q = slice(q_off + idx.object_qpos, q_off + idx.object_qpos + 7)
+        # The acted-on object's pose in each world's state vector (n, 7).
+        obj_q = (
+            np.arange(n)[:, None],
+            q_off + idx.objects_qpos[swipes.actor][:, None] + np.arange(7),
+        )
         mount_q = q_off + idx.mount_qpos
         flex_q = q_off + idx.flex_qpos
         thr = cfg.tactile_threshold
@@ -228,13 +236,13 @@ class CpuEngine(Engine):
                 state[newly, t_off] = expected_t
                 state[newly, v_off : v_off + m0.nv] = 0.0
             if k < T:
-                if cfg.touch == "force":
-                    force_palm = step_sensor[:, :, idx.palm_sensor].max(axis=1)
-                    force_finger = step_sensor[:, :, idx.finger_sensors].max(axis=(1, 2))
+                if cfg.touch == "force":  # against any object, over the interval
+                    force_palm = step_sensor[:, :, idx.palm_sensor].max(axis=(1, 2))
+                    force_finger = step_sensor[:, :, idx.finger_sensors].max(axis=(1, 2, 3))
                     palm = force_palm > thr
                     finger = force_finger > thr
                 else:  # the poses after the interval's last physics step
-                    near = _proximity_batch(
+                    palm, finger, _ = _proximity_batch(
                         self._zones,
                         shapes,
                         jnp.asarray(step_sensor[:, -1], jnp.float32),
@@ -243,20 +251,36 @@ class CpuEngine(Engine):
                         float(cfg.touch_distance),
                         kind,
                     )
-                    palm, finger = (np.asarray(b) for b in near)
+                    palm, finger = np.asarray(palm), np.asarray(finger)
                 tactile[:, k, 0] = palm
                 tactile[:, k, 1] = finger
-                obj_traj[:, k] = state[:, obj_q]
+                obj_traj[:, k] = state[obj_q]
                 hand_traj[:, k] = state[:, mount_q]
                 flex_traj[:, k] = state[:, flex_q]
 
+        # What touches the hand at the end: the last physics step's sensors.
+        last = step_sensor[:, -1]
+        if cfg.touch == "force":
+            zone_force = np.concatenate(
+                [last[:, idx.palm_sensor][:, :, None], last[:, idx.finger_sensors]], axis=2
+            )
+            touching = zone_force.max(axis=2) > thr
+        else:
+            touching = np.asarray(
+                _proximity_batch(
+                    self._zones, shapes, jnp.asarray(last, jnp.float32), pos_adr, quat_adr,
+                    float(cfg.touch_distance), kind,
+                )[2]
+            )  # fmt: skip
         return Rollouts(
             tactile=tactile,
             obj_traj=obj_traj,
             hand_traj=hand_traj,
             flex_traj=flex_traj,
-            obj_final=state[:, obj_q].astype(np.float32),
+            obj_final=state[obj_q].astype(np.float32),
             qpos_final=state[:, q_off : q_off + m0.nq].astype(np.float32),
             close=np.asarray(cstate.close_frac, np.float32),
             diverged=diverged,
+            hand_closed=np.asarray(cstate.closed & ~cstate.opened),
+            touching=touching & ~diverged[:, None],
         ).quarantine()

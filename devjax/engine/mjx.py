@@ -37,17 +37,16 @@ import numpy as np
 from jax import Array
 
 from devjax.engine.batch import Rollouts, Swipes
-from devjax.engine.chunks import MAX_SPEED, Engine
+from devjax.engine.chunks import MAX_SPEED, Engine, object_table
 from devjax.engine.controller import (
     ControllerConfig,
     controller_config,
     controller_step,
     initial_state,
 )
-from devjax.engine.touch import object_shapes, proximity_touch, zone_shapes
+from devjax.engine.touch import proximity_touch, scene_shapes, zone_shapes
 from devjax.world.mjx_models import ModelTable, gather_model, padded_size
-from devjax.world.objects import ObjectSpec
-from devjax.world.scene import WorldConfig, WorldIndex, build_model
+from devjax.world.scene import Scene, WorldConfig, WorldIndex, build_model, scene_objects
 from devjax.world.swipe import SwipeParams, take_params
 
 # On JAX's CPU backend larger chunks hung after compilation (docs/measured-choices.md,
@@ -66,16 +65,16 @@ class _RolloutStatic:
     threshold: float  # N, force touch
     touch_distance: float  # m, proximity touch
     mount_qpos: tuple[int, ...]
-    object_qpos: int
+    objects_qpos: tuple[int, ...]  # (K,)
     mount_ctrl: tuple[int, ...]
     flex_ctrl: tuple[int, ...]
     flex_qpos: tuple[int, ...]
     flex_open: tuple[float, ...]
     flex_closed: tuple[float, ...]
-    palm_sensor: int
-    finger_sensors: tuple[int, ...]
-    zone_pos_sensors: tuple[int, ...]
-    zone_quat_sensors: tuple[int, ...]
+    palm_sensor: tuple[int, ...]  # (K,)
+    finger_sensors: tuple[tuple[int, ...], ...]  # (K, F)
+    zone_pos_sensors: tuple[tuple[int, ...], ...]  # (K, 1 + F)
+    zone_quat_sensors: tuple[tuple[int, ...], ...]
     # The object group's one shape kind (kernels.distance): the distance traces one formula.
     object_kind: int | None = None
 
@@ -92,8 +91,8 @@ def _step_interval(st: _RolloutStatic, m, d, diverged: Array):
     def substep(carry, _):
         d, palm, finger = carry
         d = mjx.step(m, d)
-        if st.touch == "force":
-            palm = jnp.maximum(palm, d.sensordata[st.palm_sensor])
+        if st.touch == "force":  # against any object
+            palm = jnp.maximum(palm, d.sensordata[jnp.array(st.palm_sensor)].max())
             finger = jnp.maximum(finger, d.sensordata[jnp.array(st.finger_sensors)].max())
         return (d, palm, finger), None
 
@@ -116,19 +115,36 @@ def _step_interval(st: _RolloutStatic, m, d, diverged: Array):
     return d, palm, finger, diverged
 
 
-def _swipe(st: _RolloutStatic, m, d0, zones, shape, qpos: Array, params: SwipeParams, origin):
+def _touching(st: _RolloutStatic, zones, shape, d) -> Array:
+    """(K,) bool each object touches the hand in the state ``d`` (its last physics step)."""
+    if st.touch == "force":
+        sd = d.sensordata
+        palm = sd[jnp.array(st.palm_sensor)]
+        return jnp.maximum(palm, sd[jnp.array(st.finger_sensors)].max(axis=1)) > st.threshold
+    return proximity_touch(
+        zones, shape.shape, shape.rot, d.sensordata, jnp.array(st.zone_pos_sensors),
+        jnp.array(st.zone_quat_sensors), st.touch_distance, st.object_kind,
+    )[2]  # fmt: skip
+
+
+def _swipe(
+    st: _RolloutStatic, m, d0, zones, shape, qpos: Array, params: SwipeParams, origin,
+    actor, hand_closed,
+):  # fmt: skip
     """One world's swipe and settling time.
 
     Args:
       m: this world's mjx.Model.
       d0: an mjx.Data of the model's structure (its state is replaced).
-      zones: the hand's tactile zones (touch.ZoneShapes); shape: this world's object
+      zones: the hand's tactile zones (touch.ZoneShapes); shape: this world's K objects
         (touch.ObjectShapes, unbatched; proximity touch reads them).
-      qpos: (nq,) start pose; params: one swipe; origin: (3,) object centre.
+      qpos: (nq,) start pose; params: one swipe; origin: (3,) the acted-on object's centre;
+      actor: () int32 which object it is; hand_closed: () bool the hand starts closed.
 
     Returns:
       tactile (T, 2) bool, obj_traj (T, 7), hand_traj (T, 3), flex_traj (T, F),
-      obj_final (7,), qpos_final (nq,), close (), diverged () bool (Rollouts' order).
+      obj_final (7,), qpos_final (nq,), close (), diverged (), hand_closed () bool,
+      touching (K,) bool (Rollouts' order).
     """
     d = d0.replace(
         qpos=qpos.astype(d0.qpos.dtype),
@@ -138,7 +154,11 @@ def _swipe(st: _RolloutStatic, m, d0, zones, shape, qpos: Array, params: SwipePa
         time=jnp.zeros_like(d0.time),
     )
     mount_q = jnp.array(st.mount_qpos)
-    obj_q = slice(st.object_qpos, st.object_qpos + 7)
+    obj_at = jnp.array(st.objects_qpos)[actor]
+
+    def obj_pose(q):
+        return jax.lax.dynamic_slice(q, (obj_at,), (7,))
+
     flex_q = jnp.array(st.flex_qpos)
     flex_open = jnp.array(st.flex_open, jnp.float32)
     flex_span = jnp.array(st.flex_closed, jnp.float32) - flex_open
@@ -155,7 +175,7 @@ def _swipe(st: _RolloutStatic, m, d0, zones, shape, qpos: Array, params: SwipePa
             finger = f_finger > st.threshold
         else:  # the poses after the interval's last physics step, as on the CPU engine
             with jax.named_scope("touch"):
-                palm, finger = proximity_touch(
+                palm, finger, _ = proximity_touch(
                     zones,
                     shape.shape,
                     shape.rot,
@@ -165,11 +185,11 @@ def _swipe(st: _RolloutStatic, m, d0, zones, shape, qpos: Array, params: SwipePa
                     st.touch_distance,
                     st.object_kind,
                 )
-        out = (jnp.stack([palm, finger]), d.qpos[obj_q], d.qpos[mount_q], d.qpos[flex_q])
+        out = (jnp.stack([palm, finger]), obj_pose(d.qpos), d.qpos[mount_q], d.qpos[flex_q])
         return (d, cstate, palm, finger, diverged), out
 
     no = jnp.zeros((), bool)
-    carry = (d, initial_state(), no, no, no)
+    carry = (d, initial_state(hand_closed), no, no, no)
     carry, (tactile, obj_traj, hand_traj, flex_traj) = jax.lax.scan(
         control, carry, None, length=st.ccfg.n_control
     )
@@ -186,31 +206,35 @@ def _swipe(st: _RolloutStatic, m, d0, zones, shape, qpos: Array, params: SwipePa
         obj_traj,
         hand_traj,
         flex_traj,
-        d.qpos[obj_q],
+        obj_pose(d.qpos),
         d.qpos,
         cstate.close_frac,
         diverged,
+        cstate.closed & ~cstate.opened,
+        _touching(st, zones, shape, d) & ~diverged,
     )
 
 
 @partial(jax.jit, static_argnames=("st", "treedef", "varying"))
 def _rollout_chunk(
-    st, treedef, varying, shared, stacked, data, zones, shapes, member, qpos, params, origin
-):
+    st, treedef, varying, shared, stacked, data, zones, shapes, member, qpos, params, origin,
+    actor, hand_closed,
+):  # fmt: skip
     """B worlds of one object group (B = the chunk's padded size).
 
     Args:
       shared, stacked: the group's model leaves (mjx_models.ModelGroup); data: its mjx.Data.
       zones: touch.ZoneShapes; shapes: touch.ObjectShapes stacked over the B worlds.
       member: (B,) int32 row of each world's object in ``stacked``.
-      qpos: (B, nq); params: batched swipes (B); origin: (B, 3).
+      qpos: (B, nq); params: batched swipes (B); origin: (B, 3); actor: (B,) int32;
+      hand_closed: (B,) bool.
     """
 
-    def world(i, shape, q, p, o):
+    def world(i, shape, q, p, o, a, c):
         m = gather_model(treedef, varying, shared, stacked, i)
-        return _swipe(st, m, data, zones, shape, q, p, o)
+        return _swipe(st, m, data, zones, shape, q, p, o, a, c)
 
-    return jax.vmap(world)(member, shapes, qpos, params, origin)
+    return jax.vmap(world)(member, shapes, qpos, params, origin, actor, hand_closed)
 
 
 class MjxEngine(Engine):
@@ -218,21 +242,19 @@ class MjxEngine(Engine):
 
     Args:
       cfg: the world (the same physics options as the CPU engine gets).
-      objects: the object table; ``run`` refers to it by index.
+      objects: the object table (objects, or scenes of K objects); ``run`` refers to it by
+        index.
       batch: worlds per jitted call; larger runs go in chunks of this many (at most
         ``CPU_MAX_BATCH`` on JAX's CPU backend).
     """
 
     name = "mjx"
 
-    def __init__(self, cfg: WorldConfig, objects: Sequence[ObjectSpec], batch: int = 4096):
-
-        if not objects:
-            raise ValueError("the MJX engine needs at least one object")
+    def __init__(self, cfg: WorldConfig, objects: Sequence[Scene], batch: int = 4096):
         if batch < 1:
             raise ValueError(f"batch must be >= 1, got {batch}")
         self.cfg = cfg
-        self.objects = tuple(objects)
+        self.objects = object_table(objects)
         self.batch = int(batch)
         if jax.default_backend() == "cpu":
             self.batch = min(self.batch, CPU_MAX_BATCH)
@@ -248,20 +270,20 @@ class MjxEngine(Engine):
             threshold=float(cfg.tactile_threshold),
             touch_distance=float(cfg.touch_distance),
             mount_qpos=tuple(int(i) for i in idx.mount_qpos),
-            object_qpos=idx.object_qpos,
+            objects_qpos=tuple(int(i) for i in idx.objects_qpos),
             mount_ctrl=tuple(int(i) for i in idx.mount_ctrl),
             flex_ctrl=tuple(int(i) for i in idx.flex_ctrl),
             flex_qpos=tuple(int(i) for i in idx.flex_qpos),
             flex_open=tuple(float(x) for x in idx.flex_open),
             flex_closed=tuple(float(x) for x in idx.flex_closed),
-            palm_sensor=idx.palm_sensor,
-            finger_sensors=tuple(int(i) for i in idx.finger_sensors),
-            zone_pos_sensors=tuple(int(i) for i in idx.zone_pos_sensors),
-            zone_quat_sensors=tuple(int(i) for i in idx.zone_quat_sensors),
+            palm_sensor=tuple(int(i) for i in idx.palm_sensor),
+            finger_sensors=tuple(tuple(int(i) for i in r) for r in idx.finger_sensors),
+            zone_pos_sensors=tuple(tuple(int(i) for i in r) for r in idx.zone_pos_sensors),
+            zone_quat_sensors=tuple(tuple(int(i) for i in r) for r in idx.zone_quat_sensors),
         )
         # Force touch never reads them, but one signature serves both sensings.
         self._zones = zone_shapes(self.models[0], idx, cfg.hand.palm_pad)
-        self._object_shapes = object_shapes(self.objects)
+        self._object_shapes = scene_shapes([scene_objects(o) for o in self.objects])
         self._compiled: dict = {}
 
     @property
@@ -312,6 +334,8 @@ class MjxEngine(Engine):
                 f32((size, self.models[0].nq), jnp.float32),
                 params,
                 f32((size, 3), jnp.float32),
+                f32((size,), jnp.int32),
+                f32((size,), jnp.bool_),
             ).compile()
         return self._compiled[key]
 
@@ -330,6 +354,8 @@ class MjxEngine(Engine):
             qpos_final=np.zeros((n, self.models[0].nq), np.float32),
             close=np.zeros(n, np.float32),
             diverged=np.zeros(n, bool),
+            hand_closed=np.zeros(n, bool),
+            touching=np.zeros((n, self.index.n_objects), bool),
         )
         groups = self._table.group_of[object_index]
         for g in np.unique(groups):
@@ -348,6 +374,8 @@ class MjxEngine(Engine):
                 jnp.asarray(qpos[pad], jnp.float32),
                 SwipeParams(*(jnp.asarray(f, jnp.float32) for f in p)),
                 jnp.asarray(origin[pad], jnp.float32),
+                jnp.asarray(swipes.actor[pad], jnp.int32),
+                jnp.asarray(swipes.hand_closed[pad]),
             )
             res = jax.device_get(res)
             for field, value in zip(dataclasses.fields(Rollouts), res, strict=True):

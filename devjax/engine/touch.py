@@ -17,7 +17,9 @@ in the paper (Section III-A.1).
   the interval's physics steps exceeds ``world.tactile_threshold``; the palm's zone is
   then the whole palm geom.
 
-Everything here is for one world; the engines vmap it.
+A world of K objects (world/scene.py) senses each zone against every object: a zone reads
+1 when any object is near it (or pushes on it hard enough). Everything here is for one
+world; the engines vmap it.
 """
 
 from __future__ import annotations
@@ -62,11 +64,12 @@ class ZoneShapes(NamedTuple):
 
 
 class ObjectShapes(NamedTuple):
-    """Objects as primitives, stacked over N (an object table, or one row per world).
+    """Objects as primitives, stacked over N (an object table, or one row per world), and,
+    for scenes (``scene_shapes``), over each world's K objects.
 
     Fields:
-      shape: Shape stacked over N, samples padded to a common count.
-      rot: (N, 3, 3) float32 the shape's axes in the object's body frame.
+      shape: Shape stacked over N (and K), samples padded to a common count.
+      rot: (N, 3, 3) or (N, K, 3, 3) float32 the shape's axes in the object's body frame.
     """
 
     shape: Shape
@@ -135,6 +138,17 @@ def object_shapes(objects: Sequence[ObjectSpec]) -> ObjectShapes:
     )
 
 
+def scene_shapes(scenes: Sequence[Sequence[ObjectSpec]]) -> ObjectShapes:
+    """A table of scenes' primitives, (n_scenes, K, ...): ``object_shapes`` of every
+    object, one padding for all. Every scene holds the same number K of objects."""
+    k = {len(s) for s in scenes}
+    if len(k) != 1:
+        raise ValueError(f"every scene of a table must hold the same number of objects, got {k}")
+    (k,) = k
+    flat = object_shapes([o for s in scenes for o in s])
+    return jax.tree.map(lambda a: a.reshape(len(scenes), k, *a.shape[1:]), flat)
+
+
 def zone_distances(
     zones: ZoneShapes, obj: Shape, obj_rot: Array, zone_pos: Array, zone_quat: Array
 ) -> Array:
@@ -171,15 +185,31 @@ def proximity_touch(
     quat_adr: Array,
     distance: float,
     kind: int | None = None,
-) -> tuple[Array, Array]:
-    """(palm, finger) () bool: is the object within ``distance`` of the palm, of any
-    phalanx, by the frame sensors in ``sensordata`` (nsensordata,) at addresses
-    ``pos_adr``, ``quat_adr`` (1 + F,) (WorldIndex.zone_pos_sensors / zone_quat_sensors).
-    ``kind``: the object's shape kind when the caller knows it statically (one formula is
-    traced; ``ObjectShapes.common_kind``), else None."""
-    if kind is not None:
-        obj = obj._replace(kind=kind)
-    pos = sensordata[pos_adr[:, None] + jnp.arange(3)]
-    quat = sensordata[quat_adr[:, None] + jnp.arange(4)]
-    d = zone_distances(zones, obj, obj_rot, pos, quat)
-    return d[0] <= distance, jnp.min(d[1:]) <= distance
+) -> tuple[Array, Array, Array]:
+    """Is any of the world's K objects within ``distance`` of the palm, of any phalanx, by
+    the frame sensors in ``sensordata`` (nsensordata,)?
+
+    Args:
+      obj: the K objects (a Shape stacked over K); obj_rot: (K, 3, 3) their axes.
+      pos_adr, quat_adr: (K, 1 + F) sensor addresses (WorldIndex.zone_pos_sensors /
+        zone_quat_sensors).
+      kind: the objects' one shape kind when the caller knows it statically (one formula
+        is traced; ``ObjectShapes.common_kind``), else None.
+
+    Returns:
+      palm () bool, finger () bool, near (K,) bool: each object within ``distance`` of
+      some zone (the objects the hand touches).
+    """
+    pos = sensordata[pos_adr[..., None] + jnp.arange(3)]  # (K, 1 + F, 3)
+    quat = sensordata[quat_adr[..., None] + jnp.arange(4)]
+
+    def one(obj_kind, size, points, radius, rot, p, q):
+        o = Shape(obj_kind if kind is None else kind, size, points, radius)
+        return zone_distances(zones, o, rot, p, q)
+
+    args = (obj.kind, obj.size, obj.points, obj.radius, obj_rot, pos, quat)
+    if pos.shape[0] == 1:  # one object: the one-world computation as it always was traced
+        d = one(*(a[0] for a in args))[None]
+    else:
+        d = jax.vmap(one)(*args)  # (K, 1 + F)
+    return d[:, 0].min() <= distance, d[:, 1:].min() <= distance, d.min(axis=1) <= distance

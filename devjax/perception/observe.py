@@ -237,6 +237,12 @@ class Observer:
           key: PRNG key for depth noise.
         """
         batch.swipes.check_objects(len(self.objects))
+        if self._static.visibility and self.index.n_objects > 1:
+            raise ValueError(
+                "visibility frames need every object's trajectory, which a batch records for "
+                "the acted-on object only: observe scenes of several objects with "
+                "visibility=False"
+            )
         object_index, rollouts = batch.swipes.object_index, batch.rollouts
         n = len(batch)
         keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(n))

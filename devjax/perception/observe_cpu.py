@@ -75,6 +75,12 @@ def _noise_draws(keys, frames: int, rays_full: int, rays_vis: int):
     return jax.vmap(one)(keys)
 
 
+@partial(jax.jit, static_argnames=("rays",))
+def _pose_noise(keys, rays: int):
+    """(B, R) float32 standard normal depth-noise draws, one image per key."""
+    return jax.vmap(lambda k: jax.random.normal(k, (rays,), jnp.float32))(keys)
+
+
 class _Perceiver:
     """One process's renderer and image pipeline over worlds of the object table (its own
     scratch MjData: one caller at a time)."""
@@ -126,6 +132,17 @@ class _Perceiver:
             vis[i] = features_host.visibility(depth, self.dirs_vis, self.eye, pc, world)
         return feats, vis
 
+    def images(self, object_index, qpos, noise):
+        """(M, K, 43) features of the K = ``max_objects`` largest objects (largest first)
+        of M whole poses: object_index (M,), qpos (M, nq), noise (M, R) or None."""
+        out = np.zeros((len(qpos), self.perception.max_objects, N_FEATURES), np.float32)
+        for i, oi in enumerate(object_index):
+            nf = None if noise is None else noise[i : i + 1]
+            depth, _ = self.camera.render(self.models[oi], self.datas[oi], qpos[i : i + 1], 1, nf)
+            out[i] = features_host.image_features(depth[0], self.dirs_full, self.eye,
+                                                  self.perception, self.world)  # fmt: skip
+        return out
+
 
 # Worker processes are shared by every CpuObserver of this process and started once: a
 # worker starts in seconds (it imports JAX, MuJoCo and SciPy), longer than the paper's
@@ -159,13 +176,13 @@ def stop_workers() -> None:
             _POOL = None
 
 
-def _work(config: tuple, *args):
-    """A worker's chunk of worlds (``_Perceiver.worlds``) under ``config``."""
+def _work(config: tuple, method: str, *args):
+    """A worker's chunk of worlds (``_Perceiver.worlds`` or ``.images``) under ``config``."""
     if config not in _PERCEIVERS:
         while len(_PERCEIVERS) >= _KEEP:
             _PERCEIVERS.pop(next(iter(_PERCEIVERS)))
         _PERCEIVERS[config] = _Perceiver(*config)
-    return _PERCEIVERS[config].worlds(*args)
+    return getattr(_PERCEIVERS[config], method)(*args)
 
 
 class CpuObserver:
@@ -211,16 +228,22 @@ class CpuObserver:
         self.cfg = self._here.cfg
         self.index = self._here.index
 
-    def _submit(self, pool: ProcessPoolExecutor | None, *args) -> Future:
+    def _submit(self, pool: ProcessPoolExecutor | None, method: str, *args) -> Future:
         if pool is None:
             done = Future()
-            done.set_result(self._here.worlds(*args))
+            done.set_result(getattr(self._here, method)(*args))
             return done
-        return pool.submit(_work, self._args, *args)
+        return pool.submit(_work, self._args, method, *args)
 
     def observe(self, batch: Batch, key: jax.Array) -> Observation:
         """What the camera saw of the N swipes of ``batch`` (as ``Observer.observe``)."""
         batch.swipes.check_objects(len(self.objects))
+        if self.visibility and self.index.n_objects > 1:
+            raise ValueError(
+                "visibility frames need every object's trajectory, which a batch records for "
+                "the acted-on object only: observe scenes of several objects with "
+                "visibility=False, or their poses with perceive_poses"
+            )
         object_index, rollouts = batch.swipes.object_index, batch.rollouts
         n, T = len(batch), rollouts.hand_traj.shape[1]
         out = Observation.blank(n, T)
@@ -244,10 +267,40 @@ class CpuObserver:
                 nf, nv = (np.asarray(a) for a in _noise_draws(keys, T, r_full, r_vis))
             args = (object_index[rows], q_start[rows], q_final[rows], hand[rows], flex[rows],
                     obj[rows], nf, nv)  # fmt: skip
-            jobs.append((rows, self._submit(pool, *args)))
+            jobs.append((rows, self._submit(pool, "worlds", *args)))
         for rows, job in jobs:
             feats, vis = job.result()
             out.feat_before[rows], out.feat_after[rows] = feats[:, 0], feats[:, 1]
             if vis is not None:
                 out.visible[rows] = vis
         return out.finished(rollouts.diverged, self.visibility)
+
+    def perceive_poses(self, object_index: np.ndarray, qpos: np.ndarray, key: jax.Array):
+        """(M, K, 43) float32 the K = ``perception.max_objects`` largest objects the camera
+        sees (largest first; empty slots zero) in M whole poses of worlds of the object
+        table: object_index (M,), qpos (M, nq). The depth noise of pose m is drawn from
+        ``fold_in(key, m)``. A scene's objects come back in image order, not identity:
+        ``tracking.track_frames`` keeps identities over a sequence of images."""
+        object_index = np.asarray(object_index, np.int64)
+        qpos = np.nan_to_num(np.asarray(qpos, np.float32)).astype(np.float64)
+        if qpos.ndim != 2 or len(qpos) != len(object_index):
+            raise ValueError(f"qpos must be (M, nq) with M = {len(object_index)}, got {qpos.shape}")
+        if len(object_index) and (
+            object_index.min() < 0 or object_index.max() >= len(self.objects)
+        ):
+            raise ValueError("object_index out of range of the object table")
+        m = len(qpos)
+        r_full = len(self._here.dirs_full.reshape(-1, 3))
+        pool = _worker_pool(self.workers) if self.workers > 1 and m >= 2 * self.chunk else None
+        jobs = []
+        for start in range(0, m, self.chunk):
+            rows = np.arange(start, min(m, start + self.chunk))
+            noise = None
+            if self.cfg.depth_noise > 0:
+                keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.asarray(rows))
+                noise = np.asarray(_pose_noise(keys, r_full))
+            jobs.append((rows, self._submit(pool, "images", object_index[rows], qpos[rows], noise)))
+        out = np.zeros((m, self._here.perception.max_objects, N_FEATURES), np.float32)
+        for rows, job in jobs:
+            out[rows] = job.result()
+        return out

@@ -7,6 +7,9 @@ as ``features.image_features`` gives them (largest component first).
 
 from __future__ import annotations
 
+from functools import partial
+
+import jax
 import jax.numpy as jnp
 from jax import Array
 
@@ -60,3 +63,25 @@ def remember(tracked: Array, previous: Array) -> Array:
     visible, else the last seen ones (so a hidden object keeps its slot)."""
     seen = tracked[:, VISIBILITY] > 0
     return jnp.where(seen[:, None], tracked, previous)
+
+
+@partial(jax.jit, static_argnames=("max_jump",))
+def track_frames(features: Array, max_jump: float = 0.15) -> Array:
+    """(S, K, 43) the object features of S successive images, each object kept in one slot
+    (``track``), the first image's objects ordered by ``order_by_position``.
+
+    A slot whose object is hidden reads visibility 0 (and zero features) until the object
+    reappears within ``max_jump`` of where it was last seen, which the scan remembers.
+    Batch over sequences with ``jax.vmap``.
+
+    Args:
+      features: (S, K, 43) ``image_features`` of each image (largest first).
+    """
+    first = order_by_position(features[0])
+
+    def step(memory, f):
+        tracked = track(f, memory, max_jump)
+        return remember(tracked, memory), tracked
+
+    _, rest = jax.lax.scan(step, first, features[1:])
+    return jnp.concatenate([first[None], rest])

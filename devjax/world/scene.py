@@ -1,4 +1,5 @@
-"""The swipe world, built in code: a finite table, a tactile hand on a Cartesian mount, one object.
+"""The swipe world, built in code: a finite table, a tactile hand on a Cartesian mount, and
+one object or a scene of up to MAX_OBJECTS objects.
 
 Frames. World z is up and the table top is at z = ``table_top``. The robot stands at -x and
 reaches along +x (the paper's shoulder-to-wrist direction), so "back" is -x and "right" is
@@ -15,12 +16,19 @@ Collision groups, set with contype/conaffinity bits, decide which pairs exist at
 same filtering serves MJX, which evaluates every pair it is given): the hand never touches
 itself, objects touch everything, the floor touches only objects, and the hand touches the
 table only if ``hand_table_contact``.
+
+Scenes. A world's objects are an ``ObjectSpec`` (one object) or a tuple of them (K objects,
+``scene_objects``). Object 0 is named ``object`` (its body, free joint, geom and sensors
+carry the names a one-object world always had, so that world's model is unchanged); object
+k >= 1 is ``object{k}``. Every object collides with every other, the table, the floor, the
+hand and the forearm.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -31,6 +39,26 @@ from devjax.world.objects import ObjectSpec
 # the table) can touch it: the hand never reaches it, and MJX would otherwise evaluate 16
 # hand-floor pairs every step.
 _WORLD_BIT, _OBJECT_BIT, _HAND_BIT, _FLOOR_BIT = 1, 2, 4, 8
+
+# The most objects a world holds (the perception keeps as many components per image).
+MAX_OBJECTS = 4
+
+Scene = ObjectSpec | tuple[ObjectSpec, ...]
+
+
+def scene_objects(scene: Scene | Sequence[ObjectSpec]) -> tuple[ObjectSpec, ...]:
+    """The K objects of a world: ``(obj,)`` for one object, else the scene's, checked."""
+    objs = (scene,) if isinstance(scene, ObjectSpec) else tuple(scene)
+    if not 1 <= len(objs) <= MAX_OBJECTS:
+        raise ValueError(f"a world holds 1 to {MAX_OBJECTS} objects, got {len(objs)}")
+    if not all(isinstance(o, ObjectSpec) for o in objs):
+        raise ValueError("a scene is a sequence of ObjectSpec")
+    return objs
+
+
+def object_name(k: int) -> str:
+    """The body, joint and geom name of a world's object k."""
+    return "object" if k == 0 else f"object{k}"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -223,8 +251,10 @@ def _finger_xml(
     return xml + close
 
 
-def _object_xml(obj: ObjectSpec, cfg: WorldConfig) -> tuple[str, str]:
-    """(asset xml, body xml) of the object, its centre at the origin before placement."""
+def _object_xml(obj: ObjectSpec, cfg: WorldConfig, slot: int = 0) -> tuple[str, str]:
+    """(asset xml, body xml) of object ``slot``, its centre at (0, 0.15 slot) on the table
+    before placement (start poses place it)."""
+    name = object_name(slot)
     touches = _WORLD_BIT | _OBJECT_BIT | _HAND_BIT | _FLOOR_BIT
     common = (
         f'mass="{obj.mass:.9g}" friction="{_v(obj.friction, 0.005, 0.0001)}" '
@@ -235,9 +265,9 @@ def _object_xml(obj: ObjectSpec, cfg: WorldConfig) -> tuple[str, str]:
     quat = f' quat="{_v(*obj.quat)}"' if obj.quat != (1.0, 0.0, 0.0, 0.0) else ""
     if obj.shape == "box":
         half = _v(*(0.5 * s for s in obj.size))
-        geom = f'<geom name="object" type="box" size="{half}"{quat} {common}/>'
+        geom = f'<geom name="{name}" type="box" size="{half}"{quat} {common}/>'
     elif obj.shape == "sphere":
-        geom = f'<geom name="object" type="sphere" size="{0.5 * obj.size[0]:.9g}" {common}/>'
+        geom = f'<geom name="{name}" type="sphere" size="{0.5 * obj.size[0]:.9g}" {common}/>'
     else:
         r, h = 0.5 * obj.size[0], 0.5 * obj.size[1]
         k = np.arange(cfg.prism_sides)
@@ -246,15 +276,17 @@ def _object_xml(obj: ObjectSpec, cfg: WorldConfig) -> tuple[str, str]:
         rc = r / math.cos(math.pi / cfg.prism_sides) ** 0.5
         ring = np.stack([rc * np.cos(ang), rc * np.sin(ang)], axis=1)
         verts = np.concatenate([np.c_[ring, np.full(len(k), -h)], np.c_[ring, np.full(len(k), h)]])
-        asset = f'<mesh name="object_mesh" vertex="{_v(*verts.reshape(-1))}"/>'
-        geom = f'<geom name="object" type="mesh" mesh="object_mesh"{quat} {common}/>'
+        asset = f'<mesh name="{name}_mesh" vertex="{_v(*verts.reshape(-1))}"/>'
+        geom = f'<geom name="{name}" type="mesh" mesh="{name}_mesh"{quat} {common}/>'
     z = cfg.table_top + obj.half_height
-    body = f'<body name="object" pos="0 0 {z:.9g}"><freejoint name="object"/>{geom}</body>'
+    pos = f"0 {0.15 * slot:.9g} {z:.9g}" if slot else f"0 0 {z:.9g}"
+    body = f'<body name="{name}" pos="{pos}"><freejoint name="{name}"/>{geom}</body>'
     return asset, body
 
 
-def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
-    """MJCF of the swipe world with one object."""
+def world_xml(cfg: WorldConfig, scene: Scene) -> str:
+    """MJCF of the swipe world with one object or a scene of K objects (``scene_objects``)."""
+    objs = scene_objects(scene)
     h = cfg.hand
     px, py, pz = h.palm_half
     zb = -pz - h.reference_offset  # hand-frame z of the palm's mid-plane
@@ -287,7 +319,8 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
         "0 1 0",
         h.thumb_closed,
     )
-    asset, obj_body = _object_xml(obj, cfg)
+    parts = [_object_xml(o, cfg, k) for k, o in enumerate(objs)]
+    asset, obj_body = "".join(a for a, _ in parts), "".join(b for _, b in parts)
     fa = h.forearm_radius
     forearm_from = (-px, 0.0, zb - 0.6 * fa)
     forearm_to = (-px - h.forearm_length, 0.0, zb - 0.6 * fa)
@@ -307,20 +340,24 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
         for j in flex_joints
     )
     # Force touch: geom-matched contact sensors (MJX supports geom matching, not body or
-    # subtree). Proximity touch: every zone geom's pose in the object's body frame, from
+    # subtree). Proximity touch: every zone geom's pose in each object's body frame, from
     # which engine/touch.py computes the distance. Only the sensing that runs is built.
     zones = ["palm", *flex_joints]
-    if cfg.touch == "force":
-        tactile = "".join(
-            f'<contact name="touch_{g}" geom1="{g}" geom2="object" {_SENSE}/>' for g in zones
-        )
-    else:
-        ref = 'reftype="xbody" refname="object"'
-        tactile = "".join(
-            f'<framepos name="near_{g}_pos" objtype="geom" objname="{g}" {ref}/>'
-            f'<framequat name="near_{g}_quat" objtype="geom" objname="{g}" {ref}/>'
-            for g in zones
-        )
+    tactile = ""
+    for k in range(len(objs)):
+        name, tag = object_name(k), "" if k == 0 else str(k)
+        if cfg.touch == "force":
+            tactile += "".join(
+                f'<contact name="touch{tag}_{g}" geom1="{g}" geom2="{name}" {_SENSE}/>'
+                for g in zones
+            )
+        else:
+            ref = f'reftype="xbody" refname="{name}"'
+            tactile += "".join(
+                f'<framepos name="near{tag}_{g}_pos" objtype="geom" objname="{g}" {ref}/>'
+                f'<framequat name="near{tag}_{g}_quat" objtype="geom" objname="{g}" {ref}/>'
+                for g in zones
+            )
     tx, ty = cfg.table_half
     budget = "".join(
         f'<numeric name="{name}" data="{v}"/>'
@@ -377,47 +414,59 @@ def world_xml(cfg: WorldConfig, obj: ObjectSpec) -> str:
 </mujoco>"""
 
 
-def build_model(cfg: WorldConfig, obj: ObjectSpec) -> mujoco.MjModel:
-    """Compile the world with ``obj`` into an MjModel. Every hand body is gravity-compensated:
-    the mount carries the hand's weight, as the robot arm does."""
-    return mujoco.MjModel.from_xml_string(world_xml(cfg, obj))
+def build_model(cfg: WorldConfig, scene: Scene) -> mujoco.MjModel:
+    """Compile the world with one object or a scene into an MjModel. Every hand body is
+    gravity-compensated: the mount carries the hand's weight, as the robot arm does."""
+    return mujoco.MjModel.from_xml_string(world_xml(cfg, scene))
 
 
 @dataclasses.dataclass(frozen=True)
 class WorldIndex:
-    """Addresses into qpos/qvel/ctrl/sensordata that the engines need (same for every object).
+    """Addresses into qpos/qvel/ctrl/sensordata that the engines need (the same for every
+    world of a given number of objects K).
 
     Attributes:
       mount_qpos: qpos address of mount x, y, z (3,): the reference point's world position.
-      object_qpos: qpos address of the object's free joint (7: position, quaternion).
-      object_qvel: qvel address of the object's free joint (6).
+      object_qpos: qpos address of object 0's free joint (7: position, quaternion).
+      object_qvel: qvel address of object 0's free joint (6).
+      objects_qpos, objects_qvel: the same for each of the K objects (K,).
       mount_ctrl: ctrl indices of the mount actuators (3,).
       flex_ctrl: ctrl indices of the finger/thumb actuators (F,).
       flex_qpos: qpos addresses of the joints those actuators drive (F,).
       flex_open, flex_closed: actuator targets for the open and the closed hand (F,).
       zone_geoms: geom ids of the tactile zones (1 + F,): the palm, then the phalanges in
         flex order (thumb included).
-      palm_sensor: sensordata address of the palm's normal force (force touch; -1 else).
-      finger_sensors: sensordata addresses of the phalanges' normal forces (F,) (force
+      object_geoms: geom id of each object (K,).
+      palm_sensor: sensordata address of the palm's normal force against each object (K,)
+        (force touch; empty else).
+      finger_sensors: sensordata addresses of the phalanges' normal forces (K, F) (force
         touch; empty else).
       zone_pos_sensors, zone_quat_sensors: sensordata addresses of each zone's position
-        (3 values) and quaternion (4) in the object's body frame (1 + F,) (proximity touch;
-        empty else).
+        (3 values) and quaternion (4) in each object's body frame (K, 1 + F) (proximity
+        touch; empty else).
     """
 
     mount_qpos: np.ndarray
     object_qpos: int
     object_qvel: int
+    objects_qpos: np.ndarray
+    objects_qvel: np.ndarray
     mount_ctrl: np.ndarray
     flex_ctrl: np.ndarray
     flex_qpos: np.ndarray
     flex_open: np.ndarray
     flex_closed: np.ndarray
     zone_geoms: np.ndarray
-    palm_sensor: int
+    object_geoms: np.ndarray
+    palm_sensor: np.ndarray
     finger_sensors: np.ndarray
     zone_pos_sensors: np.ndarray
     zone_quat_sensors: np.ndarray
+
+    @property
+    def n_objects(self) -> int:
+        """K, the world's objects."""
+        return len(self.objects_qpos)
 
     @classmethod
     def of(cls, model: mujoco.MjModel, cfg: WorldConfig) -> WorldIndex:
@@ -436,25 +485,34 @@ class WorldIndex:
             closed.append(h.thumb_closed[j])
         zones = ["palm", *(model.actuator(a).name for a in flex)]
         force = cfg.touch == "force"
+        k_objects = 0
+        while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, object_name(k_objects)) >= 0:
+            k_objects += 1
+        tags = ["" if k == 0 else str(k) for k in range(k_objects)]
 
         def adr(name: str) -> int:
             return int(model.sensor(name).adr[0])
 
-        obj_joint = model.joint("object")
+        def table(fmt: str, names) -> np.ndarray:
+            return np.array([[adr(fmt.format(t, z)) for z in names] for t in tags], int)
+
+        none = np.zeros((k_objects, 0), int)
+        joints = [model.joint(object_name(k)) for k in range(k_objects)]
         return cls(
             mount_qpos=mount_qpos,
-            object_qpos=int(obj_joint.qposadr[0]),
-            object_qvel=int(obj_joint.dofadr[0]),
+            object_qpos=int(joints[0].qposadr[0]),
+            object_qvel=int(joints[0].dofadr[0]),
+            objects_qpos=np.array([int(j.qposadr[0]) for j in joints]),
+            objects_qvel=np.array([int(j.dofadr[0]) for j in joints]),
             mount_ctrl=mount_ctrl,
             flex_ctrl=np.array(flex),
             flex_qpos=model.jnt_qposadr[model.actuator_trnid[np.array(flex), 0]],
             flex_open=np.array(open_),
             flex_closed=np.array(closed),
             zone_geoms=np.array([model.geom(z).id for z in zones]),
-            palm_sensor=adr("touch_palm") if force else -1,
-            finger_sensors=np.array([adr(f"touch_{z}") for z in zones[1:]] if force else [], int),
-            zone_pos_sensors=np.array([] if force else [adr(f"near_{z}_pos") for z in zones], int),
-            zone_quat_sensors=np.array(
-                [] if force else [adr(f"near_{z}_quat") for z in zones], int
-            ),
+            object_geoms=np.array([model.geom(object_name(k)).id for k in range(k_objects)]),
+            palm_sensor=table("touch{}_{}", ["palm"])[:, 0] if force else np.zeros(0, int),
+            finger_sensors=table("touch{}_{}", zones[1:]) if force else none,
+            zone_pos_sensors=none if force else table("near{}_{}_pos", zones),
+            zone_quat_sensors=none if force else table("near{}_{}_quat", zones),
         )

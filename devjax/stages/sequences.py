@@ -1,0 +1,324 @@
+"""Swipe sequences in scenes of several objects: each step acts on one object and starts
+from the state the previous step left, as the paper's robot chains its primitives
+(Section IV-A, the Table I discussion; Stage III plans such chains).
+
+A ``SceneRunner`` holds S worlds (sequences) of one scene structure and steps all of them
+at once: one engine batch per step, the S worlds in parallel.
+
+- **Where a step starts.** Offsets are measured from the acted-on object's centre as
+  perceived in the image before the step (tracked across steps: ``tracking.track``). With
+  the hand empty, the robot places its hand at ``centre + init`` first (the paper's
+  start position, reached in free space: here the hand is set there, open, at rest). With
+  the object in the hand, the start is where the hand is ("no need to re-position the
+  hand"), and the hand stays closed: a ``grasp`` carries the object to ``centre + end``; a
+  ``release`` carries it and opens at ``open``; a ``push`` wide-opens the hand at the start
+  (its ``open`` becomes 0: the object falls where it is held).
+- **What is in the hand.** After a step, the object in the hand is the one the closed hand
+  touches (the world's touch sense, ``Rollouts.touching``), the acted-on object first. A
+  hand moved to another object lets go of the one it held.
+- **What carries over.** The whole pose: objects where they came to rest (or hang in the
+  hand), the hand and its fingers. Velocities start at zero: every step ends with the
+  engine's settling time.
+- **Steps not run.** A step on an object that the camera does not see before it (fallen
+  off the table, or hidden) and that is not in the hand is skipped: the world is left as
+  it was and the step is flagged (``StepResult.skipped``). The robot does not act on what
+  it cannot see.
+
+Identity: the robot knows its objects by tracked slot; a caller names them by their index
+in the scene. ``reset`` ties the two once, matching the first image's objects to the given
+centres; an object the camera does not see at the start is an error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from devjax.engine.backend import make_engine, resolve_backend
+from devjax.engine.batch import Batch, Swipes
+from devjax.perception.camera import CameraConfig
+from devjax.perception.features import POSITION, VISIBILITY, PerceptionConfig
+from devjax.perception.observe_cpu import CpuObserver
+from devjax.perception.tracking import order_by_position, remember, track
+from devjax.world.placement import check_overlaps, scene_qpos
+from devjax.world.scene import Scene, WorldConfig, scene_objects
+from devjax.world.swipe import SwipeParams, check_swipe_params
+
+KINDS = ("push", "grasp", "release")
+
+
+@jax.jit
+def _track_batch(features, memory):
+    """(S, K, 43) tracked features and the new memory, per sequence (tracking.py)."""
+
+    def one(f, m):
+        t = track(f, m)
+        return t, remember(t, m)
+
+    return jax.vmap(one)(features, memory)
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneState:
+    """Where S sequences stand between steps (numpy arrays).
+
+    Attributes:
+      scene_index: (S,) int64 row of each world's scene in the runner's table.
+      qpos: (S, nq) float64 the whole pose.
+      held: (S,) int64 the object in the hand, or -1.
+      memory: (S, M, 43) float32 the tracker's memory (M = perception.max_objects slots:
+        the last seen features of each slot).
+      seen: (S, M, 43) float32 the tracked features of the last image (visibility 0 where
+        a slot's object is not in view).
+      slot_of: (S, K) int64 each scene object's tracker slot.
+      steps: steps taken so far.
+    """
+
+    scene_index: np.ndarray
+    qpos: np.ndarray
+    held: np.ndarray
+    memory: np.ndarray
+    seen: np.ndarray
+    slot_of: np.ndarray
+    steps: int = 0
+
+    def perceived(self) -> np.ndarray:
+        """(S, K, 43) the last image's features of each scene object, in scene order."""
+        return np.take_along_axis(self.seen, self.slot_of[:, :, None], axis=1)
+
+    def remembered(self) -> np.ndarray:
+        """(S, K, 43) each scene object's last seen features, in scene order."""
+        return np.take_along_axis(self.memory, self.slot_of[:, :, None], axis=1)
+
+
+@dataclasses.dataclass(frozen=True)
+class StepResult:
+    """One step of S sequences.
+
+    Attributes:
+      batch: the executed swipes of the sequences that ran (rows of ``ran``), as the
+        engine ran them (executed parameters, start poses, rollouts).
+      ran: (S,) bool the step ran (False: skipped).
+      skipped: (S,) str why a step did not run ("" if it ran).
+      origin: (S, 3) float32 the perceived centre the offsets were measured from.
+      held_before, held_after: (S,) int64 the object in the hand before / after, or -1.
+      feat_before, feat_after: (S, K, 43) float32 each scene object's perceived features
+        before and after the step (scene order; visibility 0 where not in view).
+      diverged: (S,) bool the world diverged in this step (its pose is kept from before).
+    """
+
+    batch: Batch | None
+    ran: np.ndarray
+    skipped: np.ndarray
+    origin: np.ndarray
+    held_before: np.ndarray
+    held_after: np.ndarray
+    feat_before: np.ndarray
+    feat_after: np.ndarray
+    diverged: np.ndarray
+
+
+class SceneRunner:
+    """Runs swipe sequences in worlds of K objects, all sequences one step at a time.
+
+    Args:
+      world: the world.
+      scenes: the scene table (each a tuple of K objects; every scene the same K).
+      camera, perception: what the robot perceives the scenes with (the CPU pass,
+        perception/observe_cpu.py, on either engine: a step images each world once).
+      backend: ``auto``, ``cpu`` or ``mjx``; batch, nthread: as ``simulate``.
+      settle_steps: control intervals the scene settles after each step.
+      key: PRNG key of the depth noise (each step's images draw from ``fold_in``).
+
+    Use as a context manager (the engine is closed on exit).
+    """
+
+    def __init__(
+        self,
+        world: WorldConfig,
+        scenes: Sequence[Scene],
+        camera: CameraConfig | None = None,
+        perception: PerceptionConfig | None = None,
+        *,
+        backend: str = "cpu",
+        batch: int | None = None,
+        nthread: int | None = None,
+        settle_steps: int = 25,
+        key: jax.Array | None = None,
+    ):
+        self.world = world
+        self.scenes = tuple(tuple(scene_objects(s)) for s in scenes)
+        self.backend, self.backend_reason = resolve_backend(backend)
+        self.engine = make_engine(self.backend, world, self.scenes, batch=batch, nthread=nthread)
+        self.index = self.engine.index
+        self.k = self.index.n_objects
+        self.perception = perception or PerceptionConfig()
+        if self.perception.max_objects < self.k:
+            raise ValueError(
+                f"perception.max_objects = {self.perception.max_objects} keeps fewer objects "
+                f"than the scenes hold ({self.k})"
+            )
+        self.observer = CpuObserver(world, self.scenes, camera, self.perception,
+                                    workers=nthread, visibility=False)  # fmt: skip
+        self.settle_steps = int(settle_steps)
+        self.key = jax.random.PRNGKey(0) if key is None else key
+        self._images = 0
+
+    def close(self) -> None:
+        self.engine.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _look(self, scene_index: np.ndarray, qpos: np.ndarray) -> np.ndarray:
+        """(S, M, 43) image features of S poses, each image with its own noise draws."""
+        key = jax.random.fold_in(self.key, self._images)
+        self._images += 1
+        return self.observer.perceive_poses(scene_index, qpos, key)
+
+    def reset(
+        self, scene_index: np.ndarray, centres: np.ndarray, hand: np.ndarray | None = None
+    ) -> SceneState:
+        """S worlds at rest: scene ``scene_index`` (S,) with its objects at ``centres``
+        (S, K, 3; NaN z: on the table) and the hand open at ``hand`` (S, 3; None: to the
+        right of the table and above it, out of the camera's way). ValueError if objects
+        overlap or the camera does not see them all."""
+        scene_index = np.asarray(scene_index, np.int64)
+        if scene_index.ndim != 1 or not len(scene_index):
+            raise ValueError("scene_index must be a non-empty 1-D array")
+        if scene_index.min() < 0 or scene_index.max() >= len(self.scenes):
+            raise ValueError(
+                f"scene_index out of range of the scene table ({len(self.scenes)} scenes)"
+            )
+        s = len(scene_index)
+        if hand is None:
+            hand = np.tile([0.0, -self.world.table_half[1] - 0.15, 0.30], (s, 1))
+        q = np.zeros((s, self.engine.models[0].nq))
+        for si in np.unique(scene_index):
+            rows = np.flatnonzero(scene_index == si)
+            model = self.engine.models[si]
+            q[rows] = scene_qpos(self.world, model.qpos0, self.index, self.scenes[si],
+                                 np.asarray(centres)[rows], np.asarray(hand)[rows])  # fmt: skip
+            check_overlaps(model, self.index, q[rows])
+        first = self._look(scene_index, q)
+        seen = np.asarray(jax.vmap(order_by_position)(jnp.asarray(first)))
+        slot_of = np.zeros((s, self.k), np.int64)
+        truth = q[:, self.index.objects_qpos[:, None] + np.arange(3)]  # (S, K, 3)
+        for i in range(s):
+            vis = np.flatnonzero(seen[i, :, VISIBILITY] > 0)
+            cost = np.linalg.norm(truth[i][:, None] - seen[i, vis][None, :, POSITION], axis=2)
+            rows, cols = linear_sum_assignment(cost) if len(vis) else ([], [])
+            if len(rows) < self.k or (cost[rows, cols] > 0.05).any():
+                missing = sorted(
+                    set(range(self.k)) - set(np.asarray(rows)[cost[rows, cols] <= 0.05])
+                )
+                raise ValueError(
+                    f"world {i}: the camera does not see object(s) {missing} of the scene at "
+                    "the start (hidden, or off the table)"
+                )
+            slot_of[i, rows] = vis[cols]
+        return SceneState(scene_index, q, np.full(s, -1, np.int64), seen, seen, slot_of)
+
+    def step(
+        self, state: SceneState, actor: np.ndarray, kind: Sequence[str], params: SwipeParams
+    ) -> tuple[SceneState, StepResult]:
+        """One step of every sequence.
+
+        Args:
+          state: where the sequences stand.
+          actor: (S,) the scene object each acts on.
+          kind: (S,) ``push``, ``grasp`` or ``release`` each (the hand-state rule).
+          params: the swipes (S), offsets from the acted-on object's perceived centre
+            (``init`` is used only when the hand is empty).
+
+        Returns:
+          the new state and what happened.
+        """
+        s = len(state.scene_index)
+        actor = np.asarray(actor)
+        if actor.shape != (s,) or not np.issubdtype(actor.dtype, np.integer):
+            raise ValueError(f"actor must be ({s},) integers, got {actor.dtype} {actor.shape}")
+        if (actor < 0).any() or (actor >= self.k).any():
+            i = int(np.argmax((actor < 0) | (actor >= self.k)))
+            raise ValueError(
+                f"actor[{i}] = {int(actor[i])} is out of range: the scene holds {self.k} objects"
+            )
+        kind = np.asarray(kind, str)
+        if kind.shape != (s,) or not np.isin(kind, KINDS).all():
+            raise ValueError(f"kind must be ({s},) of {KINDS}, got {kind.tolist()}")
+        params = SwipeParams(*(np.array(f, np.float32) for f in params))
+        check_swipe_params(params)
+        if len(params.init) != s:
+            raise ValueError(f"params hold {len(params.init)} swipes for {s} sequences")
+
+        idx = self.index
+        rows = np.arange(s)
+        slot = state.slot_of[rows, actor]
+        visible = state.seen[rows, slot, VISIBILITY] > 0
+        held = state.held == actor
+        origin = state.memory[rows, slot][:, POSITION].astype(np.float32)
+        ran = visible | held
+        skipped = np.where(ran, "", "not in view (off the table or hidden)")
+
+        q = state.qpos.copy()
+        hand_now = q[:, idx.mount_qpos]
+        init = np.where(held[:, None], hand_now - origin, params.init).astype(np.float32)
+        # An init beyond the swipe's reach (a hand far from a remembered centre) is clipped
+        # only for a skipped step, which never runs.
+        init = np.where(ran[:, None], init, params.init)
+        opened = np.where(held & (kind == "push"), 0.0, params.open).astype(np.float32)
+        run_params = params._replace(init=init, open=opened)
+        empty = ~held  # the hand is placed at the start position, open
+        q[np.ix_(empty, idx.mount_qpos)] = (origin + params.init)[empty]
+        q[np.ix_(empty, idx.flex_qpos)] = idx.flex_open
+
+        feat_before = state.perceived()
+        go = np.flatnonzero(ran)
+        batch = None
+        new_q = state.qpos.copy()
+        held_after = np.where(ran, -1, state.held)
+        diverged = np.zeros(s, bool)
+        if len(go):
+            swipes = Swipes(
+                state.scene_index[go],
+                SwipeParams(*(f[go] for f in run_params)),
+                origin[go].astype(np.float64),
+                actor=actor[go],
+                start=q[go],
+                hand_closed=held[go],
+            )
+            batch = self.engine.run(swipes, settle_steps=self.settle_steps)
+            r = batch.rollouts
+            diverged[go] = r.diverged
+            ok = go[~r.diverged]
+            new_q[ok] = r.qpos_final[~r.diverged].astype(np.float64)
+            touching = r.touching & r.hand_closed[:, None]
+            own = touching[np.arange(len(go)), actor[go]]
+            other = np.where(touching.any(axis=1), np.argmax(touching, axis=1), -1)
+            held_after[go] = np.where(own, actor[go], other)
+            held_after[go[r.diverged]] = -1
+        image = self._look(state.scene_index, new_q)
+        tracked = _track_batch(jnp.asarray(image), jnp.asarray(state.memory))
+        seen, memory = (np.asarray(a) for a in tracked)
+        new = dataclasses.replace(
+            state, qpos=new_q, held=held_after, memory=memory, seen=seen, steps=state.steps + 1
+        )
+        return new, StepResult(
+            batch=batch,
+            ran=ran,
+            skipped=skipped,
+            origin=origin,
+            held_before=state.held.copy(),
+            held_after=held_after,
+            feat_before=feat_before,
+            feat_after=new.perceived(),
+            diverged=diverged,
+        )
