@@ -1,9 +1,13 @@
 """Swipes per second and physics steps per second of the rollout engines.
 
   python benchmarks/bench_rollout.py --backend mjx|cpu [--batches 1024 4096 16384 65536]
-      [--threads K] [--set iterations=6 --set max_contact_points=16 ...] [--tag NAME]
+      [--threads K] [--objects K] [--set iterations=6 --set max_contact_points=16 ...]
+      [--tag NAME]
 
 Stage I swipes on the 5 cm box (4 s simulated per swipe plus the settling time after it).
+``--objects K`` (1-3) puts K - 1 more boxes on the table beside it (SECOND_OBJECTS, at
+fixed spots 20 cm to either side of the placement area, where a swipe's hand and forearm
+can reach them), so that a run measures what more objects cost each engine per step.
 For each batch size: compile first (reported on its own: the MJX rollout's ahead-of-time
 build, or the CPU engine's jitted controller), one warm-up run of the same shape, then one
 timed run ending in ``block_until_ready`` (the engines return numpy arrays, which waits for
@@ -31,6 +35,10 @@ import _results  # benchmarks/ is on sys.path when a script in it runs
 from devjax.engine import Swipes, make_engine
 from devjax.perception import contact_pattern
 from devjax.world import WorldConfig, get_object, sample_stage1
+from devjax.world.placement import scene_qpos
+
+# The boxes beside the swiped one in a scene of K objects, and where they stand (x, y).
+SECOND_OBJECTS = (("box6", (0.05, 0.20)), ("box4", (-0.05, -0.20)))
 
 
 def parse_settings(pairs: list[str]) -> dict:
@@ -82,15 +90,26 @@ def bench(
     obj: str,
     over: dict,
     warmup: bool = True,
+    objects: int = 1,
 ) -> Iterator[dict]:
     """One result row per batch size, yielded as soon as it is measured."""
     cfg = WorldConfig(**over)
     spec = get_object(obj)
+    others = SECOND_OBJECTS[: objects - 1]
+    scene = (spec, *(get_object(name) for name, _ in others))
     for n in batches:
         params, placement = sample_stage1(jax.random.key(n), n)
         origin = np.c_[placement, np.full(n, spec.half_height)]
         swipes = Swipes(np.zeros(n, int), params, origin)
-        with make_engine(backend, cfg, [spec], batch=n, nthread=threads) as engine:
+        with make_engine(backend, cfg, [scene], batch=n, nthread=threads) as engine:
+            if objects > 1:  # the same swipes, the other boxes where SECOND_OBJECTS puts them
+                centres = np.concatenate(
+                    [origin[:, None], np.tile([[*xy, np.nan] for _, xy in others], (n, 1, 1))],
+                    axis=1,
+                )
+                start = scene_qpos(cfg, engine.models[0].qpos0, engine.index, scene, centres,
+                                   origin + params.init)  # fmt: skip
+                swipes = Swipes(swipes.object_index, params, origin, start=start)
             if backend == "mjx":
                 compile_s = engine.compile(n, settle_steps=settle)
             else:
@@ -107,6 +126,7 @@ def bench(
         steps = n * (cfg.n_control + settle) * cfg.substeps
         row = {
             "batch": n,
+            "objects": objects,
             "wall_s": wall,
             "compile_s": compile_s,
             "warmed_up": warmup,
@@ -119,8 +139,8 @@ def bench(
         }
         per_k = row.get("executable_bytes_per_1k_worlds")
         print(
-            f"{backend:4s} batch {n:6d}  {n / wall:8.1f} swipes/s  {steps / wall / 1e3:9.1f} k "
-            f"steps/s  compile {compile_s:6.2f} s"
+            f"{backend:4s} K={objects} batch {n:6d}  {n / wall:8.1f} swipes/s  "
+            f"{steps / wall / 1e3:9.1f} k steps/s  compile {compile_s:6.2f} s"
             + (f"  {per_k / 2**20:.0f} MiB/1k worlds" if per_k else "")
             + (f"  ({threads} threads)" if backend == "cpu" else "")
             + f"  patterns {row['patterns']}  diverged {row['diverged']}"
@@ -154,6 +174,13 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=os.cpu_count())
     p.add_argument("--settle-steps", type=int, default=25)
     p.add_argument("--object", default="box5")
+    p.add_argument(
+        "--objects",
+        type=int,
+        default=1,
+        choices=[1, 2, 3],
+        help="objects in each world (the swiped one and K - 1 boxes beside it)",
+    )
     p.add_argument("--set", action="append", default=[], help="WorldConfig override key=value")
     p.add_argument("--tag", default="", help="suffix for the results file name")
     p.add_argument("--no-warmup", action="store_true", help="time the first run after the build")
@@ -161,8 +188,11 @@ def main() -> None:
     args = p.parse_args()
     over = parse_settings(args.set)
     label = ", ".join(f"{k}={v}" for k, v in over.items()) or "default settings"
+    if args.objects > 1:
+        label = f"K={args.objects} objects, {label}"
     name = f"bench_rollout-{args.backend}" + (f"-{args.tag}" if args.tag else "")
     res = header(args.backend, args.threads, args.settle_steps, args.object, over)
+    res["objects"] = args.objects
     runs = bench(
         args.backend,
         args.batches,
@@ -171,6 +201,7 @@ def main() -> None:
         args.object,
         over,
         warmup=not args.no_warmup,
+        objects=args.objects,
     )
     # Each batch size is written as soon as it is measured: a run cut off by a time limit
     # keeps the sizes it finished (the JSON holds all of them so far).

@@ -166,6 +166,17 @@ for s in "${steps[@]}"; do
       --cold-only --set backend=cpu --set ml.solver=pallas ;;
     stage2-mjx) step stage2-mjx 560 python3 benchmarks/bench_pipeline.py --stages 1,2 \
       --cold-only --set backend=mjx ;;
+    # Scenes of K objects (issue 32): the rollout at K = 1, 2, 3 on the card and on the
+    # host's cores (what a second object costs each engine per step), and MJX against the
+    # CPU engine on two-object sequences (contact patterns, step by step).
+    scenes) for k in 1 2 3; do
+        step "rollout-k$k" 100 python3 benchmarks/bench_rollout.py --backend mjx \
+          --batches 4096 --no-warmup --objects "$k" --tag "k$k"
+        step "rollout-k$k-host" 60 python3 benchmarks/bench_rollout.py --backend cpu \
+          --batches 1024 --threads "$(nproc)" --objects "$k" --tag "k$k-host"
+      done ;;
+    sequences) step sequences 300 python3 benchmarks/bench_sequences.py --n 512 \
+      --threads "$(nproc)" ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done

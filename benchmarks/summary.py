@@ -56,7 +56,34 @@ def _ratio(a: float, b: float) -> str:
     return f"{a / b:.2f}x" if b else "-"
 
 
+def _scene_rollout(p: dict, others: list[dict]) -> list[Row]:
+    """A world of K > 1 objects against K = 1 on the same engine, card, date and batch."""
+    k = p["objects"]
+    name = "MJX engine" if p["backend"] == "mjx" else "CPU engine"
+    out = []
+    for r in p["runs"]:
+        peers = [
+            q
+            for o in others
+            if o.get("benchmark_name") == "bench_rollout" and o.get("objects", 1) == 1
+            and o["backend"] == p["backend"] and o["card"] == p["card"]
+            and o["date"] == p["date"] and o.get("threads") == p.get("threads")
+            for q in o["runs"]
+            if q["batch"] == r["batch"]
+        ]  # fmt: skip
+        figure = f"{name} swipes/s, {k} objects a world, {r['batch']:,} worlds"
+        if not peers:
+            out.append((figure, f"{r['swipes_per_s']:.1f}", "-", "-"))
+            continue
+        one = peers[-1]["swipes_per_s"]
+        out.append((figure, f"{r['swipes_per_s']:.1f}", f"1 object, same run setup: {one:.1f}",
+                    _ratio(r["swipes_per_s"], one)))  # fmt: skip
+    return out
+
+
 def _rollout(p: dict, others: list[dict]) -> list[Row]:
+    if p.get("objects", 1) > 1:
+        return _scene_rollout(p, others)
     if p["backend"] != "mjx" or _is_baseline(p):
         return []  # the CPU engine, or the code before a change, is an MJX row's peer
     best = max(p["runs"], key=lambda r: r["swipes_per_s"])
@@ -64,6 +91,7 @@ def _rollout(p: dict, others: list[dict]) -> list[Row]:
         max(o["runs"], key=lambda r: r["swipes_per_s"])
         for o in others
         if o.get("benchmark_name") == "bench_rollout"
+        and o.get("objects", 1) == 1
         and o["backend"] == "cpu"
         and o["card"] == p["card"]
         and o["date"] == p["date"]
@@ -109,6 +137,19 @@ def _is_baseline(p: dict) -> bool:
     """A run of the code before a change, kept as the peer of the run after it: its tag
     starts with ``before-`` (run_gpu.sh's touch step)."""
     return _tag(p).startswith("before-")
+
+
+def _sequences(p: dict, others: list[dict]) -> list[Row]:
+    a, b = p["backends"]
+    return [
+        (
+            f"{b.upper()}-{a.upper()} contact-pattern agreement, 2-object sequences, "
+            f"{p['n']} x 3 steps",
+            f"{100 * p['overall_agreement']:.1f} %",
+            f"{a} engine (the reference)",
+            "-",
+        )
+    ]
 
 
 def _parity(p: dict, others: list[dict]) -> list[Row]:
@@ -262,6 +303,7 @@ def _grasp(p: dict, others: list[dict]) -> list[Row]:
 HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_rollout": _rollout,
     "bench_parity": _parity,
+    "bench_sequences": _sequences,
     "bench_mjx_step": _mjx_step,
     "bench_perception": _perception,
     "bench_xmeans": _xmeans,

@@ -132,14 +132,13 @@ def _params(n, target, end, close, open_):
                            [open_] * n)  # fmt: skip
 
 
-@pytest.fixture(scope="module")
-def carried(world_cfg):
-    """Grasp and lift, carry, put down, in one batch: every graspable library object beside
-    box8 (the second object), on the CPU engine. Returns the steps' (state before, result,
+def _carry_sequence(world_cfg, names, backend):
+    """Grasp and lift, carry, put down, in one batch: each named object beside box8 (the
+    second object). Returns the world index and the steps' (state before, params, result,
     state after)."""
-    scenes = [(get_object(n), get_object("box8")) for n in GRASPABLE]
+    scenes = [(get_object(n), get_object("box8")) for n in names]
     s = len(scenes)
-    with SceneRunner(world_cfg, scenes, CAMERA, backend="cpu", nthread=2) as run:
+    with SceneRunner(world_cfg, scenes, CAMERA, backend=backend, nthread=2) as run:
         state = run.reset(
             np.arange(s), np.array([[[0.0, -0.05, np.nan], [-0.12, 0.2, np.nan]]] * s)
         )
@@ -154,7 +153,13 @@ def carried(world_cfg):
             new, res = run.step(state, np.zeros(s, int), [kind] * s, p)
             steps.append((state, p, res, new))
             state = new
-        yield run.index, steps
+        return run.index, steps
+
+
+@pytest.fixture(scope="module")
+def carried(world_cfg):
+    """Every graspable library object on the CPU engine (``_carry_sequence``)."""
+    return _carry_sequence(world_cfg, GRASPABLE, "cpu")
 
 
 def _hand_put(index, before, p, res, kind):
@@ -279,3 +284,32 @@ def test_a_step_on_an_object_off_the_table_is_skipped(world_cfg):
             run.step(state, np.zeros(1, int), ["lift"], grasp)
         with pytest.raises(ValueError, match="overlap"):
             run.reset(np.zeros(1, int), np.array([[[0.0, 0.0, np.nan], [0.0, 0.02, np.nan]]]))
+
+
+# ---- the MJX engine (slow on JAX's CPU: one compile per scene structure) --------------------
+
+
+@pytest.mark.slow
+def test_mjx_push_drives_one_object_into_a_second(world_cfg):
+    from devjax.engine import MjxEngine
+
+    engine = MjxEngine(world_cfg, [(get_object("box6"), get_object("box4"))])
+    out, (moved_a, moved_b) = _push_into_second(engine)
+    assert not out.rollouts.diverged.any()
+    assert moved_a[1] > 0.03 and moved_b[1] > 0.02
+    assert out.rollouts.tactile[0, :, 1].any()
+
+
+@pytest.mark.slow
+def test_mjx_carries_like_the_cpu_engine(world_cfg):
+    """The carry on the boxes (one MJX structure) on MJX: held, carried within the bound."""
+    names = ["box4", "box5", "box6", "heavybox6", "tallbox", "longbox"]
+    index, steps = _carry_sequence(world_cfg, names, "mjx")
+    q0 = index.objects_qpos[0]
+    (_, _, lift, _), (before, p, carry, after), _ = steps
+    held = (lift.held_after == 0) & (carry.held_after == 0)
+    assert held.mean() > 0.6, dict(zip(names, carry.held_after, strict=True))
+    put = _hand_put(index, before, p, carry, "grasp")
+    err = np.linalg.norm(after.qpos[:, q0 : q0 + 2] - put[:, :2], axis=1)
+    print("mjx carry error (cm):", dict(zip(names, (100 * err).round(2), strict=True)))
+    assert (err[held] < CARRY_TOL).mean() >= 0.8

@@ -26,6 +26,7 @@ TINY = [
     "stage2.test_objects=1",
     "stage2.affordance_trials=2",
     "stage2.effect_trials=2",
+    "stage2.in_hand_trials=1",
     "stage2.splits=3",
     "stage2.train_sizes=[2,3]",
     "stage2.study_directions=3",
@@ -68,6 +69,17 @@ def test_stage2_artifacts_and_summary(run_dir):
     with np.load(run_dir / "stage2" / "affordance.npz") as z:
         assert z["feat_before"].shape == (4 * len(names) * 2, 43)
         assert z["success"].dtype == bool
+    # Stage II.b: 3-D ends (heights in stage2.end_height above the centre) and, after a
+    # grasp, executions that start with the object in the hand (flagged in_hand).
+    with np.load(run_dir / "stage2" / "effect.npz") as z:
+        plain = 4 * len(names) * 2
+        assert z["in_hand"].dtype == bool and not z["in_hand"][:plain].any()
+        lo, hi = tiny().stage2.end_height
+        assert (z["end"][:plain, 2] >= lo).all() and (z["end"][:plain, 2] <= hi).all()
+        assert len(np.unique(z["end"][:plain, 2])) == plain
+        if "grasp" in names:
+            assert len(z["in_hand"]) > plain and z["in_hand"].any()
+    assert all(len(v) == 3 and min(v) >= 0 for v in summary["effect_axis_error_cm"].values())
     report = (run_dir / "report.md").read_text()
     assert "## Stage II" in report and "stage2/fig11.png" in report
     assert "Where the time went (s): affordance executions" in report
@@ -189,6 +201,10 @@ def test_result_rule_and_executed_primitives():
         ("stage2.train_sizes=[0]", "train_sizes"),
         ("stage2.signatures=nearest", "signatures"),
         ("stage2.end_reach=[0.2,0.1]", "end_reach"),
+        ("stage2.end_height=[0.1,0.0]", "end_height"),
+        ("stage2.end_height=[0.1]", "stage2.end_height: expected a list of 2 values"),
+        ("stage2.in_hand_trials=-1", "in_hand_trials"),
+        ("stage2.study_heights=[0.5]", "study_heights"),
         ("stage2.random_objects=-1", "random_objects"),
         ("stage2.random_objects=many", "stage2.random_objects: expected an integer"),
         ("stage2.objects=[box5] stage2.random_objects=2", "test_objects"),

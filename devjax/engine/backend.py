@@ -18,8 +18,7 @@ import jax
 from devjax.engine.chunks import Engine
 from devjax.engine.cpu import CpuEngine
 from devjax.engine.mjx import MjxEngine
-from devjax.world.objects import ObjectSpec
-from devjax.world.scene import WorldConfig
+from devjax.world.scene import Scene, WorldConfig
 
 BACKENDS = ("auto", "cpu", "mjx")
 
@@ -45,7 +44,7 @@ def resolve_backend(backend: str) -> tuple[str, str]:
 def make_engine(
     backend: str,
     cfg: WorldConfig,
-    objects: Sequence[ObjectSpec],
+    objects: Sequence[Scene],
     *,
     batch: int | None = None,
     nthread: int | None = None,

@@ -43,8 +43,7 @@ from devjax.engine.batch import Batch
 from devjax.perception.camera import CameraConfig, Frame, RangeCamera
 from devjax.perception.features import N_FEATURES, PerceptionConfig, image_features, visibility
 from devjax.world.mjx_models import ModelTable, gather_model, padded_size
-from devjax.world.objects import ObjectSpec
-from devjax.world.scene import WorldConfig, WorldIndex, build_model
+from devjax.world.scene import Scene, WorldConfig, WorldIndex, build_model
 
 
 class Observation(NamedTuple):
@@ -195,7 +194,7 @@ class Observer:
     def __init__(
         self,
         world: WorldConfig,
-        objects: Sequence[ObjectSpec],
+        objects: Sequence[Scene],
         camera: CameraConfig | None = None,
         perception: PerceptionConfig | None = None,
         *,

@@ -37,8 +37,7 @@ from devjax.perception.camera import CameraConfig, RangeCamera, robot_geoms
 from devjax.perception.camera_mujoco import MujocoRangeCamera
 from devjax.perception.features import N_FEATURES, PerceptionConfig
 from devjax.perception.observe import Observation
-from devjax.world.objects import ObjectSpec
-from devjax.world.scene import WorldConfig, WorldIndex, build_model
+from devjax.world.scene import Scene, WorldConfig, WorldIndex, build_model
 
 
 def geoms_in_reach(model: mujoco.MjModel, world: WorldConfig, cfg: PerceptionConfig) -> np.ndarray:
@@ -204,7 +203,7 @@ class CpuObserver:
     def __init__(
         self,
         world: WorldConfig,
-        objects: Sequence[ObjectSpec],
+        objects: Sequence[Scene],
         camera: CameraConfig | None = None,
         perception: PerceptionConfig | None = None,
         *,

@@ -122,30 +122,41 @@ def learning_curves(curves: dict, path: Path, ylabel: str, title: str, percent: 
 
 
 def effect_study(study: dict, path: Path) -> Path:
-    """Fig. 13 analogue: for each studied primitive, the object's start (red o), the
-    predicted final positions (x) with the end offset drawn to each (arrows, scaled by
-    1/2), and what the physics did (gray dots), top view in metres from the start."""
+    """Fig. 13 analogue: for each studied primitive, top view (first row): the object's
+    start (red o), the predicted final positions (x) with the end offset drawn to each
+    (arrows, scaled by 1/2), and what the physics did (gray dots), in metres from the start;
+    side view (second row): the vertical displacement, predicted and simulated, against the
+    end's height above the object's centre."""
     plt = _pyplot()
     names = list(study)
-    fig, axes = plt.subplots(1, max(1, len(names)), figsize=(4.2 * max(1, len(names)), 4.0),
-                             squeeze=False)  # fmt: skip
-    for ax, b in zip(axes[0], names, strict=False):
+    cols = max(1, len(names))
+    fig, axes = plt.subplots(2, cols, figsize=(4.2 * cols, 7.6), squeeze=False)
+    for ax, side, b in zip(axes[0], axes[1], names, strict=False):
         s = study[b]
-        pred = np.asarray(s["predicted"])[:, :2]
-        meas = np.asarray(s["measured"], float)[:, :2]
+        pred = np.asarray(s["predicted"])
+        meas = np.asarray(s["measured"], float)
         end = np.asarray(s["end_offset"])
         ax.plot(0, 0, "o", color="red", ms=9, mfc="none", mew=2)
         ax.plot(meas[:, 0], meas[:, 1], ".", color="0.6", ms=6, label="physics")
         ax.plot(pred[:, 0], pred[:, 1], "x", color="#1f4e8c", ms=6, label="predicted")
-        tail = pred - 0.5 * end
+        tail = pred[:, :2] - 0.5 * end
         ax.quiver(tail[:, 0], tail[:, 1], 0.5 * end[:, 0], 0.5 * end[:, 1], angles="xy",
                   scale_units="xy", scale=1, color="#d07020", width=0.004)  # fmt: skip
         ax.set_aspect("equal")
-        lim = max(0.1, float(np.nanmax(np.abs(np.r_[pred.ravel(), meas.ravel(), 0.0]))) + 0.03)
+        xy = np.r_[pred[:, :2].ravel(), meas[:, :2].ravel(), 0.0]
+        lim = max(0.1, float(np.nanmax(np.abs(xy))) + 0.03)
         ax.set_xlim(-lim, lim)
         ax.set_ylim(-lim, lim)
         ax.set_title(f"{b}: predicted displacement by end direction", fontsize=9)
         ax.set_xlabel("dx (m)")
         ax.set_ylabel("dy (m)")
         ax.legend(fontsize=7, loc="lower right")
+        height = np.asarray(s.get("end_height", np.full(len(pred), np.nan)), float)
+        side.plot(height, meas[:, 2], ".", color="0.6", ms=6, label="physics")
+        side.plot(height, pred[:, 2], "x", color="#1f4e8c", ms=6, label="predicted")
+        side.axhline(0.0, color="0.8", lw=0.8)
+        side.set_title(f"{b}: vertical displacement by end height", fontsize=9)
+        side.set_xlabel("end height above the object's centre (m)")
+        side.set_ylabel("dz (m)")
+        side.legend(fontsize=7)
     return _save(plt, fig, path)

@@ -94,7 +94,8 @@ def report(d: Path) -> list[str]:
         "",
         "Executed primitives (the largest Stage I primitive of each kind): "
         f"{run_of}. "
-        f"{ex['affordance']} executions for affordances, {ex['effect']} with random ends, "
+        f"{ex['affordance']} executions for affordances, {ex['effect']} with random "
+        "three-dimensional ends (some starting with the object in the hand), "
         f"on {len(objects)} objects; stage time {done['seconds']:.1f} s "
         f"(ML backend {summary.ml_backend}).",
         "",
@@ -108,19 +109,22 @@ def report(d: Path) -> list[str]:
         f"unseen objects, mean over {summary.splits} splits:",
         "",
         "| primitive | affordance accuracy | majority-class accuracy | effect error (cm) | "
+        "error along x, y, z (cm) | object in the hand at the start (cm) | "
         "no-motion error (cm) | visibility accuracy |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for b in names:
         a = curves["affordance"].get(b, {}).get("points") or [{}]
         e = curves["effect"].get(b, {}).get("points") or [{}]
         a, e = a[-1], e[-1]
+        axes = ", ".join(f"{v:.2f}" for v in e.get("axis_error_cm", ())) or "-"
+        held = f"{e['in_hand_error_cm']:.2f}" if "in_hand_error_cm" in e else "-"
         lines.append(
             f"| {b} | {_pct(a.get('mean'))} | {_pct(a.get('base'))} | "
-            f"{e['mean']:.2f} +- {e['std']:.2f} | {e['no_motion_cm']:.2f} | "
+            f"{e['mean']:.2f} +- {e['std']:.2f} | {axes} | {held} | {e['no_motion_cm']:.2f} | "
             f"{_pct(e['visibility_accuracy'])} |"
             if "mean" in e
-            else f"| {b} | {_pct(a.get('mean'))} | {_pct(a.get('base'))} | - | - | - |"
+            else f"| {b} | {_pct(a.get('mean'))} | {_pct(a.get('base'))} | - | - | - | - | - |"
         )
     lines += ["", "Learning curves (mean over the splits; training objects in brackets):", ""]
     for kind, unit in (("affordance", "%"), ("effect", "cm")):

@@ -105,7 +105,14 @@ class Stage2Config:
       effect_trials: executions of each primitive on each object with a random ``end``
         (Stage II.b).
       end_reach: (min, max) length in metres of the end's horizontal offset from the
-        target; its direction is uniform all around (the end's height is the primitive's).
+        target; its direction is uniform all around.
+      end_height: (min, max) the end's height above the object's centre, metres, uniform
+        (Stage II.b's ends are three-dimensional: a grasp can lift and carry); None keeps
+        the primitive's own end height (horizontal ends only).
+      in_hand_trials: executions of each primitive on each object that start with the
+        object already in the hand (Stage II.b): the grasp primitive picks it up first,
+        then the primitive runs from there with a random end (stages/sequences.py's rules
+        for a held object); 0 for none. Needs a grasp primitive from Stage I.
       test_objects: objects held out of training in every learning-curve split.
       train_sizes: numbers of training objects of the curves (None: 2, 5, 10, 15, 20, then
         50, 100, 200, 500, ..., and every object that is not a test object).
@@ -117,6 +124,8 @@ class Stage2Config:
         a tight filter, so that an object held in the hand is seen where it was carried.
       study_object: the object of the Fig. 13 study (end directions all around).
       study_directions, study_reaches: the study's end directions and lengths (m).
+      study_heights: the study's end heights above the object's centre (m; None: the
+        primitive's own end height).
       batch: worlds per engine call (None: the engine's default).
     """
 
@@ -126,6 +135,8 @@ class Stage2Config:
     affordance_trials: int = 5
     effect_trials: int = 6
     end_reach: tuple[float, float] = (0.03, 0.15)
+    end_height: tuple[float, float] | None = (0.0, 0.12)
+    in_hand_trials: int = 4
     test_objects: int = 6
     train_sizes: tuple[int, ...] | None = None
     splits: int = 50
@@ -134,6 +145,7 @@ class Stage2Config:
     study_object: str = "box6"
     study_directions: int = 16
     study_reaches: tuple[float, ...] = (0.06, 0.12)
+    study_heights: tuple[float, ...] | None = (0.02, 0.10)
     batch: int | None = None
 
     def __post_init__(self) -> None:
@@ -153,6 +165,20 @@ class Stage2Config:
         lo, hi = self.end_reach
         if not 0 <= lo <= hi <= 0.3:
             raise ValueError(f"end_reach must be 0 <= min <= max <= 0.3 m, got {self.end_reach}")
+        if self.end_height is not None:
+            if (
+                len(self.end_height) != 2
+                or not -0.1 <= self.end_height[0] <= self.end_height[1] <= 0.3
+            ):
+                raise ValueError(
+                    f"end_height must be null or -0.1 <= min <= max <= 0.3 m, got {self.end_height}"
+                )
+        if isinstance(self.in_hand_trials, bool) or self.in_hand_trials < 0:
+            raise ValueError(f"in_hand_trials must be >= 0, got {self.in_hand_trials}")
+        if self.study_heights is not None and (
+            not self.study_heights or not all(-0.1 <= h <= 0.3 for h in self.study_heights)
+        ):
+            raise ValueError("study_heights must be null or heights in [-0.1, 0.3] m")
         most = self.n_objects - self.test_objects
         if self.train_sizes is not None and (
             not self.train_sizes or min(self.train_sizes) < 1 or max(self.train_sizes) > most

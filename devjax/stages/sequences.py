@@ -14,8 +14,10 @@ at once: one engine batch per step, the S worlds in parallel.
   ``release`` carries it and opens at ``open``; a ``push`` wide-opens the hand at the start
   (its ``open`` becomes 0: the object falls where it is held).
 - **What is in the hand.** After a step, the object in the hand is the one the closed hand
-  touches (the world's touch sense, ``Rollouts.touching``), the acted-on object first. A
-  hand moved to another object lets go of the one it held.
+  touches (the world's touch sense, ``Rollouts.touching``), the acted-on object first,
+  unless the camera sees it resting on the table (its perceived bottom within
+  ``HOLD_LIFT`` of the table top: a large object the reflex closed against is touched, not
+  held). A hand moved to another object lets go of the one it held.
 - **What carries over.** The whole pose: objects where they came to rest (or hang in the
   hand), the hand and its fingers. Velocities start at zero: every step ends with the
   engine's settling time.
@@ -42,7 +44,7 @@ from scipy.optimize import linear_sum_assignment
 from devjax.engine.backend import make_engine, resolve_backend
 from devjax.engine.batch import Batch, Swipes
 from devjax.perception.camera import CameraConfig
-from devjax.perception.features import POSITION, VISIBILITY, PerceptionConfig
+from devjax.perception.features import POSITION, SIZE, VISIBILITY, PerceptionConfig
 from devjax.perception.observe_cpu import CpuObserver
 from devjax.perception.tracking import order_by_position, remember, track
 from devjax.world.placement import check_overlaps, scene_qpos
@@ -50,6 +52,12 @@ from devjax.world.scene import Scene, WorldConfig, scene_objects
 from devjax.world.swipe import SwipeParams, check_swipe_params
 
 KINDS = ("push", "grasp", "release")
+# A perceived object within this distance (m) of a scene object's given centre at the start
+# is that object (the features' centre is of the visible surface, a few mm off).
+MATCH_RADIUS = 0.05
+# An object is in the hand when the closed hand touches it and the camera does not see it
+# resting on the table: its perceived bottom at least this far (m) above the table top.
+HOLD_LIFT = 0.01
 
 
 @jax.jit
@@ -185,12 +193,18 @@ class SceneRunner:
         return self.observer.perceive_poses(scene_index, qpos, key)
 
     def reset(
-        self, scene_index: np.ndarray, centres: np.ndarray, hand: np.ndarray | None = None
+        self,
+        scene_index: np.ndarray,
+        centres: np.ndarray,
+        hand: np.ndarray | None = None,
+        *,
+        require_seen: bool = True,
     ) -> SceneState:
         """S worlds at rest: scene ``scene_index`` (S,) with its objects at ``centres``
         (S, K, 3; NaN z: on the table) and the hand open at ``hand`` (S, 3; None: to the
         right of the table and above it, out of the camera's way). ValueError if objects
-        overlap or the camera does not see them all."""
+        overlap, or if the camera does not see them all and ``require_seen`` (else an
+        object not seen takes an empty slot: steps on it are skipped until it is seen)."""
         scene_index = np.asarray(scene_index, np.int64)
         if scene_index.ndim != 1 or not len(scene_index):
             raise ValueError("scene_index must be a non-empty 1-D array")
@@ -215,16 +229,19 @@ class SceneRunner:
         for i in range(s):
             vis = np.flatnonzero(seen[i, :, VISIBILITY] > 0)
             cost = np.linalg.norm(truth[i][:, None] - seen[i, vis][None, :, POSITION], axis=2)
-            rows, cols = linear_sum_assignment(cost) if len(vis) else ([], [])
-            if len(rows) < self.k or (cost[rows, cols] > 0.05).any():
-                missing = sorted(
-                    set(range(self.k)) - set(np.asarray(rows)[cost[rows, cols] <= 0.05])
-                )
+            rows, cols = linear_sum_assignment(cost) if len(vis) else (np.zeros(0, int),) * 2
+            near = cost[rows, cols] <= MATCH_RADIUS
+            rows, cols = rows[near], cols[near]
+            missing = sorted(set(range(self.k)) - set(rows.tolist()))
+            if missing and require_seen:
                 raise ValueError(
                     f"world {i}: the camera does not see object(s) {missing} of the scene at "
                     "the start (hidden, or off the table)"
                 )
             slot_of[i, rows] = vis[cols]
+            taken = set(vis[cols].tolist())
+            free = [j for j in range(seen.shape[1]) if j not in taken]
+            slot_of[i, missing] = free[: len(missing)]
         return SceneState(scene_index, q, np.full(s, -1, np.int64), seen, seen, slot_of)
 
     def step(
@@ -270,10 +287,9 @@ class SceneRunner:
 
         q = state.qpos.copy()
         hand_now = q[:, idx.mount_qpos]
-        init = np.where(held[:, None], hand_now - origin, params.init).astype(np.float32)
-        # An init beyond the swipe's reach (a hand far from a remembered centre) is clipped
-        # only for a skipped step, which never runs.
-        init = np.where(ran[:, None], init, params.init)
+        # A held object's step starts where the hand is (skipped rows keep theirs: they do
+        # not run).
+        init = np.where((held & ran)[:, None], hand_now - origin, params.init).astype(np.float32)
         opened = np.where(held & (kind == "push"), 0.0, params.open).astype(np.float32)
         run_params = params._replace(init=init, open=opened)
         empty = ~held  # the hand is placed at the start position, open
@@ -308,6 +324,14 @@ class SceneRunner:
         image = self._look(state.scene_index, new_q)
         tracked = _track_batch(jnp.asarray(image), jnp.asarray(state.memory))
         seen, memory = (np.asarray(a) for a in tracked)
+        # A closed hand that touches an object the camera sees resting on the table has not
+        # picked it up (a large object the reflex closed against, a grasp that slipped).
+        holding = np.flatnonzero(held_after >= 0)
+        if len(holding):
+            f = seen[holding, state.slot_of[holding, held_after[holding]]]  # (h, 43)
+            bottom = f[:, POSITION][:, 2] - 0.5 * f[:, SIZE][:, 2]
+            resting = (f[:, VISIBILITY] > 0) & (bottom < self.world.table_top + HOLD_LIFT)
+            held_after[holding[resting]] = -1
         new = dataclasses.replace(
             state, qpos=new_q, held=held_after, memory=memory, seen=seen, steps=state.steps + 1
         )

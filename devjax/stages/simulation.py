@@ -23,8 +23,7 @@ from devjax.perception.camera import CameraConfig
 from devjax.perception.features import PerceptionConfig
 from devjax.perception.observe import Observation, Observer
 from devjax.perception.observe_cpu import CpuObserver
-from devjax.world.objects import ObjectSpec
-from devjax.world.scene import WorldConfig
+from devjax.world.scene import Scene, WorldConfig
 
 Log = Callable[[str], None]
 
@@ -80,7 +79,7 @@ class ChunkLog:
 
 def simulate(
     world: WorldConfig,
-    objects: Sequence[ObjectSpec],
+    objects: Sequence[Scene],
     swipes: Swipes,
     *,
     backend: str = "auto",

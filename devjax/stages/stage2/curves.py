@@ -97,9 +97,17 @@ def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) 
             if not ok.any():
                 continue
             fit = fit_curve_point("svr", X, Y, masks[ok], folds[ok], ml, backend)
-            err, vis, still = _effect_errors(fit.pred, Y, measured, test[ok])
+            err, vis, still, axes = _effect_errors(fit.pred, Y, measured, test[ok])
+            extra = {}
+            if "in_hand" in arrays:  # the same error over the held starts alone
+                held = test[ok] & arrays["in_hand"][rows][None]
+                some = (held & measured[1][None]).any(1)
+                if some.any():
+                    extra["in_hand_error_cm"] = _effect_errors(fit.pred, Y, measured, held)[0][some]
             # (splits left out above: their training objects gave no measured row)
-            points.append(_point(m, err, visibility_accuracy=vis, no_motion_cm=still))
+            point = _point(m, err, visibility_accuracy=vis, no_motion_cm=still, **extra)
+            point["axis_error_cm"] = np.round(axes.mean(0), 4).tolist()
+            points.append(point)
             secs += fit.seconds
         out[p["name"]] = {"points": points, "seconds": secs, "n": int(len(rows))}
     return out
@@ -107,8 +115,10 @@ def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) 
 
 def _effect_errors(pred, Y, measured, test):
     """Per split: mean |predicted - measured| final position (cm) over held-out rows seen
-    after; visibility accuracy over held-out rows; the error of predicting no motion."""
+    after; visibility accuracy over held-out rows; the error of predicting no motion; the
+    mean absolute error along x, y, z (S, 3) (cm)."""
     pos = test & measured[1][None]
+    diff = np.abs(pred[:, 1:4] - Y[None, 1:4]) * 100  # (S, 3, N)
     d = np.linalg.norm(pred[:, 1:4] - Y[None, 1:4], axis=1) * 100  # (S, N)
     still = np.linalg.norm(Y[1:4], axis=0) * 100  # (N,)
     n = np.maximum(pos.sum(1), 1)
@@ -116,7 +126,8 @@ def _effect_errors(pred, Y, measured, test):
     still_err = np.where(pos, still[None], 0).sum(1) / n
     vis_hit = ((pred[:, 0] > -0.5) == (Y[None, 0] > -0.5)) & test
     vis = vis_hit.sum(1) / np.maximum(test.sum(1), 1)
-    return err, vis, still_err
+    axes = np.where(pos[:, None], diff, 0).sum(2) / n[:, None]
+    return err, vis, still_err, axes
 
 
 def _point(m: int, values: np.ndarray, **extra) -> dict:

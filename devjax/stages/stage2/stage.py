@@ -4,7 +4,8 @@ III-C and IV-B, Figs. 11-13), from Stage I's primitives to the predictors.
 1. **Stage II.a** (trials.py): every executed primitive on every object,
    ``affordance_trials`` times at random placements, success by the nearest signature.
 2. **Stage II.b**: every executed primitive on every object, ``effect_trials`` times with a
-   random ``end``.
+   random three-dimensional ``end``, and ``in_hand_trials`` times starting with the object
+   in the hand (trials.py's ``execute_in_hand``; the rows flagged ``in_hand``).
 3. **Learning curves** (curves.py, Figs. 11, 12) on unseen objects, and the comparison of
    the jitted kernels with scikit-learn on the same splits.
 4. **Models** (models.py): aff_b and eff_b refitted on every object.
@@ -32,10 +33,12 @@ from devjax.stages.stage2.study import study
 from devjax.stages.stage2.trials import (
     STREAM_AFF,
     STREAM_EFF,
+    STREAM_IN_HAND,
     STREAM_PERCEPTION,
     STREAM_STUDY,
     Log,
     execute,
+    execute_in_hand,
     executed_primitives,
     label_success,
     plan_trials,
@@ -55,6 +58,9 @@ class Stage2Summary:
       affordance_accuracy: per primitive, the mean accuracy on unseen objects with the
         most training objects.
       effect_error_cm: per primitive, the mean error of the predicted final position.
+      effect_axis_error_cm: per primitive, the mean absolute error along x, y and z.
+      in_hand_effect_error_cm: per primitive, the mean error on the executions that
+        started with the object in the hand (where there were any).
       train_objects, test_objects, splits: that curve point's objects and splits.
       ml_backend: the learners' backend; primitives: the executed primitives.
       executions: how many executions each part ran (affordance, effect).
@@ -68,6 +74,8 @@ class Stage2Summary:
     ml_backend: str
     primitives: tuple[str, ...]
     executions: dict[str, int]
+    effect_axis_error_cm: dict[str, list[float]] = dataclasses.field(default_factory=dict)
+    in_hand_effect_error_cm: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> dict:
         d = dataclasses.asdict(self)
@@ -153,13 +161,20 @@ def run_stage2(
         parts = {}
         key_seen = jax.random.fold_in(k, STREAM_PERCEPTION)
         arrays = execute(cfg, objects, obj, prim, params, origin, key_seen, progress, parts, log)
+        if name == "effect":
+            arrays["in_hand"] = np.zeros(len(obj), bool)
+            held = execute_in_hand(cfg, objects, executed, s2.in_hand_trials,
+                                   jax.random.fold_in(key, STREAM_IN_HAND), parts, log)  # fmt: skip
+            if held is not None:
+                arrays = {k: np.concatenate([arrays[k], held[k]]) for k in arrays}
         label_success(arrays, executed, primitives, cfg)
         data[name] = arrays
         timings[f"{name}_executions_s"] = time.perf_counter() - t0
         timings.update({f"{name}_{part}": v for part, v in parts.items()})
         rates = {p["name"]: float(arrays["success"][arrays["primitive"] == b].mean())
                  for b, p in enumerate(executed)}  # fmt: skip
-        log(f"stage 2: {name}: {len(obj)} executions in {timings[f'{name}_executions_s']:.1f} s; "
+        log(f"stage 2: {name}: {len(arrays['object'])} executions in "
+            f"{timings[f'{name}_executions_s']:.1f} s; "
             f"success {', '.join(f'{k} {v:.2f}' for k, v in rates.items())}")  # fmt: skip
     orders = curve_splits(cfg, len(objects))
     t0 = time.perf_counter()
@@ -185,9 +200,13 @@ def run_stage2(
             f"sklearn {sk:.1f} s")  # fmt: skip
     accuracy = {b: c["points"][-1]["mean"] for b, c in aff_curves.items() if c["points"]}
     error = {b: c["points"][-1]["mean"] for b, c in eff_curves.items() if c["points"]}
+    last = {b: c["points"][-1] for b, c in eff_curves.items() if c["points"]}
+    axis_error = {b: p["axis_error_cm"] for b, p in last.items()}
+    in_hand_error = {b: p["in_hand_error_cm"] for b, p in last.items() if "in_hand_error_cm" in p}
     for b, v in accuracy.items():
-        log(f"stage 2: {b:8s} affordance accuracy {100 * v:.1f} %"
-            + (f", effect error {error[b]:.2f} cm" if b in error else ""))  # fmt: skip
+        axes = ", ".join(f"{e:.2f}" for e in axis_error.get(b, ()))
+        effect = f", effect error {error[b]:.2f} cm (x, y, z {axes})" if b in error else ""
+        log(f"stage 2: {b:8s} affordance accuracy {100 * v:.1f} %{effect}")
     return Stage2Result(
         data=data,
         executed=executed,
@@ -207,6 +226,8 @@ def run_stage2(
             ml_backend=cfg.ml.backend,
             primitives=tuple(p["name"] for p in executed),
             executions={k: int(len(v["object"])) for k, v in data.items()},
+            effect_axis_error_cm=axis_error,
+            in_hand_effect_error_cm=in_hand_error,
         ),
         seconds=timings,
     )

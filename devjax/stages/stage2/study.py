@@ -1,5 +1,6 @@
 """The Fig. 13 study: the effect predictors of grasp and push on one box at the table's
-centre, for end directions all around, beside what the physics did with those ends."""
+centre, for end directions all around and at each of ``study_heights`` (the vertical axis:
+a grasp lifts what it carries), beside what the physics did with those ends."""
 
 from __future__ import annotations
 
@@ -22,7 +23,9 @@ def study(cfg: RunConfig, executed: list[dict], predictors: Predictors, key) -> 
         return {}
     obj = get_object(s2.study_object)
     theta = 2 * np.pi * np.arange(s2.study_directions) / s2.study_directions
-    th, rr = (a.ravel() for a in np.meshgrid(theta, np.asarray(s2.study_reaches)))
+    heights = s2.study_heights if s2.study_heights is not None else (np.nan,)
+    grid = np.meshgrid(theta, np.asarray(s2.study_reaches), np.asarray(heights, float))
+    th, rr, hh = (a.ravel() for a in grid)
     n = len(th)
     out = {}
     for i, b in enumerate(chosen):
@@ -31,6 +34,7 @@ def study(cfg: RunConfig, executed: list[dict], predictors: Predictors, key) -> 
         end = params.end.copy()
         end[:, 0] = params.target[:, 0] + rr * np.cos(th)
         end[:, 1] = params.target[:, 1] + rr * np.sin(th)
+        end[:, 2] = np.where(np.isnan(hh), end[:, 2], hh)
         params = params._replace(end=end)
         origin = np.tile([0.0, 0.0, cfg.world.table_top + obj.half_height], (n, 1))
         arrays = execute(cfg, [obj], np.zeros(n, np.int32), np.zeros(n, np.int32), params,
@@ -43,6 +47,7 @@ def study(cfg: RunConfig, executed: list[dict], predictors: Predictors, key) -> 
         out[b] = {
             "theta_deg": np.degrees(th).round(2).tolist(),
             "reach": rr.round(4).tolist(),
+            "end_height": end[:, 2].round(4).tolist(),
             "end_offset": offset.round(4).tolist(),
             "predicted": pred[:, 1:4].round(4).tolist(),
             "measured": np.where(seen[:, None], measured, np.nan).round(4).tolist(),

@@ -6,9 +6,14 @@
   ``close`` / ``open`` where the primitive has them (a commanded close, the grasp reflex
   staying on).
 - **Planning**: every executed primitive on every object, a number of times at random
-  placements; with a random ``end`` for Stage II.b (the target plus a horizontal offset of
-  random direction and length in ``end_reach``, at the primitive's end height).
+  placements; with a random ``end`` for Stage II.b (``random_ends``: the target plus a
+  horizontal offset of random direction and length in ``end_reach``, at a random height in
+  ``end_height`` above the object's centre, or the primitive's own).
 - **Execution** (``simulate``) with the features before and after each one.
+- **In the hand** (Stage II.b, ``in_hand_trials``): the grasp primitive picks the object up,
+  then the primitive runs with a random end from the state it left
+  (stages/sequences.py), so that the effect predictors see lifts, carries and put-downs
+  of a held object. The rows are Stage II.b's, flagged ``in_hand``.
 - **Success** is the paper's result equation: the nearest signature (sum of squared
   differences of the T x Z tactile trajectory) is of the executed primitive's kind, among
   all Stage I signatures (``signatures: all``) or one per kind.
@@ -22,6 +27,7 @@ object).
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Callable
 
 import jax
@@ -40,6 +46,7 @@ Log = Callable[[str], None]
 # Stage II's random streams of the run's seed, in one place so that none is used twice.
 STREAM_AFF, STREAM_EFF, STREAM_STUDY, STREAM_SPLITS, STREAM_FOLDS = 21, 22, 23, 24, 25
 STREAM_PERCEPTION = 26
+STREAM_IN_HAND = 27
 
 
 def executed_primitives(primitives: list[dict]) -> list[dict]:
@@ -111,19 +118,30 @@ def plan_trials(
     n_obj, n_prim = len(objects), len(executed)
     obj = np.repeat(np.arange(n_obj), n_prim * trials).astype(np.int32)
     prim = np.tile(np.repeat(np.arange(n_prim), trials), n_obj).astype(np.int32)
-    k_place, k_dir, k_len = jax.random.split(key, 3)
+    k_place, k_end = jax.random.split(key)
     parts = [primitive_params(executed[b], cfg.stage1.sampler.init, 1) for b in prim]
     params = SwipeParams(*(np.concatenate(f) for f in zip(*parts, strict=True)))
     if random_end:
-        n = len(obj)
-        theta = np.asarray(jax.random.uniform(k_dir, (n,), maxval=2 * np.pi))
-        lo, hi = cfg.stage2.end_reach
-        reach = np.asarray(jax.random.uniform(k_len, (n,), minval=lo, maxval=hi))
-        end = params.end.copy()
-        end[:, 0] = params.target[:, 0] + reach * np.cos(theta)
-        end[:, 1] = params.target[:, 1] + reach * np.sin(theta)
-        params = params._replace(end=end.astype(np.float32))
+        params = params._replace(end=random_ends(k_end, params, cfg))
     return obj, prim, params, placements(k_place, objects, obj, cfg)
+
+
+def random_ends(key, params: SwipeParams, cfg: RunConfig) -> np.ndarray:
+    """(N, 3) float32 Stage II.b's ends: the target plus a horizontal offset of uniform
+    direction and length in ``end_reach``, at a height uniform in ``end_height`` above the
+    object's centre (or the primitive's own end height)."""
+    n = len(params.end)
+    k_dir, k_len, k_height = jax.random.split(key, 3)
+    theta = np.asarray(jax.random.uniform(k_dir, (n,), maxval=2 * np.pi))
+    lo, hi = cfg.stage2.end_reach
+    reach = np.asarray(jax.random.uniform(k_len, (n,), minval=lo, maxval=hi))
+    end = np.array(params.end, np.float32)
+    end[:, 0] = params.target[:, 0] + reach * np.cos(theta)
+    end[:, 1] = params.target[:, 1] + reach * np.sin(theta)
+    if cfg.stage2.end_height is not None:
+        lo, hi = cfg.stage2.end_height
+        end[:, 2] = np.asarray(jax.random.uniform(k_height, (n,), minval=lo, maxval=hi))
+    return end.astype(np.float32)
 
 
 def execute(
@@ -196,3 +214,68 @@ def camera_of(cfg: RunConfig) -> CameraConfig:
     if cfg.stage2.self_padding is None:
         return cfg.camera
     return dataclasses.replace(cfg.camera, self_padding=cfg.stage2.self_padding)
+
+
+def execute_in_hand(
+    cfg: RunConfig,
+    objects: list[ObjectSpec],
+    executed: list[dict],
+    trials: int,
+    key,
+    seconds: dict[str, float] | None = None,
+    log: Log | None = None,
+) -> dict[str, np.ndarray] | None:
+    """Stage II.b's executions that start with the object in the hand: every executed
+    primitive on every object ``trials`` times, each a sequence of two steps in a world of
+    that object (stages/sequences.py): the grasp primitive (its Table I parameters) at a
+    random placement, then the primitive with a random end (``random_ends``) from where the
+    grasp left the object. The arrays of ``execute`` for the second steps, with ``in_hand``
+    (N,) bool: the object was in the hand at the second step's start (a grasp that did not
+    hold leaves an ordinary execution from where the object lies, ``in_hand`` False).
+    None when Stage I found no grasp."""
+    from devjax.stages.sequences import SceneRunner
+
+    names = [p["name"] for p in executed]
+    if "grasp" not in names or trials < 1:
+        return None
+    t0 = time.perf_counter()
+    obj, prim, params, origin = plan_trials(cfg, executed, objects, trials, key, True)
+    n = len(obj)
+    grasp = primitive_params(executed[names.index("grasp")], cfg.stage1.sampler.init, n)
+    kinds = np.array([kind_of(names[b]) for b in prim])
+    centres = origin[:, None].astype(np.float64)  # (N, 1, 3): one object a world
+    with SceneRunner(cfg.world, objects, camera_of(cfg), cfg.perception, backend=cfg.backend,
+                     batch=cfg.stage2.batch, settle_steps=cfg.stage1.settle_steps,
+                     key=jax.random.fold_in(key, STREAM_PERCEPTION)) as run:  # fmt: skip
+        state = run.reset(obj.astype(np.int64), centres)
+        state, _ = run.step(state, np.zeros(n, np.int64), ["grasp"] * n, grasp)
+        start = state.qpos[:, run.index.objects_qpos[0] + np.arange(3)]
+        state, res = run.step(state, np.zeros(n, np.int64), kinds, params)
+    # A second step whose object the camera lost (a grasp that knocked it off the table)
+    # did not run: it is left out.
+    rows = np.flatnonzero(res.ran)
+    r, ex = res.batch.rollouts, res.batch.swipes.params
+    if seconds is not None:
+        seconds["in_hand_s"] = time.perf_counter() - t0
+    held = res.held_before[rows] == 0
+    if log is not None:
+        log(f"stage 2: in-hand: {n} grasp-then-primitive sequences in "
+            f"{time.perf_counter() - t0:.1f} s; {len(rows)} ran, {held.mean():.2f} of them "
+            "with the object in the hand")  # fmt: skip
+    return {
+        "object": obj[rows],
+        "primitive": prim[rows],
+        "init": ex.init,
+        "target": ex.target,
+        "end": ex.end,
+        "close": r.close,
+        "open": ex.open,
+        "tactile": r.tactile,
+        "obj_final": r.obj_final,
+        "origin": start[rows].astype(np.float32),
+        "pattern": contact_pattern(r.tactile),
+        "diverged": r.diverged,
+        "feat_before": res.feat_before[rows, 0],
+        "feat_after": res.feat_after[rows, 0],
+        "in_hand": held,
+    }
