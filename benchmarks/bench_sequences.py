@@ -3,7 +3,7 @@ agreement step by step, and sequence steps per second on each.
 
   python benchmarks/bench_sequences.py [--n 256] [--threads K] [--backends cpu mjx]
 
-Every sequence is a world of two objects (SCENES: the acted-on object and a second one 8-14
+Every sequence is a world of two objects (SCENES: the acted-on object and a second one 11-16
 cm away in a random direction, both at random on the table) and runs PLANS[i % 2]: a grasp
 that lifts (Table I's grasp target, 6-10 cm up), a carry to a random point 5-12 cm away, a
 put-down (lowered onto the table as perceived, opened, held still); or a push of the first
@@ -35,11 +35,11 @@ PUSH_TARGET = (0.0, -0.02, 0.0)
 
 
 def layout(rng: np.random.Generator, n: int) -> np.ndarray:
-    """(n, 2, 3) centres: the first object in the placement area, the second 8-14 cm away
+    """(n, 2, 3) centres: the first object in the placement area, the second 11-16 cm away
     in a random direction (NaN z: on the table)."""
     first = np.c_[rng.uniform(-0.08, 0.08, n), rng.uniform(-0.08, 0.02, n)]
     ang = rng.uniform(0, 2 * np.pi, n)
-    dist = rng.uniform(0.08, 0.14, n)
+    dist = rng.uniform(0.11, 0.16, n)  # apart: box8 and box6 overlap at 9.9 cm corner to corner
     second = first + np.c_[dist * np.cos(ang), dist * np.sin(ang)]
     second[:, 1] = np.clip(second[:, 1], -0.22, 0.22)
     z = np.full((n, 1), np.nan)

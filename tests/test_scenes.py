@@ -143,7 +143,7 @@ def _carry_sequence(world_cfg, names, backend):
             np.arange(s), np.array([[[0.0, -0.05, np.nan], [-0.12, 0.2, np.nan]]] * s)
         )
         lift = _params(s, GRASP_TARGET, np.add(GRASP_TARGET, (0, 0, 0.09)), 0.28, -1)
-        carry = _params(s, (0.0, 0.0, 0.0), (0.08, 0.05, 0.0), -1, -1)
+        carry = _params(s, (0.0, 0.0, 0.0), (0.08, 0.05, 0.03), -1, -1)  # kept off the table
         steps = []
         for kind, p in (("grasp", lift), ("grasp", carry), ("release", None)):
             if p is None:  # lower the object to the table as perceived, open, stay
@@ -201,12 +201,13 @@ def test_carry_and_put_down_go_where_the_commanded_ends_put_them(carried):
     err = error(after, _hand_put(index, before, p, carry, "grasp"))
     report = {str(n): round(100 * e, 2) for n, e in zip(names, err[held], strict=True)}
     print("carry error (cm):", report)
-    # docs/sequences.md: a sphere rolls in the hand (sphere6: 2.5 cm).
+    # docs/sequences.md: a sphere rolls in the hand, and is lost or carried 2.5 cm off.
     assert (err[held] < CARRY_TOL).mean() >= 0.9 and err[held].max() < 1.5 * CARRY_TOL, report
     err = error(end, _hand_put(index, b2, p2, down, "release"))
     report = {str(n): round(100 * e, 2) for n, e in zip(names, err[held], strict=True)}
     print("put-down error (cm):", report)
-    # docs/sequences.md: the opening fingers shove some objects further (2-5 cm).
+    # docs/sequences.md: a misperceived held object is pressed into the table and springs
+    # away when the fingers open (box5: 10 cm).
     assert np.median(err[held]) < CARRY_TOL, report
     assert (down.held_after == -1).all()  # let go
     rest = np.array([LIBRARY[n].half_height for n in names])
@@ -308,8 +309,35 @@ def test_mjx_carries_like_the_cpu_engine(world_cfg):
     q0 = index.objects_qpos[0]
     (_, _, lift, _), (before, p, carry, after), _ = steps
     held = (lift.held_after == 0) & (carry.held_after == 0)
-    assert held.mean() > 0.6, dict(zip(names, carry.held_after, strict=True))
+    assert held.mean() > 0.8, dict(zip(names, carry.held_after, strict=True))
     put = _hand_put(index, before, p, carry, "grasp")
     err = np.linalg.norm(after.qpos[:, q0 : q0 + 2] - put[:, :2], axis=1)
     print("mjx carry error (cm):", dict(zip(names, (100 * err).round(2), strict=True)))
     assert (err[held] < CARRY_TOL).mean() >= 0.8
+
+
+def test_an_object_hidden_by_the_hand_keeps_its_identity(world_cfg):
+    """Three images of box4 and box8 through the range camera: the hand away, the hand (and
+    forearm) between the camera and box8, the hand away again with box8 moved 2 cm. Tracked,
+    box8 keeps its slot: empty while hidden, its own again when it reappears."""
+    import jax
+
+    from devjax.perception.observe_cpu import CpuObserver
+    from devjax.perception.tracking import track_frames
+
+    scene = (get_object("box4"), get_object("box8"))
+    m = build_model(world_cfg, scene)
+    idx = WorldIndex.of(m, world_cfg)
+    obs = CpuObserver(world_cfg, [scene], CAMERA, workers=1, visibility=False)
+    away, hiding = [0.0, -0.45, 0.30], [-0.385, 0.03, 0.356]
+    centres = np.array([[[0.0, 0.10, np.nan], [0.0, -0.12, np.nan]]] * 3)
+    centres[2, 1, :2] += (0.02, 0.0)
+    q = scene_qpos(world_cfg, m.qpos0, idx, scene, centres, np.array([away, hiding, away]))
+    images = obs.perceive_poses(np.zeros(3, int), q, jax.random.key(0))
+    assert (images[:, :, 0] > 0).sum(1).tolist() == [2, 1, 2]  # box8 hidden in the second
+    tracked = np.asarray(track_frames(images))
+    # The first image orders by y: box8 (y = -0.12) takes slot 0, box4 slot 1.
+    np.testing.assert_allclose(tracked[0, 0, POSITION][:2], (0.0, -0.12), atol=0.01)
+    np.testing.assert_allclose(tracked[:, 1, POSITION][:, 1], 0.10, atol=0.01)  # box4 stays
+    assert tracked[1, 0, 0] == 0  # box8's slot empty while hidden
+    np.testing.assert_allclose(tracked[2, 0, POSITION][:2], (0.02, -0.12), atol=0.01)
