@@ -10,7 +10,11 @@ put-down (lowered onto the table as perceived, opened, held still); or a push of
 object towards the second, then a push of the second. Offsets are measured from each
 engine's own perception of the scene (stages/sequences.py), so the engines run the same
 commands on the same scenes and are compared per step by their contact patterns (pushing
-is chaotic: positions are not compared). Writes benchmarks/results/*.json.
+is chaotic: positions are not compared). After the first step the two engines' worlds
+differ (a push that went a little further), so later steps compare executions from
+different states; ``same start`` also runs each step's swipes of the first engine, from its
+start poses, on the second engine: the engines' parity on multi-object steps (held objects
+included) without the history. Writes benchmarks/results/*.json.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import jax
 import numpy as np
 
 import _results  # benchmarks/ is on sys.path when a script in it runs
+from devjax.engine import make_engine
 from devjax.perception import contact_pattern
 from devjax.perception.camera import CameraConfig
 from devjax.stages.sequences import SceneRunner
@@ -105,8 +110,32 @@ def run_backend(backend: str, n: int, threads: int, seed: int) -> dict:
                 pat[res.ran] = contact_pattern(res.batch.rollouts.tactile)
             seconds = time.perf_counter() - t1
             steps.append({"pattern": pat, "ran": res.ran, "diverged": res.diverged,
-                          "held_after": res.held_after, "seconds": seconds})  # fmt: skip
+                          "held_after": res.held_after, "seconds": seconds,
+                          "batch": res.batch})  # fmt: skip
     return {"steps": steps, "seconds": time.perf_counter() - t0}
+
+
+def same_start(steps: list[dict], backend: str, threads: int) -> dict:
+    """Each step's swipes of the reference run (its start poses, actors, hand states) run
+    again on ``backend``: contact-pattern agreement per step and over all."""
+    cfg = WorldConfig()
+    scenes = [tuple(get_object(o) for o in s) for s in SCENES]
+    agree, compared = [], []
+    with make_engine(backend, cfg, scenes, nthread=threads) as engine:
+        for st in steps:
+            ref = st["batch"]
+            if ref is None:
+                agree.append(float("nan"))
+                compared.append(0)
+                continue
+            other = engine.run(ref.swipes).rollouts
+            ok = ~ref.rollouts.diverged & ~other.diverged
+            same = contact_pattern(ref.rollouts.tactile) == contact_pattern(other.tactile)
+            agree.append(float(same[ok].mean()))
+            compared.append(int(ok.sum()))
+    total = sum(compared)
+    overall = sum(a * c for a, c in zip(agree, compared, strict=True) if c) / max(total, 1)
+    return {"agreement": overall, "compared": total, "per_step": agree}
 
 
 def main() -> None:
@@ -135,8 +164,14 @@ def main() -> None:
     total = sum(s["compared"] for s in per_step)
     overall = sum(s["agreement"] * s["compared"] for s in per_step if s["compared"]) / max(total, 1)
     print(f"overall pattern agreement {overall:.1%} over {total} steps")
+    same = same_start(out[a]["steps"], b, args.threads)
+    print(f"same start ({b} from {a}'s start poses): pattern agreement "
+          f"{same['agreement']:.1%} over {same['compared']} steps, per step "
+          f"{[round(x, 3) for x in same['per_step']]}")  # fmt: skip
     rate = {k: 3 * args.n / sum(s["seconds"] for s in out[k]["steps"]) for k in args.backends}
     rows.append((f"{b}-{a} pattern agreement, 2-object sequences", f"{overall:.1%}", str(args.n)))
+    rows.append((f"{b}-{a} pattern agreement, 2-object steps from the same start",
+                 f"{same['agreement']:.1%}", str(args.n)))  # fmt: skip
     for k in args.backends:
         rows.append((f"{k} sequence steps/s, 2 objects (with perception)", f"{rate[k]:.1f}",
                      str(args.n)))  # fmt: skip
@@ -145,7 +180,7 @@ def main() -> None:
             "bench_sequences",
             {"device": jax.devices()[0].device_kind, "backends": args.backends, "n": args.n,
              "threads": args.threads, "scenes": SCENES, "per_step": per_step,
-             "overall_agreement": overall, "steps_per_s": rate},
+             "overall_agreement": overall, "same_start": same, "steps_per_s": rate},
             rows,
         )  # fmt: skip
         print(f"wrote {path}")

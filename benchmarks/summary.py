@@ -141,7 +141,7 @@ def _is_baseline(p: dict) -> bool:
 
 def _sequences(p: dict, others: list[dict]) -> list[Row]:
     a, b = p["backends"]
-    return [
+    rows = [
         (
             f"{b.upper()}-{a.upper()} contact-pattern agreement, 2-object sequences, "
             f"{p['n']} x 3 steps",
@@ -150,6 +150,17 @@ def _sequences(p: dict, others: list[dict]) -> list[Row]:
             "-",
         )
     ]
+    if "same_start" in p:
+        rows.append(
+            (
+                f"{b.upper()}-{a.upper()} contact-pattern agreement, 2-object steps from the "
+                f"same start, {p['same_start']['compared']} steps",
+                f"{100 * p['same_start']['agreement']:.1f} %",
+                f"{a} engine (the reference)",
+                "-",
+            )
+        )
+    return rows
 
 
 def _parity(p: dict, others: list[dict]) -> list[Row]:
