@@ -7,7 +7,8 @@
 - stage2/: Stage II, affordance detectors and effect predictors on many objects;
 - learners.py, predictors.py: Stage II's learners, and the learned predictors as an API;
 - sequences.py: swipe sequences in scenes of several objects (Stage II.b's in-hand starts,
-  Stage III's plans).
+  Stage III's plans);
+- stage3/: Stage III, imitation with motionese (so far: a demonstration's pauses).
 """
 
 from devjax.stages.config import MLConfig, RunConfig, Stage1Config, Stage2Config
