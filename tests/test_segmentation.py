@@ -46,7 +46,7 @@ NAIVE = [("move", 0, 0.15, 0.0, 4.0)]
 def test_paused_demonstrations_give_their_pauses(seed):
     pos, truth = demonstration(MOTIONESE, np.random.default_rng(seed))
     speed = object_speed(pos, DT)
-    pauses = detect_pauses(speed, DT)
+    pauses = detect_pauses(speed, DT, returns=False)  # these end at rest, no return
     assert len(pauses) == 2
     assert boundary_f1(pauses, truth, DT) == 1.0
     for p, (a, b) in zip(pauses, truth, strict=True):
@@ -59,7 +59,7 @@ def test_paused_demonstrations_give_their_pauses(seed):
 def test_a_fast_unpaused_demonstration_has_no_pause():
     pos, truth = demonstration(NAIVE, np.random.default_rng(0))
     assert truth == []
-    pauses = detect_pauses(object_speed(pos, DT), DT)
+    pauses = detect_pauses(object_speed(pos, DT), DT, returns=False)
     assert pauses == []
     assert boundary_f1(pauses, truth, DT) == 1.0
 
@@ -68,8 +68,8 @@ def test_a_pause_shorter_than_the_threshold_is_not_one():
     short = [("move", 0, 0.1, 0, 1.5), ("pause", 0.6), ("move", 0, 0.1, 0, 1.5)]
     pos, _ = demonstration(short, np.random.default_rng(1))
     speed = object_speed(pos, DT)
-    assert detect_pauses(speed, DT) == []
-    assert len(detect_pauses(speed, DT, min_pause_s=0.4)) == 1
+    assert detect_pauses(speed, DT, returns=False) == []
+    assert len(detect_pauses(speed, DT, min_pause_s=0.4, returns=False)) == 1
 
 
 def test_boundary_f1_counts_misses_and_extras():
@@ -94,3 +94,65 @@ def test_bad_demonstrations_fail_clearly():
     with pytest.raises(ValueError, match="dt must be"):
         object_speed(np.zeros((5, 3)), 0.0)
     assert detect_pauses(np.zeros(50), DT) == []  # never moves: no pause, no error
+
+
+# ---- the tutor's demonstrations (stages/stage3/tutor.py) ------------------------------------
+
+START, GOAL = (0.0, 0.10, 0.03), (0.0, -0.05, 0.03)
+
+
+@pytest.mark.parametrize(
+    "style, f1",
+    [
+        (dict(path="rectangle", duration=6.0, height=0.10, pauses=2), 1.0),
+        (dict(path="triangle", duration=5.0, height=0.06, pauses=1), 1.0),
+        # On a straight line each piece starts and stops at rest (minimum jerk) and is
+        # short: it leaves a pause slowly, and the detected ends are 0.55 s late.
+        (dict(path="straight", duration=5.0, pauses=2), 0.75),
+        (
+            dict(path="rectangle", duration=6.0, height=0.10, pauses=2, rounding=0.1, tremor=0.002),
+            1.0,
+        ),  # fmt: skip
+    ],
+)
+def test_the_tutors_pauses_and_goal_display_are_found(style, f1):
+    from devjax.stages.stage3 import DemoStyle, demonstrate, goal_display
+
+    demo = demonstrate(DemoStyle(**style), START, GOAL, rng=np.random.default_rng(0))
+    speed = object_speed(demo.positions, demo.dt)
+    pauses = detect_pauses(speed, demo.dt)
+    assert len(pauses) == style["pauses"]
+    assert boundary_f1(pauses, demo.pauses, demo.dt) >= f1
+    shown = goal_display(speed, demo.dt)
+    assert abs(shown.start * demo.dt - demo.goal[0]) < 0.5
+    np.testing.assert_allclose(demo.positions[0], START, atol=0.01)
+    np.testing.assert_allclose(demo.positions[-1], START, atol=0.01)  # moved back
+    at_goal = demo.positions[int(np.mean(demo.goal) / demo.dt)]
+    np.testing.assert_allclose(at_goal, GOAL, atol=0.01)
+    lift = demo.positions[:, 2].max() - START[2]
+    assert lift == pytest.approx(style.get("height", 0.0), abs=0.01)
+
+
+def test_a_naive_demonstration_has_no_pause():
+    from devjax.stages.stage3 import DemoStyle, demonstrate
+
+    demo = demonstrate(DemoStyle(), START, GOAL)  # a 4 s low arc, no pause: the paper's first
+    assert demo.pauses == []
+    assert detect_pauses(object_speed(demo.positions, demo.dt), demo.dt) == []
+    assert demo.motion[1] - demo.motion[0] == pytest.approx(4.0, abs=0.1)
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (dict(path="spiral"), "path must be one of"),
+        (dict(path="triangle", pauses=2), "a triangle takes 0 to 1 pauses"),
+        (dict(duration=0.0), "duration must be > 0"),
+        (dict(tremor=-0.001), "tremor must be >= 0"),
+    ],
+)
+def test_bad_styles_fail_clearly(bad, message):
+    from devjax.stages.stage3 import DemoStyle
+
+    with pytest.raises(ValueError, match=message):
+        DemoStyle(**bad)

@@ -2,15 +2,29 @@
 
 - segmentation.py: a demonstration's object speed, its pauses (the paper's speed threshold
   held for the pause threshold, and the Fig. 20 analysis's local minima), and the boundary
-  F1 of detected against known pauses.
+  F1 of detected against known pauses;
+- tutor.py: a tutor's demonstration as the object's path (the paper's protocol and
+  demonstration styles: path, duration, pauses, amplitude, rounding, tremor).
 """
 
 from devjax.stages.stage3.segmentation import (
     Pause,
     boundary_f1,
     detect_pauses,
+    goal_display,
     local_minimum_pauses,
     object_speed,
 )
+from devjax.stages.stage3.tutor import Demonstration, DemoStyle, demonstrate
 
-__all__ = ["Pause", "boundary_f1", "detect_pauses", "local_minimum_pauses", "object_speed"]
+__all__ = [
+    "DemoStyle",
+    "Demonstration",
+    "Pause",
+    "boundary_f1",
+    "demonstrate",
+    "detect_pauses",
+    "goal_display",
+    "local_minimum_pauses",
+    "object_speed",
+]

@@ -9,7 +9,8 @@ frame. From those positions:
   (|noise| is positive), and a mean filter of the speed alone keeps that bias, which at a
   camera's frame rate is larger than a slow tutor's speed.
 - ``detect_pauses``: the paper's mechanism, a run of frames below a speed threshold that
-  lasts at least the pause threshold (1 s, Section VI). The speed threshold (2 cm/s here;
+  lasts at least the pause threshold (1 s, Section VI); the last such run before the
+  return is the goal display (``goal_display``). The speed threshold (2 cm/s here;
   the paper gives none) must stand above the noise floor of the smoothed speed: on
   synthetic 20 Hz demonstrations with two pauses, a perceived centre jittering by 2 mm a
   frame gives a resting speed under 1 cm/s and every pause (50 of 50 seeds), 5 mm gives
@@ -79,11 +80,17 @@ def _moving_span(speed: np.ndarray, threshold: float) -> tuple[int, int] | None:
 
 
 def detect_pauses(
-    speed: np.ndarray, dt: float, threshold: float = 0.02, min_pause_s: float = 1.0
+    speed: np.ndarray,
+    dt: float,
+    threshold: float = 0.02,
+    min_pause_s: float = 1.0,
+    returns: bool = True,
 ) -> list[Pause]:
     """The pauses of a demonstration: runs of frames whose ``speed`` (T,) is below
     ``threshold`` (m/s) for at least ``min_pause_s`` seconds, between the first and the last
-    moving frame. [] when the object never moves or never stops long enough."""
+    moving frame. With ``returns`` (the paper's protocol: the tutor moves the object back
+    after the goal display) the last such run is the goal display, not a pause
+    (``goal_display``). [] when the object never moves or never stops long enough."""
     speed = np.asarray(speed, np.float64)
     if min_pause_s < 0 or threshold <= 0:
         raise ValueError("threshold must be > 0 and min_pause_s >= 0")
@@ -98,7 +105,17 @@ def detect_pauses(
         seconds = (b - a) * dt
         if seconds >= min_pause_s:
             out.append(Pause(first + int(a), first + int(b), float(seconds)))
-    return out
+    return out[:-1] if returns else out
+
+
+def goal_display(
+    speed: np.ndarray, dt: float, threshold: float = 0.02, min_pause_s: float = 1.0
+) -> Pause | None:
+    """The goal display of a demonstration that ends with the return: the last run below
+    ``threshold`` of at least ``min_pause_s`` between moving frames (None if there is
+    none)."""
+    runs = detect_pauses(speed, dt, threshold, min_pause_s, returns=False)
+    return runs[-1] if runs else None
 
 
 def local_minimum_pauses(
