@@ -51,9 +51,9 @@ def layout(rng: np.random.Generator, n: int) -> np.ndarray:
     return np.stack([np.c_[first, z], np.c_[second, z]], axis=1)
 
 
-def plan_step(j: int, state, rng: np.random.Generator, centres: np.ndarray):
+def plan_step(j: int, state, rng: np.random.Generator):
     """(actor (n,), kinds (n,), params) of step j of every sequence (PLANS, by row parity)."""
-    n = len(centres)
+    n = len(state.scene_index)
     carry = np.arange(n) % 2 == 0
     tgt = np.zeros((n, 3), np.float32)
     end = np.zeros((n, 3), np.float32)
@@ -102,7 +102,7 @@ def run_backend(backend: str, n: int, threads: int, seed: int) -> dict:
         state = run.reset(scene_index, centres, require_seen=False)
         plan_rng = np.random.default_rng(seed + 1)
         for j in range(3):
-            actor, kinds, params = plan_step(j, state, plan_rng, centres)
+            actor, kinds, params = plan_step(j, state, plan_rng)
             t1 = time.perf_counter()
             state, res = run.step(state, actor, kinds, params)
             pat = np.full(n, -1)

@@ -105,12 +105,7 @@ def _minjerk(n: int) -> np.ndarray:
     return 10 * u**3 - 15 * u**4 + 6 * u**5
 
 
-def _stops(style: DemoStyle, waypoints: np.ndarray) -> list[int]:
-    """Indices of the corner waypoints where the tutor pauses (the first ``pauses``)."""
-    return list(range(1, len(waypoints) - 1))[: style.pauses] if CORNERS[style.path] else []
-
-
-def _path_points(style: DemoStyle, waypoints: np.ndarray, n: int) -> np.ndarray:
+def _path_points(waypoints: np.ndarray, n: int) -> np.ndarray:
     """(n, 3) points along the polyline at minimum-jerk arc length (rest to rest)."""
     seg = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
     cum = np.r_[0.0, np.cumsum(seg)]
@@ -133,34 +128,32 @@ def demonstrate(
     if start.shape != (3,) or goal.shape != (3,):
         raise ValueError("start and goal must be (3,) positions")
     way = _waypoints(style, start, goal)
-    stops = _stops(style, way)
-    # The motion between stops, each piece's time proportional to its length; the line and
-    # the arc pause at equal fractions of their length instead.
-    if not CORNERS[style.path]:
-        way = _path_points(style, way, 400 * (style.pauses + 1) + 1)
-        way = np.r_[start[None], way]
+    # The motion between stops, each piece's time proportional to its length: the first
+    # ``pauses`` corners, or, on the line and the arc, equal fractions of their length.
+    if CORNERS[style.path]:
+        stops = list(range(1, len(way) - 1))[: style.pauses]
+    else:
+        way = np.r_[start[None], _path_points(way, 400 * (style.pauses + 1) + 1)]
         stops = np.linspace(0, len(way) - 1, style.pauses + 2).round().astype(int)[1:-1].tolist()
     bounds = [0, *stops, len(way) - 1]
     pieces = [way[a : b + 1] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
     lengths = np.array([np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p in pieces])
     share = lengths / max(lengths.sum(), 1e-12)
     hold = int(round(style.display_s / dt))
+    m = int(round(style.pause_s / dt))
     frames = [np.repeat(start[None], hold, axis=0)]
-    t = hold * dt
-    pauses, moving = [], []
+    k = hold  # frames so far
+    pauses, moving = [], []  # pauses in frames [a, b); moving stretches in frames [a, b)
     for i, (piece, f) in enumerate(zip(pieces, share, strict=True)):
         n = max(2, int(round(f * style.duration / dt)))
-        frames.append(_path_points(style, piece, n))
-        moving.append((sum(len(x) for x in frames) - n, sum(len(x) for x in frames)))
-        t += n * dt
+        frames.append(_path_points(piece, n))
+        moving.append((k, k + n))
+        k += n
         if i < len(pieces) - 1:
-            m = int(round(style.pause_s / dt))
             frames.append(np.repeat(frames[-1][-1:], m, axis=0))
-            pauses.append((t, t + m * dt))
-            t += m * dt
-    motion = (hold * dt, t)
+            pauses.append((k, k + m))
+            k += m
     frames.append(np.repeat(goal[None], hold, axis=0))
-    goal_display = (t, t + hold * dt)
     back = int(round(style.return_s / dt))
     frames.append(goal + _minjerk(back)[:, None] * (start - goal))
     frames.append(np.repeat(start[None], hold // 2 or 1, axis=0))
@@ -177,4 +170,5 @@ def demonstrate(
         rng = np.random.default_rng() if rng is None else rng
         noise = gaussian_filter1d(rng.normal(size=pos.shape), 0.1 / dt, axis=0)
         pos = pos + style.tremor * noise / max(noise.std(), 1e-12)
-    return Demonstration(pos, dt, pauses, motion, goal_display)
+    seconds = [(a * dt, b * dt) for a, b in pauses]
+    return Demonstration(pos, dt, seconds, (hold * dt, k * dt), (k * dt, (k + hold) * dt))
