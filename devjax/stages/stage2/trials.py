@@ -247,13 +247,16 @@ def execute_in_hand(
     with SceneRunner(cfg.world, objects, camera_of(cfg), cfg.perception, backend=cfg.backend,
                      batch=cfg.stage2.batch, settle_steps=cfg.stage1.settle_steps,
                      key=jax.random.fold_in(key, STREAM_PERCEPTION)) as run:  # fmt: skip
-        state = run.reset(obj.astype(np.int64), centres)
+        # An object the camera misses at its placement is not acted on (its steps skip).
+        state = run.reset(obj.astype(np.int64), centres, require_seen=False)
         state, _ = run.step(state, np.zeros(n, np.int64), ["grasp"] * n, grasp)
         start = state.qpos[:, run.index.objects_qpos[0] + np.arange(3)]
         state, res = run.step(state, np.zeros(n, np.int64), kinds, params)
     # A second step whose object the camera lost (a grasp that knocked it off the table)
     # did not run: it is left out.
     rows = np.flatnonzero(res.ran)
+    if not len(rows):
+        return None
     r, ex = res.batch.rollouts, res.batch.swipes.params
     if seconds is not None:
         seconds["in_hand_s"] = time.perf_counter() - t0
