@@ -71,6 +71,26 @@ def _track_batch(features, memory):
     return jax.vmap(one)(features, memory)
 
 
+def match_objects(truth: np.ndarray, seen: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """Which image slot is which scene object: truth (K, 3) the objects' centres, seen
+    (M, 43) one image's features. Returns slot_of (K,) and the objects matched to no visible
+    slot within ``MATCH_RADIUS`` (each given a free slot, in order). Nearest first, one to
+    one (scipy's linear assignment)."""
+    k = len(truth)
+    vis = np.flatnonzero(seen[:, VISIBILITY] > 0)
+    cost = np.linalg.norm(truth[:, None] - seen[vis][None, :, POSITION], axis=2)
+    rows, cols = linear_sum_assignment(cost) if len(vis) else (np.zeros(0, int),) * 2
+    near = cost[rows, cols] <= MATCH_RADIUS
+    rows, cols = rows[near], cols[near]
+    slot_of = np.zeros(k, np.int64)
+    missing = sorted(set(range(k)) - set(rows.tolist()))
+    slot_of[rows] = vis[cols]
+    taken = set(vis[cols].tolist())
+    free = [j for j in range(len(seen)) if j not in taken]
+    slot_of[missing] = free[: len(missing)]
+    return slot_of, missing
+
+
 @dataclasses.dataclass(frozen=True)
 class SceneState:
     """Where S sequences stand between steps (numpy arrays).
@@ -186,11 +206,45 @@ class SceneRunner:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def _look(self, scene_index: np.ndarray, qpos: np.ndarray) -> np.ndarray:
-        """(S, M, 43) image features of S poses, each image with its own noise draws."""
+    def look(self, scene_index: np.ndarray, qpos: np.ndarray) -> np.ndarray:
+        """(S, M, 43) image features (largest object first, not by identity) of S whole
+        poses of worlds ``scene_index`` (S,), each image with its own noise draws (every call
+        draws afresh: the n-th call of a runner reads ``fold_in(key, n)``)."""
         key = jax.random.fold_in(self.key, self._images)
         self._images += 1
         return self.observer.perceive_poses(scene_index, qpos, key)
+
+    def poses(
+        self, scene_index: np.ndarray, centres: np.ndarray, hand: np.ndarray | None = None
+    ) -> np.ndarray:
+        """(S, nq) whole poses at rest: scene ``scene_index`` (S,) with its objects at
+        ``centres`` (S, K, 3; NaN z: on the table), the hand open at ``hand`` (S, 3; None:
+        ``hand_away``). ValueError if objects
+        overlap."""
+        scene_index = np.asarray(scene_index, np.int64)
+        if scene_index.ndim != 1 or not len(scene_index):
+            raise ValueError("scene_index must be a non-empty 1-D array")
+        if scene_index.min() < 0 or scene_index.max() >= len(self.scenes):
+            raise ValueError(
+                f"scene_index out of range of the scene table ({len(self.scenes)} scenes)"
+            )
+        s = len(scene_index)
+        if hand is None:
+            hand = np.tile(self.hand_away, (s, 1))
+        q = np.zeros((s, self.engine.models[0].nq))
+        for si in np.unique(scene_index):
+            rows = np.flatnonzero(scene_index == si)
+            model = self.engine.models[si]
+            q[rows] = scene_qpos(self.world, model.qpos0, self.index, self.scenes[si],
+                                 np.asarray(centres)[rows], np.asarray(hand)[rows])  # fmt: skip
+            check_overlaps(model, self.index, q[rows])
+        return q
+
+    @property
+    def hand_away(self) -> np.ndarray:
+        """(3,) where the hand waits when no step runs: to the right of the table and above
+        it, out of the camera's way."""
+        return np.array([0.0, -self.world.table_half[1] - 0.15, 0.30])
 
     def reset(
         self,
@@ -201,48 +255,23 @@ class SceneRunner:
         require_seen: bool = True,
     ) -> SceneState:
         """S worlds at rest: scene ``scene_index`` (S,) with its objects at ``centres``
-        (S, K, 3; NaN z: on the table) and the hand open at ``hand`` (S, 3; None: to the
-        right of the table and above it, out of the camera's way). ValueError if objects
+        (S, K, 3; NaN z: on the table) and the hand open at ``hand`` (S, 3; None:
+        ``hand_away``). ValueError if objects
         overlap, or if the camera does not see them all and ``require_seen`` (else an
         object not seen takes an empty slot: steps on it are skipped until it is seen)."""
         scene_index = np.asarray(scene_index, np.int64)
-        if scene_index.ndim != 1 or not len(scene_index):
-            raise ValueError("scene_index must be a non-empty 1-D array")
-        if scene_index.min() < 0 or scene_index.max() >= len(self.scenes):
-            raise ValueError(
-                f"scene_index out of range of the scene table ({len(self.scenes)} scenes)"
-            )
-        s = len(scene_index)
-        if hand is None:
-            hand = np.tile([0.0, -self.world.table_half[1] - 0.15, 0.30], (s, 1))
-        q = np.zeros((s, self.engine.models[0].nq))
-        for si in np.unique(scene_index):
-            rows = np.flatnonzero(scene_index == si)
-            model = self.engine.models[si]
-            q[rows] = scene_qpos(self.world, model.qpos0, self.index, self.scenes[si],
-                                 np.asarray(centres)[rows], np.asarray(hand)[rows])  # fmt: skip
-            check_overlaps(model, self.index, q[rows])
-        first = self._look(scene_index, q)
-        seen = np.asarray(jax.vmap(order_by_position)(jnp.asarray(first)))
-        slot_of = np.zeros((s, self.k), np.int64)
+        q = self.poses(scene_index, centres, hand)
+        seen = np.asarray(jax.vmap(order_by_position)(jnp.asarray(self.look(scene_index, q))))
         truth = q[:, self.index.objects_qpos[:, None] + np.arange(3)]  # (S, K, 3)
-        for i in range(s):
-            vis = np.flatnonzero(seen[i, :, VISIBILITY] > 0)
-            cost = np.linalg.norm(truth[i][:, None] - seen[i, vis][None, :, POSITION], axis=2)
-            rows, cols = linear_sum_assignment(cost) if len(vis) else (np.zeros(0, int),) * 2
-            near = cost[rows, cols] <= MATCH_RADIUS
-            rows, cols = rows[near], cols[near]
-            missing = sorted(set(range(self.k)) - set(rows.tolist()))
+        slot_of = np.zeros((len(q), self.k), np.int64)
+        for i in range(len(q)):
+            slot_of[i], missing = match_objects(truth[i], seen[i])
             if missing and require_seen:
                 raise ValueError(
                     f"world {i}: the camera does not see object(s) {missing} of the scene at "
                     "the start (hidden, or off the table)"
                 )
-            slot_of[i, rows] = vis[cols]
-            taken = set(vis[cols].tolist())
-            free = [j for j in range(seen.shape[1]) if j not in taken]
-            slot_of[i, missing] = free[: len(missing)]
-        return SceneState(scene_index, q, np.full(s, -1, np.int64), seen, seen, slot_of)
+        return SceneState(scene_index, q, np.full(len(q), -1, np.int64), seen, seen, slot_of)
 
     def step(
         self, state: SceneState, actor: np.ndarray, kind: Sequence[str], params: SwipeParams
@@ -321,7 +350,7 @@ class SceneRunner:
             other = np.where(touching.any(axis=1), np.argmax(touching, axis=1), -1)
             held_after[go] = np.where(own, actor[go], other)
             held_after[go[r.diverged]] = -1
-        image = self._look(state.scene_index, new_q)
+        image = self.look(state.scene_index, new_q)
         tracked = _track_batch(jnp.asarray(image), jnp.asarray(state.memory))
         seen, memory = (np.asarray(a) for a in tracked)
         # A closed hand that touches an object the camera sees resting on the table has not
