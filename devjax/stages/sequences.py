@@ -219,8 +219,7 @@ class SceneRunner:
     ) -> np.ndarray:
         """(S, nq) whole poses at rest: scene ``scene_index`` (S,) with its objects at
         ``centres`` (S, K, 3; NaN z: on the table), the hand open at ``hand`` (S, 3; None:
-        ``hand_away``). ValueError if objects
-        overlap."""
+        ``hand_away``). ValueError if objects overlap."""
         scene_index = np.asarray(scene_index, np.int64)
         if scene_index.ndim != 1 or not len(scene_index):
             raise ValueError("scene_index must be a non-empty 1-D array")
