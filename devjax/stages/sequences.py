@@ -123,6 +123,21 @@ class SceneState:
         """(S, K, 43) each scene object's last seen features, in scene order."""
         return np.take_along_axis(self.memory, self.slot_of[:, :, None], axis=1)
 
+    def take(self, rows) -> SceneState:
+        """The state of the sequences ``rows`` alone (a runner steps any subset)."""
+        return dataclasses.replace(self, **{f: getattr(self, f)[rows] for f in _PER_SEQUENCE})
+
+    def put(self, rows, part: SceneState) -> SceneState:
+        """This state with sequences ``rows`` replaced by ``part`` (a ``take`` stepped on);
+        ``steps`` counts this state's steps."""
+        new = {f: getattr(self, f).copy() for f in _PER_SEQUENCE}
+        for f in _PER_SEQUENCE:
+            new[f][rows] = getattr(part, f)
+        return dataclasses.replace(self, **new, steps=max(self.steps, part.steps))
+
+
+_PER_SEQUENCE = ("scene_index", "qpos", "held", "memory", "seen", "slot_of")
+
 
 @dataclasses.dataclass(frozen=True)
 class StepResult:

@@ -10,8 +10,9 @@
   horizontal offset of random direction and length in ``end_reach``, at a random height in
   ``end_height`` above the object's centre, or the primitive's own).
 - **Execution** (``simulate``) with the features before and after each one.
-- **In the hand** (Stage II.b, ``in_hand_trials``): the grasp primitive picks the object up,
-  then the primitive runs with a random end from the state it left
+- **In the hand** (Stage II.b, ``in_hand_trials``): the grasp primitive picks the object up
+  (to a random height in ``end_height``), then the primitive runs with a random end from the
+  state it left
   (stages/sequences.py), so that the effect predictors see lifts, carries and put-downs
   of a held object. The rows are Stage II.b's, flagged ``in_hand``.
 - **Success** is the paper's result equation: the nearest signature (sum of squared
@@ -227,8 +228,8 @@ def execute_in_hand(
 ) -> dict[str, np.ndarray] | None:
     """Stage II.b's executions that start with the object in the hand: every executed
     primitive on every object ``trials`` times, each a sequence of two steps in a world of
-    that object (stages/sequences.py): the grasp primitive (its Table I parameters) at a
-    random placement, then the primitive with a random end (``random_ends``) from where the
+    that object (stages/sequences.py): the grasp primitive (its Table I parameters, the end
+    at a random height of ``end_height``) at a random placement, then the primitive with a random end (``random_ends``) from where the
     grasp left the object. The arrays of ``execute`` for the second steps, with ``in_hand``
     (N,) bool: the object was in the hand at the second step's start (a grasp that did not
     hold leaves an ordinary execution from where the object lies, ``in_hand`` False).
@@ -242,6 +243,12 @@ def execute_in_hand(
     obj, prim, params, origin = plan_trials(cfg, executed, objects, trials, key, True)
     n = len(obj)
     grasp = primitive_params(executed[names.index("grasp")], cfg.stage1.sampler.init, n)
+    if cfg.stage2.end_height is not None:
+        # The pick-up lifts to a random height of the ends' range, so that the held starts
+        # span the heights Stage III's plans reach (Table I's end alone is one height).
+        lo, hi = cfg.stage2.end_height
+        lift = jax.random.uniform(jax.random.fold_in(key, 1), (n,), minval=lo, maxval=hi)
+        grasp.end[:, 2] = np.asarray(lift)
     kinds = np.array([kind_of(names[b]) for b in prim])
     centres = origin[:, None].astype(np.float64)  # (N, 1, 3): one object a world
     with SceneRunner(cfg.world, objects, camera_of(cfg), cfg.perception, backend=cfg.backend,

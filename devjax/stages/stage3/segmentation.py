@@ -74,7 +74,9 @@ def object_speed(positions: np.ndarray, dt: float, smooth_s: float = 0.5) -> np.
     return uniform_filter1d(np.linalg.norm(v, axis=1), w, mode="nearest")
 
 
-def _moving_span(speed: np.ndarray, threshold: float) -> tuple[int, int] | None:
+def motion_span(speed: np.ndarray, threshold: float = 0.02) -> tuple[int, int] | None:
+    """Frames [first, last + 1) from the first to the last frame at or above ``threshold``
+    (None when none is)."""
     moving = np.flatnonzero(speed >= threshold)
     return (int(moving[0]), int(moving[-1]) + 1) if len(moving) else None
 
@@ -94,7 +96,7 @@ def detect_pauses(
     speed = np.asarray(speed, np.float64)
     if min_pause_s < 0 or threshold <= 0:
         raise ValueError("threshold must be > 0 and min_pause_s >= 0")
-    span = _moving_span(speed, threshold)
+    span = motion_span(speed, threshold)
     if span is None:
         return []
     first, last = span
@@ -125,7 +127,7 @@ def local_minimum_pauses(
     and last moving frame (the Fig. 20 analysis): a minimum over ``order_s`` seconds on each
     side (scipy.signal.argrelmin); plateaus give their first frame."""
     speed = np.asarray(speed, np.float64)
-    span = _moving_span(speed, threshold)
+    span = motion_span(speed, threshold)
     if span is None:
         return []
     order = max(1, int(round(order_s / dt)))

@@ -21,6 +21,10 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 Path = Literal["straight", "arc", "triangle", "rectangle"]
+Plane = Literal["vertical", "horizontal"]
+# Which way a path bends: up, or (horizontal) towards the tutor, who faces the robot across
+# the table (+x).
+BEND = {"vertical": np.array([0.0, 0.0, 1.0]), "horizontal": np.array([1.0, 0.0, 0.0])}
 # Interior corners of each path, where its pauses go (the arc and the line have none: their
 # pauses are spread along them).
 CORNERS = {"straight": 0, "arc": 0, "triangle": 1, "rectangle": 2}
@@ -33,19 +37,24 @@ class DemoStyle:
     Attributes:
       path: the path's shape.
       duration: the motion from start to goal, pauses excluded.
-      height: the arc's or the triangle's apex above the straight line, the rectangle's lift.
+      height: the arc's or the triangle's apex off the straight line, the rectangle's lift.
+      plane: the path bends up (``vertical``) or along the table towards the tutor
+        (``horizontal``: around an object rather than over it, the paper's first Task 3
+        demonstration, Fig. 15a).
       pauses: pauses during the motion (at most the path's corners for the triangle and the
         rectangle; any number for the line and the arc, at equal fractions).
       pause_s: each pause's length.
       rounding: corners rounded over this long (a Gaussian of the moving path; 0: sharp).
       tremor: the standard deviation of the hand's tremor (band-limited noise, ~0.1 s).
       display_s: the initial and the goal displays (the object still).
-      return_s: moving the object back to its start after the goal display.
+      return_s: moving the object back to its start after the goal display (along the
+        path, reversed, without pauses: not through what the path went around).
     """
 
     path: Path = "arc"
     duration: float = 4.0
     height: float = 0.03
+    plane: Plane = "vertical"
     pauses: int = 0
     pause_s: float = 1.2
     rounding: float = 0.0
@@ -56,6 +65,8 @@ class DemoStyle:
     def __post_init__(self) -> None:
         if self.path not in CORNERS:
             raise ValueError(f"path must be one of {sorted(CORNERS)}, got {self.path!r}")
+        if self.plane not in BEND:
+            raise ValueError(f"plane must be one of {sorted(BEND)}, got {self.plane!r}")
         for name in ("duration", "pause_s", "display_s", "return_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0 s, got {getattr(self, name)}")
@@ -89,7 +100,7 @@ class Demonstration(NamedTuple):
 
 
 def _waypoints(style: DemoStyle, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
-    up = np.array([0.0, 0.0, style.height])
+    up = style.height * BEND[style.plane]
     if style.path == "straight":
         return np.stack([start, goal])
     if style.path == "triangle":
@@ -155,7 +166,7 @@ def demonstrate(
             k += m
     frames.append(np.repeat(goal[None], hold, axis=0))
     back = int(round(style.return_s / dt))
-    frames.append(goal + _minjerk(back)[:, None] * (start - goal))
+    frames.append(_path_points(way[::-1], max(2, back)))  # back the way it came
     frames.append(np.repeat(start[None], hold // 2 or 1, axis=0))
     pos = np.concatenate(frames)
     if style.rounding > 0:  # round the corners of each moving stretch, its ends kept
@@ -170,5 +181,7 @@ def demonstrate(
         rng = np.random.default_rng() if rng is None else rng
         noise = gaussian_filter1d(rng.normal(size=pos.shape), 0.1 / dt, axis=0)
         pos = pos + style.tremor * noise / max(noise.std(), 1e-12)
+        # The table holds the object up: a trembling hand does not press it through.
+        pos[:, 2] = np.maximum(pos[:, 2], min(start[2], goal[2]))
     seconds = [(a * dt, b * dt) for a, b in pauses]
     return Demonstration(pos, dt, seconds, (hold * dt, k * dt), (k * dt, (k + hold) * dt))

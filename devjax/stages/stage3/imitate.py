@@ -1,0 +1,186 @@
+"""Imitation by sequential subgoal emulation (paper Section III-D, eq. 8): the robot brings
+the scene from S0 through each subgoal to Sg, planning every step from what it perceives.
+
+For each transition (the next subgoal), up to ``max_steps`` times:
+
+1. the robot perceives the scene (the runner's last image; an object out of view keeps its
+   last seen place and reads visibility 0, and is not acted on);
+2. if the perceived state is within ``tolerance`` of the subgoal (planner.state_error), the
+   subgoal is reached and the robot moves on;
+3. else it plans (planner.beam_search: the shallowest sequence within the tolerance; a
+   single step when one will do, which is eq. 7's grid search), refines the first step's
+   end towards what that step must bring about (the subgoal for a one-step plan, the
+   plan's next state otherwise), and executes that step only: the world answers, and the
+   next step is planned from the new image (re-planning, as the issue asks);
+4. a plan that predicts no gain of at least ``min_gain`` over where the robot stands ends
+   the transition (the robot has no step that helps).
+
+After the last transition the robot stops. S sequences run together: each round plans for
+every sequence at once (one vmapped call) and steps those that act (one engine batch,
+``SceneState.take``).
+
+The robot's actions are its primitives as Stage II executed them (Table I's init, target,
+close and open; eq. 3) with the planned end; the hand-state rules are the runner's
+(sequences.py: a held object is carried, a push drops it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from devjax.perception.features import VISIBILITY
+from devjax.stages.sequences import SceneRunner, SceneState
+from devjax.stages.stage1 import kind_of
+from devjax.stages.stage2.trials import primitive_params
+from devjax.stages.stage3.planner import Planner, beam_search, refine, state_error
+from devjax.world.swipe import SwipeParams
+
+
+@dataclasses.dataclass(frozen=True)
+class ImitationSettings:
+    """How the robot imitates (stages/config.Stage3Config holds the run's values).
+
+    Attributes:
+      tolerance: a subgoal is reached when the perceived state is within this error (m).
+      max_steps: steps at most per transition.
+      depth, beam: forward chaining's depth and width (depth 1: eq. 7 alone).
+      refine: refine the first step's end by gradient descent (planner.refine).
+      step_cost: a plan's error penalty per step (m).
+      min_gain: a step must be predicted to lower the error by this much (m).
+    """
+
+    tolerance: float = 0.03
+    max_steps: int = 3
+    depth: int = 3
+    beam: int = 8
+    refine: bool = True
+    step_cost: float = 0.005
+    min_gain: float = 0.005
+
+
+def planning_state(state: SceneState) -> np.ndarray:
+    """(S, K, 43) what the robot plans from: each object's last seen features, visibility
+    that of the last image (0: not in view now)."""
+    f = state.remembered().copy()
+    f[..., VISIBILITY] = state.perceived()[..., VISIBILITY]
+    return f
+
+
+@partial(jax.jit, static_argnames=("depth", "beam", "refine_end"))
+def _plan_all(planner: Planner, states, goals, held, rest_z, tolerance, step_cost, depth,
+              beam, refine_end):  # fmt: skip
+    """Per sequence: the first step of its plan (refined), the plan's length, the unrefined
+    first step, and the current error."""
+
+    def one(s, g, h, z):
+        plan, length = beam_search(planner, s, g, h, z, depth, beam, tolerance, step_cost)
+        first = jax.tree.map(lambda a: a[0], plan)
+        # What the first step must bring about: the goal, or the plan's next state.
+        aim = jnp.where(length > 1, first.state, g)
+        aimed = first._replace(error=state_error(planner, first.state, aim))
+        out = refine(planner, aimed, s, aim, z) if refine_end else aimed
+        out = out._replace(error=state_error(planner, out.state, g))
+        return out, length, first, state_error(planner, s, g)
+
+    return jax.vmap(one)(states, goals, held, rest_z)
+
+
+def imitate(
+    runner: SceneRunner,
+    planner: Planner,
+    primitives: Sequence[dict],
+    init,
+    state: SceneState,
+    goals: Sequence[np.ndarray],
+    settings: ImitationSettings = ImitationSettings(),  # noqa: B008 (frozen)
+) -> tuple[SceneState, list[list[dict]]]:
+    """Imitate S demonstrations from ``state`` (the runner's reset to each one's start).
+
+    Args:
+      runner: the scene runner of the imitation worlds.
+      planner: the planner of ``primitives`` (same order).
+      primitives: Stage II's executed primitives (name, params: target, close, open).
+      init: (3,) the primitives' start offset (Stage I's).
+      state: S worlds at the start.
+      goals: per sequence, (G, K, 43) the states to reach in order (the segmentation's
+        subgoals and goal; its S0 left out).
+
+    Returns:
+      the final state, and per sequence the steps taken: dicts of transition, primitive,
+      object, end (3,), plan length, predicted error before and after refinement, the error
+      before the step, whether it ran, and the perceived error after it.
+    """
+    s = len(state.scene_index)
+    if len(goals) != s:
+        raise ValueError(f"{len(goals)} goal lists for {s} sequences")
+    goals = [np.asarray(g, np.float32) for g in goals]
+    rest_z = planning_state(state)[:, :, 3].astype(np.float32)
+    names = [p["name"] for p in primitives]
+    transition = np.zeros(s, np.int64)
+    used = np.zeros(s, np.int64)  # steps in the current transition
+    logs: list[list[dict]] = [[] for _ in range(s)]
+    cfg = settings
+    while True:
+        active = np.flatnonzero(transition < np.array([len(g) for g in goals]))
+        if not len(active):
+            break
+        goal_now = np.stack([goals[i][min(transition[i], len(goals[i]) - 1)] for i in range(s)])
+        cur = planning_state(state).astype(np.float32)
+        step, length, raw, err0 = _plan_all(planner, jnp.asarray(cur), jnp.asarray(goal_now),
+                                            jnp.asarray(state.held, jnp.int32),
+                                            jnp.asarray(rest_z), cfg.tolerance, cfg.step_cost,
+                                            cfg.depth, cfg.beam, cfg.refine)  # fmt: skip
+        step, raw = jax.tree.map(np.asarray, step), jax.tree.map(np.asarray, raw)
+        length, err0 = np.asarray(length), np.asarray(err0)
+        act = []
+        for i in active:
+            reached = err0[i] <= cfg.tolerance
+            hopeless = (
+                step.primitive[i] < 0
+                or length[i] == 0
+                or (step.error[i] > err0[i] - cfg.min_gain and length[i] == 1)
+            )
+            if reached or hopeless or used[i] >= cfg.max_steps:
+                transition[i] += 1
+                used[i] = 0
+            else:
+                act.append(i)
+        if not act:
+            continue
+        act = np.array(act)
+        prim = step.primitive[act]
+        parts = [primitive_params(primitives[b], init, 1) for b in prim]
+        params = SwipeParams(*(np.concatenate(f) for f in zip(*parts, strict=True)))
+        params = params._replace(end=step.end[act].astype(np.float32))
+        kinds = [kind_of(names[b]) for b in prim]
+        sub, res = runner.step(state.take(act), step.obj[act].astype(np.int64), kinds, params)
+        state = state.put(act, sub)
+        after = planning_state(sub)
+        for j, i in enumerate(act):
+            g = goals[i][transition[i]]
+            logs[i].append({
+                "transition": int(transition[i]),
+                "primitive": names[int(step.primitive[i])],
+                "object": int(step.obj[i]),
+                "end": step.end[i].round(4).tolist(),
+                "plan_length": int(length[i]),
+                "predicted_error_grid": float(state_error_np(planner, raw.state[i], g)),
+                "predicted_error": float(step.error[i]),
+                "error_before": float(err0[i]),
+                "ran": bool(res.ran[j]),
+                "held_after": int(res.held_after[j]),
+                "error_after": float(state_error_np(planner, after[j], g)),
+            })  # fmt: skip
+            used[i] += 1
+    return state, logs
+
+
+def state_error_np(planner: Planner, state: np.ndarray, goal: np.ndarray) -> float:
+    """``state_error`` of NumPy states (K, 43)."""
+    return float(state_error(planner, jnp.asarray(state), jnp.asarray(goal)))
