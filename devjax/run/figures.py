@@ -160,3 +160,104 @@ def effect_study(study: dict, path: Path) -> Path:
         side.set_ylabel("dz (m)")
         side.legend(fontsize=7)
     return _save(plt, fig, path)
+
+
+def task_scenes(tasks: list[dict], path: Path) -> Path:
+    """Fig. 14 analogue: each task's scene from above, the objects at the start (squares of
+    their footprint), the moved object's goal (dashed) and the way the tutor took it (the
+    first demonstration of each kind)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(tasks), figsize=(3.6 * len(tasks), 3.6), squeeze=False)
+    for ax, t in zip(axes[0], tasks, strict=True):
+        for k, (c, size) in enumerate(zip(t["start"], t["sizes"], strict=True)):
+            ax.add_patch(plt.Rectangle((c[1] - size / 2, c[0] - size / 2), size, size,
+                                       fc="#1f4e8c" if k == 0 else "0.6", alpha=0.6))  # fmt: skip
+        g, size = t["goal"], t["sizes"][0]
+        ax.add_patch(plt.Rectangle((g[1] - size / 2, g[0] - size / 2), size, size, fill=False,
+                                   ls="--", ec="#1f4e8c"))  # fmt: skip
+        for kind, p in t["paths"].items():
+            p = np.asarray(p)
+            ax.plot(p[:, 1], p[:, 0], lw=1, label=kind)
+        ax.set_aspect("equal")
+        ax.set_xlim(0.25, -0.25)  # the robot's left (+y) on the left, as it sees the table
+        ax.set_ylim(-0.15, 0.2)
+        ax.set_xlabel("y (m), robot's left <-")
+        ax.set_ylabel("x (m), away from the robot")
+        ax.set_title(t["name"], fontsize=9)
+        ax.legend(fontsize=7)
+    return _save(plt, fig, path)
+
+
+def speed_profiles(examples: list[dict], path: Path, threshold: float) -> Path:
+    """Fig. 16a/20 analogue: per example demonstration, the moving objects' smoothed speed,
+    the detected pauses (shaded), the tutor's pauses (black bars) and the frames each
+    subgoal state is taken from (markers)."""
+    plt = _pyplot()
+    n = len(examples)
+    fig, axes = plt.subplots(n, 1, figsize=(7.5, 1.7 * n), squeeze=False, sharex=True)
+    for ax, ex in zip(axes[:, 0], examples, strict=True):
+        sp = np.asarray(ex["speed"])
+        t = np.arange(len(sp)) * ex["dt"]
+        ax.plot(t, sp, color="#1f4e8c", lw=1)
+        ax.axhline(threshold, color="0.5", lw=0.8, ls=":")
+        for a, b in ex["pauses"]:
+            ax.axvspan(a, b, color="#20a020", alpha=0.25)
+        for a, b in ex["true_pauses"]:
+            ax.plot([a, b], [-0.01, -0.01], color="k", lw=3)
+        for (a, b), kind in zip(ex["subgoal_frames"], ex["subgoal_kinds"], strict=True):
+            mid = 0.5 * (a + b - 1) * ex["dt"]
+            ax.plot(mid, 0.0, "v", color="#d07020" if kind in ("pause", "random") else "0.3")
+        ok = "imitated" if ex["success"] else "failed"
+        ax.set_title(f"{ex['task']}, {ex['kind']}: {ok}", fontsize=8)
+        ax.set_ylabel("speed (m/s)", fontsize=7)
+    axes[-1, 0].set_xlabel("time (s)")
+    return _save(plt, fig, path)
+
+
+def imitation_steps(examples: list[dict], path: Path) -> Path:
+    """Fig. 16b-f analogue: per example, the moved object's demonstrated path and where the
+    robot's steps left each object (numbered), from the side (y, z) and from above (y, x)."""
+    plt = _pyplot()
+    n = len(examples)
+    fig, axes = plt.subplots(n, 2, figsize=(8.0, 2.6 * n), squeeze=False)
+    for (side, top), ex in zip(axes, examples, strict=True):
+        demo = np.asarray(ex["true_path"])
+        start = np.asarray(ex["start"])
+        for ax, (i, j) in ((side, (1, 2)), (top, (1, 0))):
+            ax.plot(demo[:, i], demo[:, j], color="0.7", lw=1, label="demonstrated")
+            ax.plot(start[:, i], start[:, j], "s", color="0.4", mfc="none")
+            for s, st in enumerate(ex["steps"], 1):
+                p = np.asarray(st["truth_after"])
+                ax.plot(p[0, i], p[0, j], "o", color="#1f4e8c", ms=4)
+                ax.annotate(f"{s} {st['primitive']}", (p[0, i], p[0, j]), fontsize=6)
+                if len(p) > 1:
+                    ax.plot(p[1:, i], p[1:, j], "x", color="#d07020", ms=4)
+            ax.invert_xaxis()
+        side.set_ylabel("z (m)")
+        top.set_ylabel("x (m)")
+        ok = "imitated" if ex["success"] else "failed"
+        side.set_title(f"{ex['task']}, {ex['kind']}: {ok} (side)", fontsize=8)
+        top.set_title("from above (o moved object, x the others)", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("y (m)")
+    return _save(plt, fig, path)
+
+
+def pause_sweep(rows: list[dict], path: Path) -> Path:
+    """The pause detector's boundary F1 against the speed threshold, per depth noise
+    (panels) and tremor (lines)."""
+    plt = _pyplot()
+    noises = sorted({r["depth_noise"] for r in rows})
+    fig, axes = plt.subplots(1, len(noises), figsize=(3.4 * len(noises), 3.0), squeeze=False)
+    for ax, noise in zip(axes[0], noises, strict=True):
+        for tremor in sorted({r["tremor"] for r in rows}):
+            pts = sorted((r["threshold"], r["f1"]) for r in rows
+                         if r["depth_noise"] == noise and r["tremor"] == tremor)  # fmt: skip
+            ax.plot(*zip(*pts, strict=True), "o-", label=f"tremor {1000 * tremor:.0f} mm")
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_xscale("log")
+        ax.set_title(f"depth noise {100 * noise:.0f} cm", fontsize=9)
+        ax.set_xlabel("speed threshold (m/s)")
+        ax.set_ylabel("boundary F1")
+        ax.legend(fontsize=7)
+    return _save(plt, fig, path)

@@ -1,11 +1,11 @@
 """The orchestrator: the stages of a run, in order, in one run directory.
 
-Each stage is a ``Step`` (run/stage1.py, run/stage2.py): a function of (config, run
-directory, partial folder, log, progress) that reads the artifacts of earlier stages from
-the directory and writes its own into the partial folder, which the run directory commits
-atomically (rundir.py), and its section of the report. ``resume`` skips stages already
-complete for this config. The pipeline only assembles: the report is the sections of the
-complete stages, in order.
+Each stage is a ``Step`` (run/stage1.py, run/stage2.py, run/stage3.py): a function of
+(config, run directory, partial folder, log, progress) that reads the artifacts of earlier
+stages from the directory and writes its own into the partial folder, which the run
+directory commits atomically (rundir.py), and its section of the report. ``resume`` skips
+stages already complete for this config. The pipeline only assembles: the report is the
+sections of the complete stages, in order.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from devjax.run import config as config_mod
-from devjax.run import stage1, stage2
+from devjax.run import stage1, stage2, stage3
 from devjax.run.rundir import RunDir
 from devjax.stages.config import RunConfig
 
@@ -36,6 +36,7 @@ class Step(NamedTuple):
 STAGES: dict[int, Step] = {
     1: Step(stage1.NAME, stage1.execute, stage1.load_summary, stage1.report),
     2: Step(stage2.NAME, stage2.execute, stage2.load_summary, stage2.report),
+    3: Step(stage3.NAME, stage3.execute, stage3.load_summary, stage3.report),
 }
 
 
@@ -50,7 +51,7 @@ def run(
     progress: bool = False,
 ) -> dict[int, object]:
     """Run the chosen stages that exist, in order; returns each stage's typed summary
-    (``Stage1Summary``, ``Stage2Summary``)."""
+    (``Stage1Summary``, ``Stage2Summary``, ``Stage3Summary``)."""
     bad = [s for s in stages if s not in (1, 2, 3)]
     if bad:
         raise ValueError(f"stages are 1, 2 and 3, got {bad}")

@@ -12,6 +12,7 @@ import dataclasses
 from devjax.engine.backend import BACKENDS
 from devjax.perception.camera import CameraConfig, check_sees_table
 from devjax.perception.features import PerceptionConfig
+from devjax.stages.stage3.tutor import DemoStyle
 from devjax.world.objects import STAGE2_OBJECTS, ObjectSpec, get_object, random_objects
 from devjax.world.sampler import Stage1Sampler
 from devjax.world.scene import WorldConfig
@@ -22,6 +23,7 @@ CHANNELS = ("visibility", "position", "raw", "compact", "dtw")
 ZONES = ("separate", "merged")
 ML_BACKENDS = ("jax", "sklearn")
 SIGNATURE_SETS = ("all", "representatives")
+DETECTORS = ("threshold", "minima")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -113,6 +115,9 @@ class Stage2Config:
         object already in the hand (Stage II.b): the grasp primitive picks it up first,
         then the primitive runs from there with a random end (stages/sequences.py's rules
         for a held object); 0 for none. Needs a grasp primitive from Stage I.
+      in_hand_end_height: (min, max) the end's height above the held object's centre in
+        those executions (negative: lowered towards the table, a put-down); None: as
+        ``end_height``.
       test_objects: objects held out of training in every learning-curve split.
       train_sizes: numbers of training objects of the curves (None: 2, 5, 10, 15, 20, then
         50, 100, 200, 500, ..., and every object that is not a test object).
@@ -137,6 +142,7 @@ class Stage2Config:
     end_reach: tuple[float, float] = (0.03, 0.15)
     end_height: tuple[float, float] | None = (0.0, 0.12)
     in_hand_trials: int = 4
+    in_hand_end_height: tuple[float, float] | None = (-0.12, 0.06)
     test_objects: int = 6
     train_sizes: tuple[int, ...] | None = None
     splits: int = 50
@@ -173,6 +179,13 @@ class Stage2Config:
                 raise ValueError(
                     f"end_height must be null or -0.1 <= min <= max <= 0.3 m, got {self.end_height}"
                 )
+        if self.in_hand_end_height is not None and not (
+            -0.3 <= self.in_hand_end_height[0] <= self.in_hand_end_height[1] <= 0.3
+        ):
+            raise ValueError(
+                "in_hand_end_height must be null or -0.3 <= min <= max <= 0.3 m, got "
+                f"{self.in_hand_end_height}"
+            )
         if isinstance(self.in_hand_trials, bool) or self.in_hand_trials < 0:
             raise ValueError(f"in_hand_trials must be >= 0, got {self.in_hand_trials}")
         if self.study_heights is not None and (
@@ -216,6 +229,158 @@ class Stage2Config:
         # steps of 5 up to 20 (the paper's range), then 50, 100, 200, 500, ...
         steps = {2, 5, 10, 15, 20} | {m * 10**k for k in range(1, 7) for m in (5, 10, 20)}
         return tuple(sorted({m for m in steps if m < most} | {most}))
+
+
+@dataclasses.dataclass(frozen=True)
+class DemoConfig:
+    """One kind of demonstration of a task: a name (``naive``, ``motionese``) and the
+    tutor's style (stage3/tutor.py)."""
+
+    name: str
+    style: DemoStyle = dataclasses.field(default_factory=DemoStyle)
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskConfig:
+    """One imitation task (paper Fig. 14): a scene, the object the tutor moves, its goal.
+
+    Attributes:
+      name: the task's name.
+      objects: the scene's objects (library names); object 0 is the one the tutor moves.
+      centres: each object's (x, y) on the table at the start (m, world frame; +y is the
+        robot's left, the push direction).
+      goal: where the tutor puts object 0, (x, y).
+      demos: the kinds of demonstration the task is taught with.
+    """
+
+    name: str
+    objects: tuple[str, ...]
+    centres: tuple[tuple[float, float], ...]
+    goal: tuple[float, float]
+    demos: tuple[DemoConfig, ...]
+
+    def __post_init__(self) -> None:
+        if not 1 <= len(self.objects) <= 4:
+            raise ValueError(f"task {self.name}: 1 to 4 objects, got {len(self.objects)}")
+        for n in self.objects:
+            get_object(n)
+        if len(self.centres) != len(self.objects):
+            raise ValueError(f"task {self.name}: one centre per object")
+        if not self.demos or len({d.name for d in self.demos}) != len(self.demos):
+            raise ValueError(f"task {self.name}: demonstration kinds must be named uniquely")
+
+
+# The paper's first demonstrations (Section IV-C: fast, about 4 s, no pauses, a short low
+# path) and motionese (slower, bigger, a rectangle up-over-down with a pause at each corner,
+# Figs. 15-16). A tutor's hand trembles by 2 mm.
+NAIVE = DemoStyle("arc", duration=4.0, height=0.02, tremor=0.002)
+NAIVE_AROUND = DemoStyle("arc", duration=4.0, height=0.07, plane="horizontal", tremor=0.002)
+MOTIONESE = DemoStyle("rectangle", duration=7.0, height=0.08, pauses=2, pause_s=1.2,
+                      rounding=0.1, tremor=0.002)  # fmt: skip
+PAPER_TASKS = (
+    # Task 1: move an object to the left.
+    TaskConfig("task1", ("box5",), ((0.0, -0.05),), (0.0, 0.05),
+               (DemoConfig("naive", NAIVE), DemoConfig("motionese", MOTIONESE))),
+    # Task 2: to the left, next to a second object (2 cm short of it).
+    TaskConfig("task2", ("box5", "box8"), ((0.0, -0.06), (0.0, 0.15)), (0.0, 0.065),
+               (DemoConfig("naive", NAIVE), DemoConfig("motionese", MOTIONESE))),
+    # Task 3: to the other side of a small object, which must stay where it is. The naive
+    # tutor goes around it (Fig. 15a); a push to the left would shove it away.
+    TaskConfig("task3", ("box5", "box4"), ((0.0, -0.08), (0.0, 0.0)), (0.0, 0.08),
+               (DemoConfig("naive", NAIVE_AROUND), DemoConfig("motionese", MOTIONESE))),
+)  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class Stage3Config:
+    """Stage III: imitation of demonstrated tasks with the Stage II predictors.
+
+    Attributes:
+      tasks: the tasks, each with its kinds of demonstration.
+      seeds: demonstrations (and imitations) per task and kind; each draws its placement
+        (``jitter``), the tutor's tremor and the camera's noise.
+      jitter: every object's start moves by up to this much in x and y (m, uniform).
+      frame_rate: the camera's frames per second while the robot watches (the SR-4000
+        delivers up to 50).
+      depth_noise: the camera's range noise in Stage III (m; the SR-4000's 1 cm), watching
+        and imitating.
+      speed_threshold: below it (m/s) the demonstrated objects are still.
+      pause_s: the pause threshold (s; the paper's 1 s, Section VI).
+      smooth_s: the mean filter's width (s).
+      move_min: an object whose perceived centre spans less (m) did not move.
+      detector: ``threshold`` (the paper's) or ``minima`` (Fig. 20's local minima, each
+        a one-frame subgoal) finds the subgoals.
+      tolerance: the robot takes a subgoal as reached within this error (m, perceived).
+      max_steps: steps at most per subgoal.
+      depth, beam: forward chaining's depth and width (depth 1: eq. 7 alone).
+      refine: refine each step's end by gradient descent (optax).
+      step_cost, min_gain: a plan's penalty per step; the least predicted gain worth a step.
+      vis_weight: the error's metres per unit of visibility.
+      rings, directions, levels: the grid of ends (planner.end_grid).
+      goal_tolerance: success: the moved object within this of its demonstrated goal (m).
+      keep_tolerance: success: every other object within this of where it started (m).
+      emulation_goals: held-out single-step goals of the goal-emulation study (0: none).
+      exhaustive: (rings, directions, levels) of the study's exhaustive simulation.
+      sweep_noise, sweep_tremor, sweep_threshold: the pause detector's sweep (the depth
+        noise and the tremor rendered, the speed threshold applied).
+      sweep_demos: motionese demonstrations per (noise, tremor) of the sweep (0: none).
+      batch: worlds per engine call (None: the engine's default).
+    """
+
+    tasks: tuple[TaskConfig, ...] = PAPER_TASKS
+    seeds: int = 8
+    jitter: float = 0.01
+    frame_rate: float = 10.0
+    depth_noise: float = 0.01
+    speed_threshold: float = 0.02
+    pause_s: float = 1.0
+    smooth_s: float = 0.5
+    move_min: float = 0.03
+    detector: str = "threshold"
+    tolerance: float = 0.02
+    max_steps: int = 3
+    depth: int = 3
+    beam: int = 8
+    refine: bool = True
+    step_cost: float = 0.005
+    min_gain: float = 0.005
+    vis_weight: float = 0.1
+    rings: int = 6
+    directions: int = 16
+    levels: int = 7
+    goal_tolerance: float = 0.03
+    keep_tolerance: float = 0.02
+    emulation_goals: int = 6
+    exhaustive: tuple[int, int, int] = (3, 8, 3)
+    sweep_noise: tuple[float, ...] = (0.0, 0.01, 0.02)
+    sweep_tremor: tuple[float, ...] = (0.0, 0.002, 0.006)
+    sweep_threshold: tuple[float, ...] = (0.01, 0.02, 0.04)
+    sweep_demos: int = 3
+    batch: int | None = None
+
+    def __post_init__(self) -> None:
+        if not self.tasks or len({t.name for t in self.tasks}) != len(self.tasks):
+            raise ValueError("tasks must be a non-empty list of uniquely named tasks")
+        if self.seeds < 1 or self.max_steps < 1 or self.depth < 1 or self.beam < 1:
+            raise ValueError("seeds, max_steps, depth and beam must be >= 1")
+        if self.detector not in DETECTORS:
+            raise ValueError(f"detector must be one of {list(DETECTORS)}, got {self.detector!r}")
+        for name in ("frame_rate", "speed_threshold", "smooth_s", "tolerance", "goal_tolerance",
+                     "keep_tolerance", "vis_weight"):  # fmt: skip
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("jitter", "depth_noise", "pause_s", "move_min", "step_cost", "min_gain"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.rings < 2 or self.directions < 3 or self.levels < 1:
+            raise ValueError("the grid needs rings >= 2, directions >= 3, levels >= 1")
+        r, d, lv = self.exhaustive
+        if r < 2 or d < 3 or lv < 1:
+            raise ValueError("exhaustive needs rings >= 2, directions >= 3, levels >= 1")
+        if self.emulation_goals < 0 or self.sweep_demos < 0:
+            raise ValueError("emulation_goals and sweep_demos must be >= 0")
+        if self.batch is not None and self.batch < 1:
+            raise ValueError("batch must be null or >= 1")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -279,6 +444,7 @@ class RunConfig:
     stage1: Stage1Config = dataclasses.field(default_factory=Stage1Config)
     stage2: Stage2Config = dataclasses.field(default_factory=Stage2Config)
     ml: MLConfig = dataclasses.field(default_factory=MLConfig)
+    stage3: Stage3Config = dataclasses.field(default_factory=Stage3Config)
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):

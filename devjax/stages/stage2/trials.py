@@ -229,11 +229,12 @@ def execute_in_hand(
     """Stage II.b's executions that start with the object in the hand: every executed
     primitive on every object ``trials`` times, each a sequence of two steps in a world of
     that object (stages/sequences.py): the grasp primitive (its Table I parameters, the end
-    at a random height of ``end_height``) at a random placement, then the primitive with a random end (``random_ends``) from where the
-    grasp left the object. The arrays of ``execute`` for the second steps, with ``in_hand``
-    (N,) bool: the object was in the hand at the second step's start (a grasp that did not
-    hold leaves an ordinary execution from where the object lies, ``in_hand`` False).
-    None when Stage I found no grasp."""
+    at a random height of ``end_height``) at a random placement, then the primitive with a
+    random end (``random_ends``; its height in ``in_hand_end_height`` where the object is
+    held) from where the grasp left the object. The arrays of
+    ``execute`` for the second steps, with ``in_hand`` (N,) bool: the object was in the hand
+    at the second step's start (a grasp that did not hold leaves an ordinary execution from
+    where the object lies, ``in_hand`` False). None when Stage I found no grasp."""
     from devjax.stages.sequences import SceneRunner
 
     names = [p["name"] for p in executed]
@@ -246,7 +247,9 @@ def execute_in_hand(
     if cfg.stage2.end_height is not None:
         # The pick-up lifts to a random height of the ends' range, so that the held starts
         # span the heights Stage III's plans reach (Table I's end alone is one height).
+        # (At least 3 cm: a grasp that ends at the object's centre height lifts nothing.)
         lo, hi = cfg.stage2.end_height
+        lo = min(max(lo, 0.03), hi)
         lift = jax.random.uniform(jax.random.fold_in(key, 1), (n,), minval=lo, maxval=hi)
         grasp.end[:, 2] = np.asarray(lift)
     kinds = np.array([kind_of(names[b]) for b in prim])
@@ -258,6 +261,13 @@ def execute_in_hand(
         state = run.reset(obj.astype(np.int64), centres, require_seen=False)
         state, _ = run.step(state, np.zeros(n, np.int64), ["grasp"] * n, grasp)
         start = state.qpos[:, run.index.objects_qpos[0] + np.arange(3)]
+        if cfg.stage2.in_hand_end_height is not None:
+            # A held object's end may lie below it (a put-down); one on the table keeps
+            # ends above its centre, as the hand cannot go through the table.
+            lo, hi = cfg.stage2.in_hand_end_height
+            z = jax.random.uniform(jax.random.fold_in(key, 2), (n,), minval=lo, maxval=hi)
+            held = state.held == 0
+            params.end[held, 2] = np.asarray(z)[held]
         state, res = run.step(state, np.zeros(n, np.int64), kinds, params)
     # A second step whose object the camera lost (a grasp that knocked it off the table)
     # did not run: it is left out.

@@ -36,8 +36,6 @@ import numpy as np
 
 from devjax.perception.features import VISIBILITY
 from devjax.stages.sequences import SceneRunner, SceneState
-from devjax.stages.stage1 import kind_of
-from devjax.stages.stage2.trials import primitive_params
 from devjax.stages.stage3.planner import Planner, beam_search, refine, state_error
 from devjax.world.swipe import SwipeParams
 
@@ -84,7 +82,7 @@ def _plan_all(planner: Planner, states, goals, held, rest_z, tolerance, step_cos
         # What the first step must bring about: the goal, or the plan's next state.
         aim = jnp.where(length > 1, first.state, g)
         aimed = first._replace(error=state_error(planner, first.state, aim))
-        out = refine(planner, aimed, s, aim, z) if refine_end else aimed
+        out = refine(planner, aimed, s, aim, z, h) if refine_end else aimed
         out = out._replace(error=state_error(planner, out.state, g))
         return out, length, first, state_error(planner, s, g)
 
@@ -94,8 +92,9 @@ def _plan_all(planner: Planner, states, goals, held, rest_z, tolerance, step_cos
 def imitate(
     runner: SceneRunner,
     planner: Planner,
-    primitives: Sequence[dict],
-    init,
+    names: Sequence[str],
+    kinds: Sequence[str],
+    swipes: SwipeParams,
     state: SceneState,
     goals: Sequence[np.ndarray],
     settings: ImitationSettings = ImitationSettings(),  # noqa: B008 (frozen)
@@ -104,9 +103,11 @@ def imitate(
 
     Args:
       runner: the scene runner of the imitation worlds.
-      planner: the planner of ``primitives`` (same order).
-      primitives: Stage II's executed primitives (name, params: target, close, open).
-      init: (3,) the primitives' start offset (Stage I's).
+      planner: the planner of the B primitives below (same order).
+      names: (B,) the primitives' names (Stage II's executed primitives).
+      kinds: (B,) each one's kind (``push``, ``grasp``, ``release``: the runner's rule).
+      swipes: (B) each primitive's swipe (Table I: init, target, close, open; its end is
+        the planned one).
       state: S worlds at the start.
       goals: per sequence, (G, K, 43) the states to reach in order (the segmentation's
         subgoals and goal; its S0 left out).
@@ -114,14 +115,16 @@ def imitate(
     Returns:
       the final state, and per sequence the steps taken: dicts of transition, primitive,
       object, end (3,), plan length, predicted error before and after refinement, the error
-      before the step, whether it ran, and the perceived error after it.
+      before the step, whether it ran, the object held after it, the perceived error after
+      it, and how far (m) it truly moved each object and where they are after it (``moved``,
+      ``truth_after`` (K, 3): the simulation's truth, for reports; the robot never reads
+      them).
     """
     s = len(state.scene_index)
     if len(goals) != s:
         raise ValueError(f"{len(goals)} goal lists for {s} sequences")
     goals = [np.asarray(g, np.float32) for g in goals]
     rest_z = planning_state(state)[:, :, 3].astype(np.float32)
-    names = [p["name"] for p in primitives]
     transition = np.zeros(s, np.int64)
     used = np.zeros(s, np.int64)  # steps in the current transition
     logs: list[list[dict]] = [[] for _ in range(s)]
@@ -130,8 +133,10 @@ def imitate(
         active = np.flatnonzero(transition < np.array([len(g) for g in goals]))
         if not len(active):
             break
-        goal_now = np.stack([goals[i][min(transition[i], len(goals[i]) - 1)] for i in range(s)])
         cur = planning_state(state).astype(np.float32)
+        # (a sequence with no goal left plans towards where it stands; it does not act)
+        goal_now = np.stack([goals[i][min(transition[i], len(goals[i]) - 1)] if len(goals[i])
+                             else cur[i] for i in range(s)])  # fmt: skip
         step, length, raw, err0 = _plan_all(planner, jnp.asarray(cur), jnp.asarray(goal_now),
                                             jnp.asarray(state.held, jnp.int32),
                                             jnp.asarray(rest_z), cfg.tolerance, cfg.step_cost,
@@ -155,11 +160,12 @@ def imitate(
             continue
         act = np.array(act)
         prim = step.primitive[act]
-        parts = [primitive_params(primitives[b], init, 1) for b in prim]
-        params = SwipeParams(*(np.concatenate(f) for f in zip(*parts, strict=True)))
+        params = SwipeParams(*(np.asarray(f)[prim] for f in swipes))
         params = params._replace(end=step.end[act].astype(np.float32))
-        kinds = [kind_of(names[b]) for b in prim]
-        sub, res = runner.step(state.take(act), step.obj[act].astype(np.int64), kinds, params)
+        centre = runner.index.objects_qpos[:, None] + np.arange(3)
+        before = state.qpos[act][:, centre]  # (A, K, 3) the truth, for the log alone
+        sub, res = runner.step(state.take(act), step.obj[act].astype(np.int64),
+                               [kinds[b] for b in prim], params)  # fmt: skip
         state = state.put(act, sub)
         after = planning_state(sub)
         for j, i in enumerate(act):
@@ -176,6 +182,8 @@ def imitate(
                 "ran": bool(res.ran[j]),
                 "held_after": int(res.held_after[j]),
                 "error_after": float(state_error_np(planner, after[j], g)),
+                "moved": np.linalg.norm(sub.qpos[j][centre] - before[j], axis=1).round(4).tolist(),
+                "truth_after": sub.qpos[j][centre].round(4).tolist(),
             })  # fmt: skip
             used[i] += 1
     return state, logs

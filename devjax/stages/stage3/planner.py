@@ -53,7 +53,9 @@ class Planner(NamedTuple):
       effect: B effect predictors (one ``SVMModel`` each, 4 outputs).
       affordance: B affordance detectors.
       ends: (B, E, 3) float32 each primitive's grid of ends (offsets from the object).
-      lo, hi: (B, 3) the ends' bounds (the refinement stays inside them).
+      ends_held: (B, E, 3) the grid for the object in the hand (Stage II.b's in-hand
+        heights: below the held object too, to put it down).
+      lo, hi, lo_held, hi_held: (B, 3) the grids' bounds (the refinement stays inside).
       reach: (B,) the largest horizontal offset of an end from the primitive's target.
       target: (B, 3) each primitive's target (the centre of its ends' disc).
       weights: (4,) the error's weight of visibility, x, y, z.
@@ -62,8 +64,11 @@ class Planner(NamedTuple):
     effect: tuple[SVMModel, ...]
     affordance: tuple[SVMModel, ...]
     ends: Array
+    ends_held: Array
     lo: Array
     hi: Array
+    lo_held: Array
+    hi_held: Array
     reach: Array
     target: Array
     weights: Array
@@ -95,24 +100,38 @@ def make_planner(
     directions: int = 16,
     levels: int = 7,
     vis_weight: float = 0.1,
+    held_heights: tuple[float, float] | None = None,
 ) -> Planner:
     """The planner of the primitives in ``targets`` (name -> (3,) target; Stage II's
-    executed primitives), each with its ``end_grid``."""
+    executed primitives), each with its ``end_grid`` at ``heights`` and, for the object in
+    the hand, at ``held_heights`` (None: ``heights``)."""
     names = list(targets)
     missing = [b for b in names if b not in predictors.effect or b not in predictors.affordance]
     if missing:
         raise ValueError(f"no Stage II models for primitive(s) {missing}")
-    ends = np.stack([end_grid(targets[b], reach, heights, rings, directions, levels)
-                     for b in names])  # fmt: skip
+    held_heights = heights if held_heights is None else held_heights
+
+    def grid(h):
+        return np.stack([end_grid(targets[b], reach, h, rings, directions, levels)
+                         for b in names])  # fmt: skip
+
     tgt = np.stack([np.asarray(targets[b], np.float32) for b in names])
-    lo = np.c_[tgt[:, :2] - reach[1], np.full(len(names), heights[0])]
-    hi = np.c_[tgt[:, :2] + reach[1], np.full(len(names), heights[1])]
+
+    def bounds(h):
+        lo = np.c_[tgt[:, :2] - reach[1], np.full(len(names), h[0])]
+        hi = np.c_[tgt[:, :2] + reach[1], np.full(len(names), h[1])]
+        return jnp.asarray(lo, jnp.float32), jnp.asarray(hi, jnp.float32)
+
+    (lo, hi), (lo_h, hi_h) = bounds(heights), bounds(held_heights)
     return Planner(
         tuple(predictors.effect[b] for b in names),
         tuple(predictors.affordance[b] for b in names),
-        jnp.asarray(ends),
-        jnp.asarray(lo, jnp.float32),
-        jnp.asarray(hi, jnp.float32),
+        jnp.asarray(grid(heights)),
+        jnp.asarray(grid(held_heights)),
+        lo,
+        hi,
+        lo_h,
+        hi_h,
         jnp.full(len(names), reach[1], jnp.float32),
         jnp.asarray(tgt),
         jnp.array([vis_weight, 1.0, 1.0, 1.0], jnp.float32),
@@ -147,15 +166,24 @@ def state_error(planner: Planner, state: Array, goal: Array) -> Array:
     return jnp.linalg.norm(r, axis=1).sum()
 
 
-def predict_effects(planner: Planner, state: Array) -> tuple[Array, Array]:
-    """Every primitive's predicted effect on every object at every end: (B, K, E, 4), and
-    whether each object affords each primitive (B, K) bool."""
+def object_ends(planner: Planner, state: Array, held: Array) -> Array:
+    """(B, K, E, 3) the ends searched for each primitive on each object: the in-hand grid
+    for the held object, the table grid for the others."""
     k = state.shape[0]
+    in_hand = (jnp.arange(k) == held)[None, :, None, None]
+    return jnp.where(in_hand, planner.ends_held[:, None], planner.ends[:, None])
+
+
+def predict_effects(planner: Planner, state: Array, held: Array) -> tuple[Array, Array]:
+    """Every primitive's predicted effect on every object at every end of
+    ``object_ends``: (B, K, E, 4), and whether each object affords each primitive (B, K)
+    bool."""
+    k = state.shape[0]
+    ends = object_ends(planner, state, held)
     effects, affords = [], []
     for b, (eff, aff) in enumerate(zip(planner.effect, planner.affordance, strict=True)):
-        ends = planner.ends[b]  # (E, 3)
-        e = ends.shape[0]
-        x = jnp.concatenate([jnp.repeat(state, e, axis=0), jnp.tile(ends, (k, 1))], axis=1)
+        e = ends.shape[2]
+        x = jnp.concatenate([jnp.repeat(state, e, axis=0), ends[b].reshape(k * e, 3)], axis=1)
         effects.append(svm_output(eff, x).reshape(k, e, 4))
         affords.append(svm_output(aff, state)[:, 0] > 0)
     return jnp.stack(effects), jnp.stack(affords)
@@ -173,7 +201,7 @@ def allowed(affords: Array, state: Array, held: Array) -> Array:
 def _candidates(planner: Planner, state: Array, goal: Array, held: Array):
     """Errors (B, K, E) of every one-step successor (inf where not allowed), with the
     predicted effects (B, K, E, 4)."""
-    effects, affords = predict_effects(planner, state)
+    effects, affords = predict_effects(planner, state, held)
     r = (goal - state)[:, _EFF] * planner.weights  # (K, 4)
     base = jnp.linalg.norm(r, axis=1)  # (K,)
     moved = jnp.linalg.norm(r[None, :, None] - effects * planner.weights, axis=-1)  # (B,K,E)
@@ -196,7 +224,8 @@ def best_step(planner: Planner, state: Array, goal: Array, held: Array, rest_z: 
     -1 when nothing is allowed."""
     err, effects = _candidates(planner, state, goal, held)
     b, k, e = jnp.unravel_index(jnp.argmin(err), err.shape)
-    step = successor(planner, state, rest_z, b, k, planner.ends[b, e], effects[b, k, e], goal)
+    end = object_ends(planner, state, held)[b, k, e]
+    step = successor(planner, state, rest_z, b, k, end, effects[b, k, e], goal)
     none = ~jnp.isfinite(err.min())
     return step._replace(primitive=jnp.where(none, -1, step.primitive))
 
@@ -206,30 +235,33 @@ def _effect_at(planner: Planner, b: int, f: Array, end: Array) -> Array:
     return svm_output(planner.effect[b], x)[0]
 
 
-def _project(planner: Planner, b, end: Array) -> Array:
-    """``end`` inside primitive b's grid bounds: the disc of its reach about the target,
-    the heights."""
+def _project(planner: Planner, b, end: Array, in_hand: Array) -> Array:
+    """``end`` inside primitive b's grid bounds (the in-hand grid's where ``in_hand``):
+    the disc of its reach about the target, the heights."""
     d = end[:2] - planner.target[b, :2]
     n = jnp.linalg.norm(d)
     d = jnp.where(n > planner.reach[b], d * planner.reach[b] / jnp.maximum(n, 1e-9), d)
-    z = jnp.clip(end[2], planner.lo[b, 2], planner.hi[b, 2])
+    lo = jnp.where(in_hand, planner.lo_held[b, 2], planner.lo[b, 2])
+    hi = jnp.where(in_hand, planner.hi_held[b, 2], planner.hi[b, 2])
+    z = jnp.clip(end[2], lo, hi)
     return jnp.concatenate([planner.target[b, :2] + d, z[None]])
 
 
 def refine(
-    planner: Planner, step: Step, state: Array, goal: Array, rest_z: Array,
+    planner: Planner, step: Step, state: Array, goal: Array, rest_z: Array, held: Array,
     iterations: int = 100, learning_rate: float = 0.004,
 ) -> Step:  # fmt: skip
     """The step with its end refined by Adam on the predicted error of object ``step.obj``
     against ``goal``, projected into the grid's bounds after every update; the refined end
     is kept only where it predicts a lower error. Primitive -1 steps come back as they
     are."""
-    return _refine(planner, step, state, goal, rest_z, iterations, learning_rate)
+    return _refine(planner, step, state, goal, rest_z, held, iterations, learning_rate)
 
 
 @partial(jax.jit, static_argnames=("iterations",))
-def _refine(planner, step, state, goal, rest_z, iterations, learning_rate):
+def _refine(planner, step, state, goal, rest_z, held, iterations, learning_rate):
     k = jnp.maximum(step.obj, 0)
+    in_hand = step.obj == held
     f = state[k]
     target = (goal[k] - f)[_EFF] * planner.weights
     opt = optax.adam(learning_rate)
@@ -242,7 +274,7 @@ def _refine(planner, step, state, goal, rest_z, iterations, learning_rate):
             end, s = carry
             g = jax.grad(loss)(end)
             upd, s = opt.update(g, s, end)
-            return (_project(planner, b, optax.apply_updates(end, upd)), s), None
+            return (_project(planner, b, optax.apply_updates(end, upd), in_hand), s), None
 
         (end, _), _ = jax.lax.scan(body, (step.end, opt.init(step.end)), None, iterations)
         return end, _effect_at(planner, b, f, end)
@@ -278,16 +310,17 @@ def beam_search(
         e = jnp.argmin(err, axis=2)  # (B, K): each pair's best end
         best = jnp.take_along_axis(err, e[..., None], axis=2)[..., 0]
         eff = jnp.take_along_axis(effects, e[..., None, None], axis=2)[:, :, 0]
-        return best, e, eff
+        end = jnp.take_along_axis(object_ends(planner, s, h), e[..., None, None], axis=2)
+        return best, end[:, :, 0], eff
 
     history, parents, errors = [], [], []
     for _ in range(depth):
-        best, e, eff = jax.vmap(expand)(states, helds)  # (W, B, K), ..., (W, B, K, 4)
+        best, e, eff = jax.vmap(expand)(states, helds)  # (W, B, K), (W, B, K, 3), (.., 4)
         best = jnp.where(alive[:, None, None], best, jnp.inf)
         flat = best.reshape(-1)
         _, pick = jax.lax.top_k(-flat, beam)
         w, b, o = jnp.unravel_index(pick, best.shape)
-        ends = planner.ends[b, e[w, b, o]]
+        ends = e[w, b, o]
         grow = jax.vmap(partial(successor, planner), in_axes=(0, None, 0, 0, 0, 0, None))
         steps = grow(states[w], rest_z, b, o, ends, eff[w, b, o], goal)
         alive = jnp.isfinite(flat[pick])

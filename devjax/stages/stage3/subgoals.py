@@ -7,8 +7,9 @@ III-D, "Sequential subgoal emulation", and footnote 6).
   after): a hidden object is where it was last seen. An object never seen is an error.
 - **Who moves.** An object moves when its perceived centre spans more than ``move_min``
   (a static object's centre wanders a few millimetres with the depth noise, and up to
-  2 cm while the tutor's object hides part of it, which ``reliable_frames`` leaves out). Two objects moving at the same time are
-  an error: the paper's tutors move one object at a time. Objects moved one after another
+  2 cm while the tutor's object hides part of it, which ``reliable_frames`` leaves out).
+  Two objects moving at the same time are an error: the paper's tutors move one object at
+  a time. Objects moved one after another
   are one demonstration: each subgoal is the whole scene.
 - **Pauses** (segmentation.py) in the speed of the moving objects (the fastest of them,
   frame by frame); the last still run before the return is the goal display. With no pause,
@@ -31,6 +32,7 @@ from devjax.stages.stage3.segmentation import (
     Pause,
     detect_pauses,
     goal_display,
+    local_minimum_pauses,
     motion_span,
     object_speed,
 )
@@ -116,6 +118,7 @@ def segment(
     smooth_s: float = 0.5,
     move_min: float = 0.03,
     returns: bool = True,
+    detector: str = "threshold",
     rng: np.random.Generator | None = None,
 ) -> Segmentation:
     """The start, the subgoals and the goal of one watched demonstration.
@@ -128,6 +131,9 @@ def segment(
       move_min: an object whose centre spans less than this (m) did not move.
       returns: the demonstration ends with the tutor moving the objects back (the paper's
         protocol): the last still run is the goal display.
+      detector: ``threshold`` (the paper's pauses) or ``minima`` (each local minimum of
+        the speed below ``threshold`` during the motion a one-frame subgoal, Fig. 20's
+        analysis; the goal display is found as for ``threshold``).
       rng: draws the random subgoal of a demonstration without pauses.
 
     Raises ValueError for a demonstration in which nothing moves, two objects move at once,
@@ -161,6 +167,10 @@ def segment(
         raise ValueError("the objects never move faster than the threshold")
     first, _ = span
     pauses = detect_pauses(speed, dt, threshold, min_pause_s, returns=returns)
+    if detector == "minima":
+        pauses = [Pause(i, i + 1, dt) for i in local_minimum_pauses(speed, dt, threshold)]
+    elif detector != "threshold":
+        raise ValueError(f"detector must be 'threshold' or 'minima', got {detector!r}")
     if returns:
         goal = goal_display(speed, dt, threshold, min_pause_s)
         if goal is None:
@@ -171,6 +181,7 @@ def segment(
         g0, g1 = span[1], len(speed)
         if g1 - g0 < 1:
             raise ValueError("the demonstration ends while the objects move: no goal shown")
+    pauses = [p for p in pauses if p.end <= g0]  # the goal display is no subgoal
     windows = [(0, max(first, 1))]
     kinds: list[Kind] = ["start"]
     if pauses:

@@ -1,0 +1,487 @@
+"""Stage III of a run: every task taught with every kind of demonstration, ``seeds`` times;
+the goal-emulation study; the pause detector's sweep.
+
+One task at a time, all its demonstrations (every kind, every seed) at once: the tutor
+demonstrates (tutor.py), the robot watches through its range camera (watch.py), segments
+(subgoals.py), and imitates from the start arrangement (imitate.py) in the scene world
+(stages/sequences.py, the run's engine). Success is judged on the simulation's truth:
+the moved object within ``goal_tolerance`` of where the tutor put it and every other
+object within ``keep_tolerance`` of where it started. A demonstration the robot cannot
+parse (segment's ValueError: nothing moved, two objects at once, no goal shown) is a
+failed imitation with that reason, not a crash.
+
+Randomness: each demonstration draws its placement, tremor and random subgoal from
+``np.random.default_rng((seed, STREAM, task, kind, i))``; the camera's noise from the
+run's key folded with the stream and the task. The same config and seed give the same
+plans and rates on the same engine.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+
+import jax
+import numpy as np
+
+from devjax.perception.features import POSITION
+from devjax.stages.config import RunConfig, Stage3Config, TaskConfig
+from devjax.stages.predictors import Predictors
+from devjax.stages.sequences import SceneRunner
+from devjax.stages.stage1 import kind_of
+from devjax.stages.stage2.trials import camera_of, primitive_params, random_ends
+from devjax.stages.stage3.imitate import ImitationSettings, imitate
+from devjax.stages.stage3.planner import Planner, best_step, end_grid, make_planner, refine
+from devjax.stages.stage3.segmentation import boundary_f1
+from devjax.stages.stage3.subgoals import Segmentation, segment
+from devjax.stages.stage3.tutor import Demonstration, demonstrate
+from devjax.stages.stage3.watch import watch
+from devjax.world.objects import get_object
+from devjax.world.swipe import SwipeParams
+
+Log = Callable[[str], None]
+STREAM_TASKS, STREAM_EMULATION, STREAM_SWEEP = 31, 32, 33
+
+
+@dataclasses.dataclass(frozen=True)
+class Stage3Summary:
+    """What Stage III found (``stage3/summary.json``): a function of config and seed.
+
+    Attributes:
+      tasks: per task, per kind of demonstration: ``success_rate``, ``n``, ``f1`` (the
+        pause detector's mean boundary F1 against the tutor's pauses), ``steps`` (mean steps
+        executed), ``failures`` (reason -> count).
+      emulation: the goal-emulation study's medians (cm): executed error of the grid's
+        choice, of the refined one, of the best end of the exhaustive simulation; their
+        predicted errors; ``n``.
+      sweep_f1: the pause detector's F1 at the default noise, tremor and threshold of the
+        sweep (None without a sweep).
+      primitives: the primitives planned with.
+    """
+
+    tasks: dict[str, dict[str, dict]]
+    emulation: dict
+    sweep_f1: float | None
+    primitives: tuple[str, ...]
+
+    def to_json(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["primitives"] = list(self.primitives)
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict) -> Stage3Summary:
+        fields = {f.name for f in dataclasses.fields(cls)}
+        kw = {k: v for k, v in d.items() if k in fields}
+        return cls(**{**kw, "primitives": tuple(kw["primitives"])})
+
+
+@dataclasses.dataclass(frozen=True)
+class Stage3Result:
+    """Everything Stage III computed.
+
+    Attributes:
+      records: one per demonstration: task, kind, seed, the segmentation, success, errors,
+        the steps, the failure reason (``stage3/imitations.json``).
+      examples: per task and kind, the first demonstration's speed profile, pauses,
+        subgoal frames, true and perceived paths and the imitation's poses step by step
+        (the report's figures).
+      emulation: the goal-emulation study, one row per goal.
+      sweep: the pause detector's sweep, one row per (noise, tremor, threshold).
+      summary: the headline numbers; seconds: wall time of each part.
+    """
+
+    records: list[dict]
+    examples: list[dict]
+    emulation: list[dict]
+    sweep: list[dict]
+    summary: Stage3Summary
+    seconds: dict[str, float]
+
+
+def settings_of(s3: Stage3Config) -> ImitationSettings:
+    return ImitationSettings(s3.tolerance, s3.max_steps, s3.depth, s3.beam, s3.refine,
+                             s3.step_cost, s3.min_gain)  # fmt: skip
+
+
+def planner_of(cfg: RunConfig, executed: list[dict], predictors: Predictors, grid=None) -> Planner:
+    """The planner of Stage II's executed primitives on the ends Stage II.b drew from."""
+    s3, s2 = cfg.stage3, cfg.stage2
+    rings, directions, levels = grid or (s3.rings, s3.directions, s3.levels)
+    heights = s2.end_height
+    if heights is None:  # horizontal ends only: each primitive's own end height
+        z = float(np.mean([p["params"]["end"][2] for p in executed]))
+        heights, levels = (z, z), 1
+    targets = {p["name"]: np.asarray(p["params"]["target"]) for p in executed}
+    return make_planner(predictors, targets, s2.end_reach, heights, rings=rings,
+                        directions=directions, levels=levels, vis_weight=s3.vis_weight,
+                        held_heights=s2.in_hand_end_height)  # fmt: skip
+
+
+def swipes_of(cfg: RunConfig, executed: list[dict]) -> SwipeParams:
+    """(B) the executed primitives' Table I swipes."""
+    parts = [primitive_params(p, cfg.stage1.sampler.init, 1) for p in executed]
+    return SwipeParams(*(np.concatenate(f) for f in zip(*parts, strict=True)))
+
+
+def _runner(cfg: RunConfig, scene: tuple, key, depth_noise: float | None = None) -> SceneRunner:
+    s3 = cfg.stage3
+    noise = s3.depth_noise if depth_noise is None else depth_noise
+    camera = dataclasses.replace(camera_of(cfg), depth_noise=noise)
+    return SceneRunner(cfg.world, [scene], camera, cfg.perception, backend=cfg.backend,
+                       batch=s3.batch, settle_steps=cfg.stage1.settle_steps, key=key)  # fmt: skip
+
+
+def task_placements(cfg: RunConfig, task: TaskConfig, rng: np.random.Generator) -> np.ndarray:
+    """(K, 3) the task's start centres jittered (z: on the table)."""
+    c = np.array([[x, y, np.nan] for x, y in task.centres], np.float64)
+    c[:, :2] += rng.uniform(-cfg.stage3.jitter, cfg.stage3.jitter, (len(c), 2))
+    top = cfg.world.table_top
+    c[:, 2] = [top + get_object(n).half_height for n in task.objects]
+    return c
+
+
+def _goal_of(task: TaskConfig, start: np.ndarray) -> np.ndarray:
+    """(3,) where the tutor puts object 0: the task's goal moved with the jittered start."""
+    shift = start[0, :2] - np.asarray(task.centres[0])
+    return np.r_[np.asarray(task.goal) + shift, start[0, 2]]
+
+
+def _segment(cfg: RunConfig, watched, rng) -> tuple[Segmentation | None, str]:
+    s3 = cfg.stage3
+    try:
+        seg = segment(watched, threshold=s3.speed_threshold, min_pause_s=s3.pause_s,
+                      smooth_s=s3.smooth_s, move_min=s3.move_min, detector=s3.detector,
+                      rng=rng)  # fmt: skip
+        return seg, ""
+    except ValueError as e:
+        return None, str(e)
+
+
+def _failure(ok: bool, parse_error: str, goal_err: float, keep_err: np.ndarray,
+             steps: list[dict], s3: Stage3Config) -> str:  # fmt: skip
+    """Why an imitation failed ("" if it did not)."""
+    if ok:
+        return ""
+    if parse_error:
+        return "demonstration not parsed"
+    if not steps:
+        return "no step planned"
+    moved_others = keep_err > s3.keep_tolerance
+    if moved_others.any():
+        j = int(np.flatnonzero(moved_others)[0]) + 1
+        acted = any(st["object"] == j for st in steps)
+        if acted:
+            return "the robot acted on another object"
+        # Which of the robot's steps on object 0 displaced it (the hand, or object 0 pushed
+        # into it): the one that moved it most.
+        worst = max(steps, key=lambda st: st["moved"][j])
+        return f"another object displaced by a {worst['primitive']} of the moved one"
+    if goal_err > s3.goal_tolerance:
+        return "goal missed"
+    return "other"
+
+
+def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log: Log):
+    """Every demonstration of task ``t`` (all kinds, all seeds) and its imitation; the
+    records, the examples and the wall times (watch, imitate)."""
+    s3 = cfg.stage3
+    task = s3.tasks[t]
+    scene = tuple(get_object(n) for n in task.objects)
+    dt = 1.0 / s3.frame_rate
+    key = jax.random.fold_in(jax.random.fold_in(jax.random.key(cfg.seed), STREAM_TASKS), t)
+    rows = []  # (kind index, seed, rng, start, goal, demo)
+    for d, demo_cfg in enumerate(task.demos):
+        for i in range(s3.seeds):
+            rng = np.random.default_rng((cfg.seed, STREAM_TASKS, t, d, i))
+            start = task_placements(cfg, task, rng)
+            goal = _goal_of(task, start)
+            demo = demonstrate(demo_cfg.style, start[0], goal, dt, rng)
+            rows.append((d, i, rng, start, goal, demo))
+    n = len(rows)
+    centres = np.stack([r[3] for r in rows])
+    seconds = {}
+    with _runner(cfg, scene, key) as runner:
+        t0 = time.perf_counter()
+        seen = watch(runner, np.zeros(n, np.int64), centres, np.zeros(n, np.int64),
+                     [r[5] for r in rows])  # fmt: skip
+        seconds["watch_s"] = time.perf_counter() - t0
+        segs = [_segment(cfg, w, r[2]) for w, r in zip(seen, rows, strict=True)]
+        t0 = time.perf_counter()
+        state = runner.reset(np.zeros(n, np.int64), centres)
+        # A demonstration not parsed: nothing to imitate (its goal list is empty).
+        goals = [seg.states[1:] if seg is not None else np.zeros((0, len(scene), 43))
+                 for seg, _ in segs]  # fmt: skip
+        final, logs = imitate(runner, planner, names, kinds, swipes, state, goals,
+                              settings_of(s3))  # fmt: skip
+        seconds["imitate_s"] = time.perf_counter() - t0
+        centre = runner.index.objects_qpos[:, None] + np.arange(3)
+        truth = final.qpos[:, centre]  # (n, K, 3)
+        start_truth = state.qpos[:, centre]
+    records, examples = [], []
+    for j, ((d, i, _, start, goal, demo), (seg, err), w) in enumerate(
+        zip(rows, segs, seen, strict=True)
+    ):
+        goal_err = float(np.linalg.norm(truth[j, 0] - goal))
+        keep = np.linalg.norm(truth[j, 1:] - start_truth[j, 1:], axis=1)
+        ok = not err and goal_err <= s3.goal_tolerance and bool((keep <= s3.keep_tolerance).all())
+        f1 = boundary_f1(seg.pauses, demo.pauses, dt) if seg is not None else 0.0
+        rec = {
+            "task": task.name,
+            "kind": task.demos[d].name,
+            "seed": i,
+            "start": start.round(4).tolist(),
+            "goal": goal.round(4).tolist(),
+            "frames": len(demo.positions),
+            "true_pauses": [list(p) for p in demo.pauses],
+            "pauses": [] if seg is None else [[p.start * dt, p.end * dt] for p in seg.pauses],
+            "subgoals": [] if seg is None else list(seg.kinds),
+            "f1": f1,
+            "parse_error": err,
+            "success": ok,
+            "goal_error_cm": 100 * goal_err,
+            "keep_error_cm": (100 * keep).round(2).tolist(),
+            "steps": logs[j],
+            "final": truth[j].round(4).tolist(),
+        }
+        rec["failure"] = _failure(ok, err, goal_err, keep, logs[j], s3)
+        records.append(rec)
+        if i == 0:
+            examples.append(_example(rec, demo, w, seg, dt))
+    return records, examples, seconds
+
+
+def _example(rec: dict, demo: Demonstration, watched, seg: Segmentation | None, dt: float):
+    """One demonstration for the report's figures."""
+    return {
+        "task": rec["task"],
+        "kind": rec["kind"],
+        "dt": dt,
+        "true_path": demo.positions.round(4).tolist(),
+        "seen_path": watched.features[:, :, POSITION].round(4).tolist(),
+        "speed": [] if seg is None else seg.speed.round(4).tolist(),
+        "pauses": rec["pauses"],
+        "true_pauses": rec["true_pauses"],
+        "subgoal_frames": [] if seg is None else seg.frames.tolist(),
+        "subgoal_kinds": rec["subgoals"],
+        "start": rec["start"],
+        "goal": rec["goal"],
+        "steps": rec["steps"],
+        "final": rec["final"],
+        "success": rec["success"],
+    }
+
+
+def summarize(records: list[dict]) -> dict[str, dict[str, dict]]:
+    """Per task and kind: success rate, n, mean F1, mean steps, failure reasons."""
+    out: dict[str, dict[str, dict]] = {}
+    for r in records:
+        out.setdefault(r["task"], {}).setdefault(r["kind"], []).append(r)
+    table = {}
+    for task, kinds in out.items():
+        table[task] = {}
+        for kind, rs in kinds.items():
+            fails: dict[str, int] = {}
+            for r in rs:
+                if r["failure"]:
+                    fails[r["failure"]] = fails.get(r["failure"], 0) + 1
+            table[task][kind] = {
+                "success_rate": float(np.mean([r["success"] for r in rs])),
+                "n": len(rs),
+                "f1": float(np.mean([r["f1"] for r in rs])),
+                "steps": float(np.mean([len(r["steps"]) for r in rs])),
+                "failures": fails,
+            }
+    return table
+
+
+def emulation_study(cfg: RunConfig, planner: Planner, names, kinds, swipes, log: Log):
+    """Goal emulation alone (eq. 7) on held-out single-step goals: each goal is where a
+    random execution (random primitive, Stage II.b's random end) left the first task's
+    moved object from a random placement; the robot, reset to that placement, plans the
+    step (the grid's choice and the refined one) and executes each; the exhaustive
+    simulation runs every end of a coarse grid (``exhaustive``) of every primitive from the
+    same start. Errors are the truth's (the object's final centre against the goal's)."""
+    s3 = cfg.stage3
+    m = s3.emulation_goals
+    if m < 1:
+        return []
+    scene = (get_object(s3.tasks[0].objects[0]),)
+    key = jax.random.fold_in(jax.random.key(cfg.seed), STREAM_EMULATION)
+    rng = np.random.default_rng((cfg.seed, STREAM_EMULATION))
+    half = 0.5 * np.asarray(cfg.world.placement_area)
+    xy = rng.uniform(-0.5, 0.5, (m, 2)) * half  # the placement area's middle half
+    centres = np.c_[xy, np.full(m, np.nan)][:, None]
+    b = rng.integers(0, len(names), m)
+    params = SwipeParams(*(np.asarray(f)[b] for f in swipes))
+    params = params._replace(end=random_ends(jax.random.fold_in(key, 1), params, cfg))
+    coarse = planner_of_grid(cfg, planner, s3.exhaustive)
+    rows = []
+    with _runner(cfg, scene, key) as runner:
+        idx = np.zeros(m, np.int64)
+        start = runner.reset(idx, centres)
+        after, _ = runner.step(start, idx, [kinds[i] for i in b], params)
+        centre = runner.index.objects_qpos[0] + np.arange(3)
+        goal_true = after.qpos[:, centre]
+        goal_seen = after.remembered()
+        f0 = start.remembered()
+        rest_z = f0[:, :, 3]
+        grid, fine = [], []
+        for i in range(m):
+            s = best_step(planner, f0[i], goal_seen[i], np.int32(-1), rest_z[i])
+            grid.append(jax.tree.map(np.asarray, s))
+            r = refine(planner, s, f0[i], goal_seen[i], rest_z[i], np.int32(-1))
+            fine.append(jax.tree.map(np.asarray, r))
+        # Execute both choices, then every coarse end, from the same start.
+        plans = grid + fine
+        prim = np.array([int(p.primitive) for p in plans])
+        ends = np.stack([p.end for p in plans])
+        ex = np.asarray(coarse.ends)  # (B, E, 3)
+        n_ends = ex.shape[1]
+        all_b = np.repeat(np.arange(len(names)), n_ends)
+        all_end = ex.reshape(-1, 3)
+        rep = np.r_[np.tile(np.arange(m), 2), np.repeat(np.arange(m), len(all_b))]
+        pb = np.r_[prim, np.tile(all_b, m)]
+        pe = np.r_[ends, np.tile(all_end, (m, 1))].astype(np.float32)
+        run_params = SwipeParams(*(np.asarray(f)[pb] for f in swipes))._replace(end=pe)
+        t0 = time.perf_counter()
+        done, _ = runner.step(start.take(rep), np.zeros(len(rep), np.int64),
+                              [kinds[i] for i in pb], run_params)  # fmt: skip
+        log(f"stage 3: goal emulation: {m} goals, {len(rep)} executions in "
+            f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
+        err = np.linalg.norm(done.qpos[:, centre] - goal_true[rep], axis=1)
+    ex_err = err[2 * m :].reshape(m, -1)
+    moved = np.linalg.norm(goal_true - start.qpos[:, centre], axis=1)
+
+    def choice(step, executed_cm):
+        return {"primitive": names[int(step.primitive)], "end": step.end.round(4).tolist(),
+                "predicted_cm": float(100 * step.error), "executed_cm": executed_cm}  # fmt: skip
+
+    for i in range(m):
+        best = int(np.argmin(ex_err[i]))
+        rows.append({
+            "goal_primitive": names[int(b[i])],
+            "goal_displacement_cm": float(100 * moved[i]),
+            "grid": choice(grid[i], float(100 * err[i])),
+            "refined": choice(fine[i], float(100 * err[m + i])),
+            "exhaustive": {"primitive": names[int(all_b[best])],
+                           "end": all_end[best].round(4).tolist(),
+                           "executed_cm": float(100 * ex_err[i, best])},
+        })  # fmt: skip
+    return rows
+
+
+def planner_of_grid(cfg: RunConfig, planner: Planner, grid) -> Planner:
+    """``planner`` with the ends of another grid (rings, directions, levels)."""
+    rings, directions, levels = grid
+    lo, hi = np.asarray(planner.lo), np.asarray(planner.hi)
+    reach = cfg.stage2.end_reach
+    ends = np.stack([
+        end_grid(np.asarray(planner.target[b]), reach, (float(lo[b, 2]), float(hi[b, 2])),
+                 rings, directions, levels if hi[b, 2] > lo[b, 2] else 1)
+        for b in range(len(planner.effect))
+    ])  # fmt: skip
+    return planner._replace(ends=jax.numpy.asarray(ends))
+
+
+def pause_sweep(cfg: RunConfig, log: Log) -> list[dict]:
+    """The pause detector against depth noise, tremor and speed threshold: ``sweep_demos``
+    demonstrations of the last task's last kind (motionese) per (noise, tremor), rendered
+    and segmented at each threshold; the mean boundary F1 and the pauses found."""
+    s3 = cfg.stage3
+    if s3.sweep_demos < 1:
+        return []
+    task = s3.tasks[-1]
+    style = task.demos[-1].style
+    scene = tuple(get_object(n) for n in task.objects)
+    dt = 1.0 / s3.frame_rate
+    rows = []
+    for a, noise in enumerate(s3.sweep_noise):
+        key = jax.random.fold_in(jax.random.fold_in(jax.random.key(cfg.seed), STREAM_SWEEP), a)
+        demos, starts = [], []
+        for tremor_i, tremor in enumerate(s3.sweep_tremor):
+            for i in range(s3.sweep_demos):
+                rng = np.random.default_rng((cfg.seed, STREAM_SWEEP, a, tremor_i, i))
+                start = task_placements(cfg, task, rng)
+                st = dataclasses.replace(style, tremor=tremor)
+                demos.append(demonstrate(st, start[0], _goal_of(task, start), dt, rng))
+                starts.append(start)
+        n = len(demos)
+        with _runner(cfg, scene, key, depth_noise=noise) as runner:
+            seen = watch(runner, np.zeros(n, np.int64), np.stack(starts), np.zeros(n, np.int64),
+                         demos)  # fmt: skip
+        for threshold in s3.sweep_threshold:
+            per = {tr: [] for tr in s3.sweep_tremor}
+            found = {tr: [] for tr in s3.sweep_tremor}
+            for j, (w, demo) in enumerate(zip(seen, demos, strict=True)):
+                tremor = s3.sweep_tremor[j // s3.sweep_demos]
+                try:
+                    seg = segment(w, threshold=threshold, min_pause_s=s3.pause_s,
+                                  smooth_s=s3.smooth_s, move_min=s3.move_min)  # fmt: skip
+                    per[tremor].append(boundary_f1(seg.pauses, demo.pauses, dt))
+                    found[tremor].append(len(seg.pauses))
+                except ValueError:
+                    per[tremor].append(0.0)
+                    found[tremor].append(0)
+            for tremor in s3.sweep_tremor:
+                rows.append({"depth_noise": noise, "tremor": tremor, "threshold": threshold,
+                             "f1": float(np.mean(per[tremor])),
+                             "pauses_found": float(np.mean(found[tremor])),
+                             "true_pauses": style.pauses, "n": len(per[tremor])})  # fmt: skip
+        log(f"stage 3: pause sweep: depth noise {noise} m done")
+    return rows
+
+
+def run_stage3(
+    cfg: RunConfig, executed: list[dict], predictors: Predictors, log: Log = print
+) -> Stage3Result:
+    """Everything of Stage III from Stage II's executed primitives and predictors."""
+    s3 = cfg.stage3
+    if not executed:
+        raise ValueError("Stage II executed no primitive: nothing to imitate with")
+    names = [p["name"] for p in executed]
+    kinds = [kind_of(n) for n in names]
+    planner = planner_of(cfg, executed, predictors)
+    swipes = swipes_of(cfg, executed)
+    seconds: dict[str, float] = {}
+    records, examples = [], []
+    for t, task in enumerate(s3.tasks):
+        t0 = time.perf_counter()
+        rec, ex, secs = run_task(cfg, t, planner, names, kinds, swipes, log)
+        records += rec
+        examples += ex
+        for k, v in secs.items():
+            seconds[f"{task.name}_{k}"] = v
+        rates = {d.name: np.mean([r["success"] for r in rec if r["kind"] == d.name])
+                 for d in task.demos}  # fmt: skip
+        log(f"stage 3: {task.name}: {len(rec)} imitations in {time.perf_counter() - t0:.1f} s; "
+            + ", ".join(f"{k} {v:.2f}" for k, v in rates.items()))  # fmt: skip
+    t0 = time.perf_counter()
+    emulation = emulation_study(cfg, planner, names, kinds, swipes, log)
+    seconds["emulation_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sweep = pause_sweep(cfg, log)
+    seconds["sweep_s"] = time.perf_counter() - t0
+    summary = Stage3Summary(summarize(records), _emulation_summary(emulation),
+                            _sweep_f1(sweep, s3), tuple(names))  # fmt: skip
+    return Stage3Result(records, examples, emulation, sweep, summary, seconds)
+
+
+def _emulation_summary(rows: list[dict]) -> dict:
+    if not rows:
+        return {}
+    med = {
+        f"{part}_{what}": float(np.median([r[part][what] for r in rows]))
+        for part, what in (("grid", "executed_cm"), ("refined", "executed_cm"),
+                           ("exhaustive", "executed_cm"), ("grid", "predicted_cm"),
+                           ("refined", "predicted_cm"))
+    }  # fmt: skip
+    return {**med, "n": len(rows)}
+
+
+def _sweep_f1(rows: list[dict], s3: Stage3Config) -> float | None:
+    hit = [r["f1"] for r in rows if r["depth_noise"] == s3.depth_noise
+           and r["threshold"] == s3.speed_threshold
+           and r["tremor"] == s3.tasks[-1].demos[-1].style.tremor]  # fmt: skip
+    return float(hit[0]) if hit else None
