@@ -65,3 +65,19 @@ TINY_RUN = [
     "stage1.kmax=4",
     "stage1.dtw_kmax=3",
 ]
+
+# The tiny Stage II of the orchestrator tests (4 boxes, few trials and splits).
+TINY_STAGE2 = [
+    *TINY_RUN,
+    "stage2.objects=[box4,box5,box6,box8]",
+    "stage2.study_object=box5",
+    "stage2.test_objects=1",
+    "stage2.affordance_trials=2",
+    "stage2.effect_trials=2",
+    "stage2.in_hand_trials=1",
+    "stage2.splits=3",
+    "stage2.train_sizes=[2,3]",
+    "stage2.study_directions=3",
+    "stage2.study_reaches=[0.06]",
+    "ml.compare_splits=3",
+]

@@ -78,9 +78,9 @@ def test_killed_stage_resumes_to_the_same_result(first_run, tmp_path, monkeypatc
     for name in ("primitives.json", "channels.json"):
         assert _read(tmp_path, name) == _read(out, name), name
     logs.clear()
-    pipeline.run(tiny(), tmp_path, stages=[1, 3], resume=True, log=logs.append)
+    with pytest.raises(ValueError, match="stage 3 needs stage 2"):
+        pipeline.run(tiny(), tmp_path, stages=[1, 3], resume=True, log=logs.append)
     assert "stage 1: complete, skipped (--resume)" in logs
-    assert "stage 3: not built yet, skipped" in logs
 
 
 def test_directory_of_another_config_needs_force(first_run):

@@ -8,7 +8,7 @@ import shutil
 import numpy as np
 import pytest
 
-from canonical import TINY_RUN
+from canonical import TINY_STAGE2
 from devjax.run import config, pipeline
 from devjax.run import stage2 as stage2_run
 from devjax.stages import RunConfig, apply_effect, kind_of, load_predictors
@@ -19,20 +19,7 @@ from devjax.stages.stage2 import (
     signature_set,
 )
 
-TINY = [
-    *TINY_RUN,
-    "stage2.objects=[box4,box5,box6,box8]",
-    "stage2.study_object=box5",
-    "stage2.test_objects=1",
-    "stage2.affordance_trials=2",
-    "stage2.effect_trials=2",
-    "stage2.in_hand_trials=1",
-    "stage2.splits=3",
-    "stage2.train_sizes=[2,3]",
-    "stage2.study_directions=3",
-    "stage2.study_reaches=[0.06]",
-    "ml.compare_splits=3",
-]
+TINY = TINY_STAGE2
 
 
 def tiny(*more):

@@ -50,7 +50,7 @@ def run(
     log: Log = print,
     progress: bool = False,
 ) -> dict[int, object]:
-    """Run the chosen stages that exist, in order; returns each stage's typed summary
+    """Run the chosen stages, in order; returns each stage's typed summary
     (``Stage1Summary``, ``Stage2Summary``, ``Stage3Summary``)."""
     bad = [s for s in stages if s not in (1, 2, 3)]
     if bad:
@@ -58,9 +58,6 @@ def run(
     rd = RunDir(out, config_mod.to_dict(cfg), force=force)
     summaries = {}
     for s in sorted(set(stages)):
-        if s not in STAGES:
-            log(f"stage {s}: not built yet, skipped")
-            continue
         step = STAGES[s]
         if resume and rd.is_complete(step.name):
             log(f"stage {s}: complete, skipped (--resume)")

@@ -30,6 +30,7 @@ from devjax.run.config import ConfigError
 from devjax.stages.config import CHANNELS, RunConfig
 from devjax.stages.stage1 import Stage1Summary
 from devjax.stages.stage2 import Stage2Summary
+from devjax.stages.stage3.stage import Stage3Summary
 
 PAPER_KINDS = ("grasp", "no-touch", "push", "release")
 
@@ -92,6 +93,12 @@ def metrics(summaries: dict[int, object]) -> dict[str, object]:
             out[f"stage2.{b}.affordance_accuracy"] = round(v, 4)
         for b, v in s2.effect_error_cm.items():
             out[f"stage2.{b}.effect_error_cm"] = round(v, 3)
+    s3: Stage3Summary | None = summaries.get(3)
+    if s3 is not None:
+        for task, kinds in s3.tasks.items():
+            for kind, r in kinds.items():
+                out[f"stage3.{task}.{kind}.success_rate"] = round(r["success_rate"], 4)
+                out[f"stage3.{task}.{kind}.f1"] = round(r["f1"], 4)
     return out
 
 

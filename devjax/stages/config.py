@@ -274,7 +274,7 @@ class TaskConfig:
 # path) and motionese (slower, bigger, a rectangle up-over-down with a pause at each corner,
 # Figs. 15-16). A tutor's hand trembles by 2 mm.
 NAIVE = DemoStyle("arc", duration=4.0, height=0.02, tremor=0.002)
-NAIVE_AROUND = DemoStyle("arc", duration=4.0, height=0.07, plane="horizontal", tremor=0.002)
+NAIVE_AROUND = DemoStyle("arc", duration=4.0, height=0.10, plane="horizontal", tremor=0.002)
 MOTIONESE = DemoStyle("rectangle", duration=7.0, height=0.08, pauses=2, pause_s=1.2,
                       rounding=0.1, tremor=0.002)  # fmt: skip
 PAPER_TASKS = (
@@ -310,8 +310,10 @@ class Stage3Config:
       move_min: an object whose perceived centre spans less (m) did not move.
       detector: ``threshold`` (the paper's) or ``minima`` (Fig. 20's local minima, each
         a one-frame subgoal) finds the subgoals.
-      tolerance: the robot takes a subgoal as reached within this error (m, perceived).
-      max_steps: steps at most per subgoal.
+      tolerance: the robot takes a subgoal as reached within this error (m, perceived; the
+        task's own goal tolerance).
+      max_steps: steps at most towards the goal; subgoal_steps: towards each intermediate
+        subgoal (stage3/imitate.py says why one).
       depth, beam: forward chaining's depth and width (depth 1: eq. 7 alone).
       refine: refine each step's end by gradient descent (optax).
       step_cost, min_gain: a plan's penalty per step; the least predicted gain worth a step.
@@ -337,8 +339,9 @@ class Stage3Config:
     smooth_s: float = 0.5
     move_min: float = 0.03
     detector: str = "threshold"
-    tolerance: float = 0.02
+    tolerance: float = 0.03
     max_steps: int = 3
+    subgoal_steps: int = 1
     depth: int = 3
     beam: int = 8
     refine: bool = True
@@ -361,8 +364,8 @@ class Stage3Config:
     def __post_init__(self) -> None:
         if not self.tasks or len({t.name for t in self.tasks}) != len(self.tasks):
             raise ValueError("tasks must be a non-empty list of uniquely named tasks")
-        if self.seeds < 1 or self.max_steps < 1 or self.depth < 1 or self.beam < 1:
-            raise ValueError("seeds, max_steps, depth and beam must be >= 1")
+        if min(self.seeds, self.max_steps, self.subgoal_steps, self.depth, self.beam) < 1:
+            raise ValueError("seeds, max_steps, subgoal_steps, depth and beam must be >= 1")
         if self.detector not in DETECTORS:
             raise ValueError(f"detector must be one of {list(DETECTORS)}, got {self.detector!r}")
         for name in ("frame_rate", "speed_threshold", "smooth_s", "tolerance", "goal_tolerance",

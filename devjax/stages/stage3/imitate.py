@@ -1,7 +1,8 @@
 """Imitation by sequential subgoal emulation (paper Section III-D, eq. 8): the robot brings
 the scene from S0 through each subgoal to Sg, planning every step from what it perceives.
 
-For each transition (the next subgoal), up to ``max_steps`` times:
+For each transition (the next subgoal), up to ``subgoal_steps`` times (``max_steps`` for
+the last, the goal):
 
 1. the robot perceives the scene (the runner's last image; an object out of view keeps its
    last seen place and reads visibility 0, and is not acted on);
@@ -46,7 +47,10 @@ class ImitationSettings:
 
     Attributes:
       tolerance: a subgoal is reached when the perceived state is within this error (m).
-      max_steps: steps at most per transition.
+      max_steps: steps at most towards the goal (the last transition).
+      subgoal_steps: steps at most towards each intermediate subgoal (the paper's robot
+        satisfied each with one behaviour; more steps on a held object chase the camera's
+        bias on it, docs/stage3.md).
       depth, beam: forward chaining's depth and width (depth 1: eq. 7 alone).
       refine: refine the first step's end by gradient descent (planner.refine).
       step_cost: a plan's error penalty per step (m).
@@ -55,6 +59,7 @@ class ImitationSettings:
 
     tolerance: float = 0.03
     max_steps: int = 3
+    subgoal_steps: int = 1
     depth: int = 3
     beam: int = 8
     refine: bool = True
@@ -151,7 +156,8 @@ def imitate(
                 or length[i] == 0
                 or (step.error[i] > err0[i] - cfg.min_gain and length[i] == 1)
             )
-            if reached or hopeless or used[i] >= cfg.max_steps:
+            last = transition[i] == len(goals[i]) - 1
+            if reached or hopeless or used[i] >= (cfg.max_steps if last else cfg.subgoal_steps):
                 transition[i] += 1
                 used[i] = 0
             else:

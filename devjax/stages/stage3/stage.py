@@ -36,7 +36,7 @@ from devjax.stages.stage3.planner import Planner, best_step, end_grid, make_plan
 from devjax.stages.stage3.segmentation import boundary_f1
 from devjax.stages.stage3.subgoals import Segmentation, segment
 from devjax.stages.stage3.tutor import Demonstration, demonstrate
-from devjax.stages.stage3.watch import watch
+from devjax.stages.stage3.watch import demonstration_centres, watch
 from devjax.world.objects import get_object
 from devjax.world.swipe import SwipeParams
 
@@ -101,8 +101,8 @@ class Stage3Result:
 
 
 def settings_of(s3: Stage3Config) -> ImitationSettings:
-    return ImitationSettings(s3.tolerance, s3.max_steps, s3.depth, s3.beam, s3.refine,
-                             s3.step_cost, s3.min_gain)  # fmt: skip
+    return ImitationSettings(s3.tolerance, s3.max_steps, s3.subgoal_steps, s3.depth, s3.beam,
+                             s3.refine, s3.step_cost, s3.min_gain)  # fmt: skip
 
 
 def planner_of(cfg: RunConfig, executed: list[dict], predictors: Predictors, grid=None) -> Planner:
@@ -165,7 +165,8 @@ def _failure(ok: bool, parse_error: str, goal_err: float, keep_err: np.ndarray,
     if ok:
         return ""
     if parse_error:
-        return "demonstration not parsed"
+        return ("demonstration impossible" if parse_error.startswith("the tutor's path")
+                else "demonstration not parsed")  # fmt: skip
     if not steps:
         return "no step planned"
     moved_others = keep_err > s3.keep_tolerance
@@ -204,10 +205,25 @@ def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log
     seconds = {}
     with _runner(cfg, scene, key) as runner:
         t0 = time.perf_counter()
-        seen = watch(runner, np.zeros(n, np.int64), centres, np.zeros(n, np.int64),
-                     [r[5] for r in rows])  # fmt: skip
+        # A tutor's path through another object cannot be demonstrated (a jittered
+        # placement may put one in the way): that demonstration fails, the rest go on.
+        blocked = {}
+        for j, r in enumerate(rows):
+            try:
+                runner.poses(np.zeros(len(r[5].positions), np.int64),
+                             demonstration_centres(r[3], 0, r[5]))  # fmt: skip
+            except ValueError as e:
+                blocked[j] = f"the tutor's path goes through another object ({e})"
+        shown = [j for j in range(n) if j not in blocked]
+        seen = [None] * n
+        if shown:
+            for j, w in zip(shown, watch(runner, np.zeros(len(shown), np.int64), centres[shown],
+                                         np.zeros(len(shown), np.int64),
+                                         [rows[j][5] for j in shown]), strict=True):  # fmt: skip
+                seen[j] = w
         seconds["watch_s"] = time.perf_counter() - t0
-        segs = [_segment(cfg, w, r[2]) for w, r in zip(seen, rows, strict=True)]
+        segs = [(None, blocked[j]) if j in blocked else _segment(cfg, seen[j], rows[j][2])
+                for j in range(n)]  # fmt: skip
         t0 = time.perf_counter()
         state = runner.reset(np.zeros(n, np.int64), centres)
         # A demonstration not parsed: nothing to imitate (its goal list is empty).
@@ -259,7 +275,7 @@ def _example(rec: dict, demo: Demonstration, watched, seg: Segmentation | None, 
         "kind": rec["kind"],
         "dt": dt,
         "true_path": demo.positions.round(4).tolist(),
-        "seen_path": watched.features[:, :, POSITION].round(4).tolist(),
+        "seen_path": [] if watched is None else watched.features[:, :, POSITION].round(4).tolist(),
         "speed": [] if seg is None else seg.speed.round(4).tolist(),
         "pauses": rec["pauses"],
         "true_pauses": rec["true_pauses"],
