@@ -177,6 +177,9 @@ for s in "${steps[@]}"; do
       done ;;
     sequences) step sequences 300 python3 benchmarks/bench_sequences.py --n 512 \
       --threads "$(nproc)" ;;
+    # Stage III's planning throughput (issue 33): goals planned per second, grid and beam
+    # search, vmapped over 1,024 and 16,384 goals on the card.
+    planning) step planning 200 python3 benchmarks/bench_planning.py --goals 1024 16384 ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done

@@ -310,6 +310,22 @@ def _grasp(p: dict, others: list[dict]) -> list[Row]:
     return out
 
 
+def _planning(p: dict, others: list[dict]) -> list[Row]:
+    """Stage III's goals planned per second (eq. 7 grid and eq. 8 beam), the grid against
+    NumPy's in the same run."""
+    out = []
+    what = f"{p['objects']} objects, {p['ends_per_goal']:,} ends a goal"
+    for r in p["runs"]:
+        figure = f"Stage III grid-search goals/s, {what}, {r['goals']:,} goals at once"
+        peer = f"NumPy, one goal at a time: {p['numpy_goals_per_s']:.1f}"
+        out.append((figure, f"{r['grid_goals_per_s']:.1f}", peer,
+                    _ratio(r["grid_goals_per_s"], p["numpy_goals_per_s"])))  # fmt: skip
+        out.append((f"Stage III beam-search goals/s, depth {p['depth']} width {p['beam']}, "
+                    f"{what}, {r['goals']:,} goals at once", f"{r['beam_goals_per_s']:.1f}",
+                    "-", "-"))  # fmt: skip
+    return out
+
+
 # In the table's order.
 HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_rollout": _rollout,
@@ -320,6 +336,7 @@ HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_xmeans": _xmeans,
     "bench_svm": _svm,
     "bench_pipeline": _pipeline,
+    "bench_planning": _planning,
     "bench_grasp": _grasp,
     "bench_settings": lambda p, o: [],  # pattern counts, not a figure of merit: see below
 }

@@ -62,10 +62,13 @@ def load_summary(d: Path) -> Stage3Summary:
 
 
 def _plan(steps: list[dict]) -> str:
-    return "; ".join(
-        f"{s['primitive']} o{s['object']} end ({', '.join(f'{v:+.2f}' for v in s['end'])})"
-        for s in steps
-    ) or "no step"
+    return (
+        "; ".join(
+            f"{s['primitive']} o{s['object']} end ({', '.join(f'{v:+.2f}' for v in s['end'])})"
+            for s in steps
+        )
+        or "no step"
+    )
 
 
 def report(d: Path) -> list[str]:

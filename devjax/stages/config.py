@@ -251,6 +251,7 @@ class TaskConfig:
         robot's left, the push direction).
       goal: where the tutor puts object 0, (x, y).
       demos: the kinds of demonstration the task is taught with.
+      seeds: demonstrations of each kind (None: stage3.seeds).
     """
 
     name: str
@@ -258,6 +259,7 @@ class TaskConfig:
     centres: tuple[tuple[float, float], ...]
     goal: tuple[float, float]
     demos: tuple[DemoConfig, ...]
+    seeds: int | None = None
 
     def __post_init__(self) -> None:
         if not 1 <= len(self.objects) <= 4:
@@ -268,6 +270,8 @@ class TaskConfig:
             raise ValueError(f"task {self.name}: one centre per object")
         if not self.demos or len({d.name for d in self.demos}) != len(self.demos):
             raise ValueError(f"task {self.name}: demonstration kinds must be named uniquely")
+        if self.seeds is not None and self.seeds < 1:
+            raise ValueError(f"task {self.name}: seeds must be null or >= 1")
 
 
 # The paper's first demonstrations (Section IV-C: fast, about 4 s, no pauses, a short low
@@ -281,12 +285,13 @@ PAPER_TASKS = (
     # Task 1: move an object to the left.
     TaskConfig("task1", ("box5",), ((0.0, -0.05),), (0.0, 0.05),
                (DemoConfig("naive", NAIVE), DemoConfig("motionese", MOTIONESE))),
-    # Task 2: to the left, next to a second object (2 cm short of it).
-    TaskConfig("task2", ("box5", "box8"), ((0.0, -0.06), (0.0, 0.15)), (0.0, 0.065),
+    # Task 2: to the left, next to a second object (4 cm short of it: closer, and the
+    # range camera's segmentation may see the two as one, docs/stage3.md).
+    TaskConfig("task2", ("box5", "box8"), ((0.0, -0.06), (0.0, 0.15)), (0.0, 0.045),
                (DemoConfig("naive", NAIVE), DemoConfig("motionese", MOTIONESE))),
     # Task 3: to the other side of a small object, which must stay where it is. The naive
     # tutor goes around it (Fig. 15a); a push to the left would shove it away.
-    TaskConfig("task3", ("box5", "box4"), ((0.0, -0.08), (0.0, 0.0)), (0.0, 0.08),
+    TaskConfig("task3", ("box5", "box4"), ((0.0, -0.07), (0.0, 0.0)), (0.0, 0.07),
                (DemoConfig("naive", NAIVE_AROUND), DemoConfig("motionese", MOTIONESE))),
 )  # fmt: skip
 
@@ -297,8 +302,8 @@ class Stage3Config:
 
     Attributes:
       tasks: the tasks, each with its kinds of demonstration.
-      seeds: demonstrations (and imitations) per task and kind; each draws its placement
-        (``jitter``), the tutor's tremor and the camera's noise.
+      seeds: demonstrations (and imitations) per task and kind, where the task names none;
+        each draws its placement (``jitter``), the tutor's tremor and the camera's noise.
       jitter: every object's start moves by up to this much in x and y (m, uniform).
       frame_rate: the camera's frames per second while the robot watches (the SR-4000
         delivers up to 50).

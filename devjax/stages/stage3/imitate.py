@@ -103,6 +103,7 @@ def imitate(
     state: SceneState,
     goals: Sequence[np.ndarray],
     settings: ImitationSettings = ImitationSettings(),  # noqa: B008 (frozen)
+    movers: Sequence[Sequence[int]] | None = None,
 ) -> tuple[SceneState, list[list[dict]]]:
     """Imitate S demonstrations from ``state`` (the runner's reset to each one's start).
 
@@ -116,6 +117,11 @@ def imitate(
       state: S worlds at the start.
       goals: per sequence, (G, K, 43) the states to reach in order (the segmentation's
         subgoals and goal; its S0 left out).
+      movers: per sequence, the objects the demonstration moved (the segmentation's); the
+        others' goal is to stay as the robot sees them (eq. 7's desired effect is on the
+        objects the tutor changed: a static object seen a little differently in the
+        demonstration, half hidden behind the tutor's, is no goal). None: every object's
+        goal is the demonstrated state.
 
     Returns:
       the final state, and per sequence the steps taken: dicts of transition, primitive,
@@ -130,6 +136,11 @@ def imitate(
         raise ValueError(f"{len(goals)} goal lists for {s} sequences")
     goals = [np.asarray(g, np.float32) for g in goals]
     rest_z = planning_state(state)[:, :, 3].astype(np.float32)
+    k = rest_z.shape[1]
+    still = np.zeros((s, k), bool)  # (S, K) objects to leave as they are
+    if movers is not None:
+        for i, m in enumerate(movers):
+            still[i] = ~np.isin(np.arange(k), list(m))
     transition = np.zeros(s, np.int64)
     used = np.zeros(s, np.int64)  # steps in the current transition
     logs: list[list[dict]] = [[] for _ in range(s)]
@@ -142,6 +153,7 @@ def imitate(
         # (a sequence with no goal left plans towards where it stands; it does not act)
         goal_now = np.stack([goals[i][min(transition[i], len(goals[i]) - 1)] if len(goals[i])
                              else cur[i] for i in range(s)])  # fmt: skip
+        goal_now[still] = cur[still]
         step, length, raw, err0 = _plan_all(planner, jnp.asarray(cur), jnp.asarray(goal_now),
                                             jnp.asarray(state.held, jnp.int32),
                                             jnp.asarray(rest_z), cfg.tolerance, cfg.step_cost,
@@ -175,7 +187,8 @@ def imitate(
         state = state.put(act, sub)
         after = planning_state(sub)
         for j, i in enumerate(act):
-            g = goals[i][transition[i]]
+            g, g_after = goal_now[i], goal_now[i].copy()
+            g_after[still[i]] = after[j][still[i]]
             logs[i].append({
                 "transition": int(transition[i]),
                 "primitive": names[int(step.primitive[i])],
@@ -187,7 +200,7 @@ def imitate(
                 "error_before": float(err0[i]),
                 "ran": bool(res.ran[j]),
                 "held_after": int(res.held_after[j]),
-                "error_after": float(state_error_np(planner, after[j], g)),
+                "error_after": float(state_error_np(planner, after[j], g_after)),
                 "moved": np.linalg.norm(sub.qpos[j][centre] - before[j], axis=1).round(4).tolist(),
                 "truth_after": sub.qpos[j][centre].round(4).tolist(),
             })  # fmt: skip

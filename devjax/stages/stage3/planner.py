@@ -291,11 +291,14 @@ def _refine(planner, step, state, goal, rest_z, held, iterations, learning_rate)
 def beam_search(
     planner: Planner, state: Array, goal: Array, held: Array, rest_z: Array,
     depth: int = 3, beam: int = 8, tolerance: float = 0.03, step_cost: float = 0.005,
+    ends_per_pair: int = 4,
 ) -> tuple[Step, Array]:  # fmt: skip
     """Forward chaining (eq. 8): the best sequence of up to ``depth`` steps from ``state``
     towards ``goal``. Each beam state expands into every allowed (primitive, object) with
-    its best grid end; the ``beam`` successors of lowest predicted error go on (the state
-    plus ``step_cost`` per step, so that a longer plan must buy its steps).
+    its ``ends_per_pair`` best grid ends (one pair alone would fill the beam with
+    neighbouring ends of one step); the ``beam`` successors of lowest predicted error go on
+    (the plan's score adds ``step_cost`` per step, so that a longer plan must buy its
+    steps).
 
     Returns the plan's steps stacked (depth, ...), primitive -1 past its end, and its
     length. The plan: the shallowest whose error is within ``tolerance``, else the one of
@@ -305,24 +308,24 @@ def beam_search(
     alive = jnp.arange(beam) == 0  # one root
     start_err = state_error(planner, state, goal)
 
+    m = min(ends_per_pair, planner.ends.shape[1])
+
     def expand(s, h):
         err, effects = _candidates(planner, s, goal, h)  # (B, K, E)
-        e = jnp.argmin(err, axis=2)  # (B, K): each pair's best end
-        best = jnp.take_along_axis(err, e[..., None], axis=2)[..., 0]
-        eff = jnp.take_along_axis(effects, e[..., None, None], axis=2)[:, :, 0]
-        end = jnp.take_along_axis(object_ends(planner, s, h), e[..., None, None], axis=2)
-        return best, end[:, :, 0], eff
+        neg, e = jax.lax.top_k(-err, m)  # (B, K, m): each pair's best ends
+        eff = jnp.take_along_axis(effects, e[..., None], axis=2)  # (B, K, m, 4)
+        end = jnp.take_along_axis(object_ends(planner, s, h), e[..., None], axis=2)
+        return -neg, end, eff
 
     history, parents, errors = [], [], []
     for _ in range(depth):
-        best, e, eff = jax.vmap(expand)(states, helds)  # (W, B, K), (W, B, K, 3), (.., 4)
-        best = jnp.where(alive[:, None, None], best, jnp.inf)
+        best, e, eff = jax.vmap(expand)(states, helds)  # (W, B, K, m), (.., 3), (.., 4)
+        best = jnp.where(alive[:, None, None, None], best, jnp.inf)
         flat = best.reshape(-1)
         _, pick = jax.lax.top_k(-flat, beam)
-        w, b, o = jnp.unravel_index(pick, best.shape)
-        ends = e[w, b, o]
+        w, b, o, j = jnp.unravel_index(pick, best.shape)
         grow = jax.vmap(partial(successor, planner), in_axes=(0, None, 0, 0, 0, 0, None))
-        steps = grow(states[w], rest_z, b, o, ends, eff[w, b, o], goal)
+        steps = grow(states[w], rest_z, b, o, e[w, b, o, j], eff[w, b, o, j], goal)
         alive = jnp.isfinite(flat[pick])
         steps = steps._replace(error=jnp.where(alive, steps.error, jnp.inf))
         history.append(steps)

@@ -194,7 +194,7 @@ def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log
     key = jax.random.fold_in(jax.random.fold_in(jax.random.key(cfg.seed), STREAM_TASKS), t)
     rows = []  # (kind index, seed, rng, start, goal, demo)
     for d, demo_cfg in enumerate(task.demos):
-        for i in range(s3.seeds):
+        for i in range(task.seeds or s3.seeds):
             rng = np.random.default_rng((cfg.seed, STREAM_TASKS, t, d, i))
             start = task_placements(cfg, task, rng)
             goal = _goal_of(task, start)
@@ -229,8 +229,9 @@ def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log
         # A demonstration not parsed: nothing to imitate (its goal list is empty).
         goals = [seg.states[1:] if seg is not None else np.zeros((0, len(scene), 43))
                  for seg, _ in segs]  # fmt: skip
+        movers = [seg.movers if seg is not None else () for seg, _ in segs]
         final, logs = imitate(runner, planner, names, kinds, swipes, state, goals,
-                              settings_of(s3))  # fmt: skip
+                              settings_of(s3), movers)  # fmt: skip
         seconds["imitate_s"] = time.perf_counter() - t0
         centre = runner.index.objects_qpos[:, None] + np.arange(3)
         truth = final.qpos[:, centre]  # (n, K, 3)

@@ -1,0 +1,170 @@
+"""Stage III's planning throughput: goals planned per second by the grid search of eq. 7
+(``planner.best_step``), its optax refinement and the beam search of eq. 8, each vmapped
+over a batch of goals, against the same grid search in NumPy (one goal at a time, every
+candidate of a goal in one vectorised kernel evaluation).
+
+  python benchmarks/bench_planning.py [--run RUN_DIR] [--goals 64 1024] [--objects 2]
+      [--depth 3] [--beam 8] [--repeats 3]
+
+The predictors: a run's Stage II models (``--run``), or by default random kernel machines
+of the paper configuration's sizes (77, 173 and 160 support vectors of 46 inputs, 4
+outputs; 50-65 for the detectors): the time depends on the sizes alone. Ends: the default
+grid (6 rings x 16 directions x 7 heights = 567 per primitive, 3 primitives). States and
+goals: random scenes of K objects. JAX: compile reported on its own (first call minus a
+timed one), then the best of ``--repeats`` timed calls ending in ``block_until_ready``.
+Writes benchmarks/results/bench_planning-*.json (and regenerates RESULTS.md's summary).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from functools import partial
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import _results
+from devjax.perception.features import N_FEATURES
+from devjax.stages.predictors import Predictors, SVMModel, load_predictors
+from devjax.stages.stage3 import beam_search, best_step, make_planner, refine
+
+NAMES = ("push", "release", "grasp")
+SIZES = {"push": (77, 50), "release": (173, 61), "grasp": (160, 65)}  # (effect, affordance)
+TARGETS = {"push": (0.014, -0.020, -0.012), "release": (0.019, 0.027, -0.009),
+           "grasp": (0.017, 0.024, 0.001)}  # fmt: skip
+
+
+def random_predictors(seed: int = 0) -> Predictors:
+    rng = np.random.default_rng(seed)
+
+    def model(s, d, outputs):
+        support = jnp.asarray(rng.normal(size=(s, d)), jnp.float32)
+        return SVMModel(jnp.zeros(d), jnp.ones(d), support,
+                        jnp.asarray(rng.normal(size=(outputs, s)), jnp.float32),
+                        jnp.zeros(outputs), jnp.full(outputs, 0.02), jnp.zeros(outputs),
+                        jnp.full(outputs, 0.05))  # fmt: skip
+
+    eff = {b: model(SIZES[b][0], N_FEATURES + 3, 4) for b in NAMES}
+    aff = {b: model(SIZES[b][1], N_FEATURES, 1) for b in NAMES}
+    return Predictors(aff, eff)
+
+
+def scenes(rng, g: int, k: int) -> np.ndarray:
+    s = rng.normal(size=(g, k, N_FEATURES)).astype(np.float32)
+    s[:, :, 0] = 1.0
+    s[:, :, 1:4] = rng.uniform(-0.15, 0.15, (g, k, 3))
+    return s
+
+
+def numpy_grid(planner, states, goals) -> np.ndarray:
+    """(G,) the best single step's error, one goal at a time in NumPy (the peer)."""
+    w = np.asarray(planner.weights)
+    models = [jax.tree.map(np.asarray, m) for m in planner.effect]
+    ends = np.asarray(planner.ends)
+    out = np.empty(len(states))
+    for i, (s, g) in enumerate(zip(states, goals, strict=True)):
+        k = len(s)
+        r = (g - s)[:, :4] * w
+        base = np.linalg.norm(r, axis=1)
+        best = np.inf
+        for b, m in enumerate(models):
+            e = ends[b]
+            x = np.concatenate([np.repeat(s, len(e), 0), np.tile(e, (k, 1))], axis=1)
+            z = (x - m.x_mean) / m.x_scale
+            d = (z * z).sum(1)[:, None] - 2 * z @ m.support.T + (m.support**2).sum(1)[None]
+            kern = np.exp(-m.gamma[:, None, None] * np.maximum(d, 0)[None])
+            eff = (np.einsum("bms,bs->mb", kern, m.coef) + m.bias) * m.y_scale + m.y_mean
+            eff = eff.reshape(k, len(e), 4)
+            moved = np.linalg.norm(r[:, None] - eff * w, axis=-1)
+            err = base.sum() - base[:, None] + moved
+            best = min(best, float(err.min()))
+        out[i] = best
+    return out
+
+
+def timed(fn, *args, repeats: int) -> tuple[float, float]:
+    """(compile s, best run s) of a jitted call."""
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(*args))
+    first = time.perf_counter() - t0
+    runs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        runs.append(time.perf_counter() - t0)
+    return max(0.0, first - min(runs)), min(runs)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--run", help="a run directory whose Stage II models to plan with")
+    ap.add_argument("--goals", type=int, nargs="+", default=[64, 1024])
+    ap.add_argument("--objects", type=int, default=2)
+    ap.add_argument("--depth", type=int, default=3)
+    ap.add_argument("--beam", type=int, default=8)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--peer-goals", type=int, default=32, help="goals the NumPy peer plans")
+    args = ap.parse_args()
+    if args.run:
+        pred = load_predictors(args.run)
+        executed = json.loads((Path(args.run) / "stage2" / "executed.json").read_text())
+        targets = {p["name"]: np.asarray(p["params"]["target"]) for p in executed
+                   if p["name"] in pred.effect}  # fmt: skip
+        source = f"Stage II models of {args.run}"
+    else:
+        pred, targets, source = random_predictors(), TARGETS, "random models, paper sizes"
+    planner = make_planner(pred, targets, (0.03, 0.15), (0.0, 0.12),
+                           held_heights=(-0.12, 0.06))  # fmt: skip
+    ends = int(np.prod(planner.ends.shape[:2]))
+    rng = np.random.default_rng(0)
+    grid = jax.jit(jax.vmap(best_step, in_axes=(None, 0, 0, 0, 0)))
+    fine = jax.jit(jax.vmap(refine, in_axes=(None, 0, 0, 0, 0, 0)))
+    beam = jax.jit(jax.vmap(partial(beam_search, depth=args.depth, beam=args.beam),
+                            in_axes=(None, 0, 0, 0, 0)))  # fmt: skip
+    runs, rows = [], []
+    for g in args.goals:
+        s, goal = (
+            jnp.asarray(scenes(rng, g, args.objects)),
+            jnp.asarray(scenes(rng, g, args.objects)),
+        )
+        held = jnp.full(g, -1, jnp.int32)
+        z = s[:, :, 3]
+        c_grid, t_grid = timed(grid, planner, s, goal, held, z, repeats=args.repeats)
+        steps = grid(planner, s, goal, held, z)
+        c_fine, t_fine = timed(fine, planner, steps, s, goal, z, held, repeats=args.repeats)
+        c_beam, t_beam = timed(beam, planner, s, goal, held, z, repeats=args.repeats)
+        run = {"goals": g, "grid_goals_per_s": g / t_grid, "grid_compile_s": c_grid,
+               "refine_goals_per_s": g / t_fine, "refine_compile_s": c_fine,
+               "beam_goals_per_s": g / t_beam, "beam_compile_s": c_beam}  # fmt: skip
+        runs.append(run)
+        print(f"{g} goals: grid {run['grid_goals_per_s']:.1f}/s (compile {c_grid:.1f} s), "
+              f"refine {run['refine_goals_per_s']:.1f}/s, beam depth {args.depth} width "
+              f"{args.beam} {run['beam_goals_per_s']:.1f}/s (compile {c_beam:.1f} s)")  # fmt: skip
+        for part in ("grid", "beam"):
+            rows.append((f"{part} search goals/s", f"{run[f'{part}_goals_per_s']:.1f}", str(g)))
+    n = min(args.peer_goals, args.goals[0])
+    s, goal = scenes(rng, n, args.objects), scenes(rng, n, args.objects)
+    t0 = time.perf_counter()
+    ref = numpy_grid(planner, s, goal)
+    peer = n / (time.perf_counter() - t0)
+    ours = np.asarray(grid(planner, jnp.asarray(s), jnp.asarray(goal), jnp.full(n, -1, jnp.int32),
+                           jnp.asarray(s[:, :, 3])).error)  # fmt: skip
+    agree = float(np.max(np.abs(ours - ref)))
+    print(
+        f"NumPy grid search: {peer:.1f} goals/s ({n} goals); largest error difference {agree:.2e}"
+    )
+    _results.write("bench_planning", {
+        "benchmark_name": "bench_planning", "source": source, "objects": args.objects,
+        "ends_per_goal": ends * args.objects, "depth": args.depth, "beam": args.beam,
+        "runs": runs, "numpy_goals_per_s": peer, "numpy_goals": n,
+        "numpy_max_error_difference": agree,
+    }, rows)  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
