@@ -43,7 +43,7 @@ def test_the_camera_sees_the_demonstrated_path_and_its_pauses(runner, world_cfg)
     noise: the perceived centre follows the tutor's within 2 cm (median under 1 cm), box4
     stays put, and the pauses are found (boundary F1 1.0)."""
     style = DemoStyle("rectangle", duration=5.0, height=0.08, pauses=2, tremor=0.002,
-                      display_s=1.0, return_s=1.0)  # fmt: skip
+                      return_s=1.0)  # fmt: skip
     d = demo(world_cfg, style)
     centres = CENTRES.copy()
     centres[0] = d.positions[0]
@@ -86,8 +86,8 @@ TINY = [
     "stage3.sweep_threshold=[0.02]",
     "stage3.tasks=[{name: task3, objects: [box5, box4], centres: [[0.0, -0.08], [0.0, 0.0]],"
     " goal: [0.0, 0.08], demos: [{name: naive, style: {path: arc, duration: 2.0, height: 0.07,"
-    " plane: horizontal, display_s: 1.0, return_s: 1.0}}, {name: motionese, style: {path:"
-    " rectangle, duration: 4.0, height: 0.08, pauses: 2, display_s: 1.0, return_s: 1.0}}]}]",
+    " plane: horizontal, return_s: 1.0}}, {name: motionese, style: {path:"
+    " rectangle, duration: 4.0, height: 0.08, pauses: 2, return_s: 1.0}}]}]",
 ]
 
 

@@ -46,7 +46,10 @@ class DemoStyle:
       pause_s: each pause's length.
       rounding: corners rounded over this long (a Gaussian of the moving path; 0: sharp).
       tremor: the standard deviation of the hand's tremor (band-limited noise, ~0.1 s).
-      display_s: the initial and the goal displays (the object still).
+      display_s: the initial and the goal displays (the object still; longer than the
+        robot's pause threshold with the mean filter's width to spare, or the goal display
+        is not told from the last pause: the paper's tutors held the arrangements, and
+        longer pauses before and after an action are motionese's, Section II).
       return_s: moving the object back to its start after the goal display (along the
         path, reversed, without pauses: not through what the path went around).
     """
@@ -59,7 +62,7 @@ class DemoStyle:
     pause_s: float = 1.2
     rounding: float = 0.0
     tremor: float = 0.0
-    display_s: float = 1.0
+    display_s: float = 2.0
     return_s: float = 1.5
 
     def __post_init__(self) -> None:
