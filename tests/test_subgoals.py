@@ -73,13 +73,20 @@ def test_the_fig20_detector_finds_a_minimum_in_each_pause():
         assert any(a - 0.5 <= p.start * DT <= b + 0.5 for p in seg.pauses)
 
 
-def test_a_hidden_object_keeps_its_last_seen_place():
-    w, _ = watched(MOTIONESE)
+def test_hidden_frames_are_filled_between_the_frames_that_saw_the_object():
+    w, demo = watched(MOTIONESE)
     f = w.features.copy()
-    f[40:60, 1] = 0.0  # the other object hidden for 2 s
+    f[40:60, 1] = 0.0  # the other object hidden for 2 s: it stays where it was
     pos = filled_positions(f)
-    np.testing.assert_allclose(pos[40:60, 1], np.repeat(f[39:40, 1, POSITION], 20, 0))
+    np.testing.assert_allclose(pos[40:60, 1], np.tile(OTHER, (20, 1)), atol=0.006)
     seg = segment(Watched(f, DT, 0))
+    assert seg.kinds == ("start", "pause", "pause", "goal")
+    # The moved object hidden for 1.2 s mid-motion: no pause where it was not seen.
+    a, b = demo.pauses[0]
+    g = w.features.copy()
+    hide = slice(int(b / DT) + 5, int(b / DT) + 17)
+    g[hide, 0] = 0.0
+    seg = segment(Watched(g, DT, 0))
     assert seg.kinds == ("start", "pause", "pause", "goal")
 
 
@@ -146,7 +153,8 @@ def test_two_objects_moving_at_once_is_an_error():
 def test_a_demonstration_that_never_rests_at_a_goal():
     rng = np.random.default_rng(0)
     demo = demonstrate(NAIVE, START, GOAL, DT, rng)
-    moving = demo.positions[: int(demo.motion[1] / DT) - 3]  # cut before the goal display
+    # The motion alone, there and back: no display before or after, no rest between.
+    moving = demo.positions[int(demo.motion[0] / DT) + 5 : int(demo.motion[1] / DT) - 3]
     f = seen([np.r_[moving, moving[::-1]]], rng)
     with pytest.raises(ValueError, match="no goal"):
         segment(Watched(f, DT, 0))

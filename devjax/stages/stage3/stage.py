@@ -455,8 +455,16 @@ def run_stage3(
 ) -> Stage3Result:
     """Everything of Stage III from Stage II's executed primitives and predictors."""
     s3 = cfg.stage3
-    if not executed:
-        raise ValueError("Stage II executed no primitive: nothing to imitate with")
+    # A primitive without an effect predictor (too few successful executions in Stage II)
+    # cannot be planned with: the robot imitates with the others.
+    usable = [p for p in executed if p["name"] in predictors.effect
+              and p["name"] in predictors.affordance]  # fmt: skip
+    left_out = [p["name"] for p in executed if p not in usable]
+    if left_out:
+        log(f"stage 3: no effect predictor for {', '.join(left_out)}: planned without")
+    if not usable:
+        raise ValueError("Stage II learned no effect predictor: nothing to imitate with")
+    executed = usable
     names = [p["name"] for p in executed]
     kinds = [kind_of(n) for n in names]
     planner = planner_of(cfg, executed, predictors)

@@ -2,9 +2,10 @@
 III-D, "Sequential subgoal emulation", and footnote 6).
 
 - **Positions.** Each object's perceived centre per frame, a frame in which the camera did
-  not see it whole (``reliable_frames``: not at all, or a visible part much smaller than
-  usual) filled from the nearest frame that did (the last one before, else the first one
-  after): a hidden object is where it was last seen. An object never seen is an error.
+  not see it as itself (``reliable_frames``: not at all, a visible part much smaller than
+  usual, or joined with another object into one component) filled by interpolation between
+  the frames around it that did (held before the first and after the last). An object
+  never seen is an error.
 - **Who moves.** An object moves when its perceived centre spans more than ``move_min``
   (a static object's centre wanders a few millimetres with the depth noise, and up to
   2 cm while the tutor's object hides part of it, which ``reliable_frames`` leaves out).
@@ -62,8 +63,11 @@ class Segmentation(NamedTuple):
 
 
 def filled_positions(features: np.ndarray) -> np.ndarray:
-    """(T, K, 3) each object's perceived centre, frames that did not see it filled from the
-    nearest earlier frame that did (else the nearest later one). ValueError for an object
+    """(T, K, 3) each object's perceived centre, a frame that did not see it
+    (``reliable_frames``) filled by linear interpolation between the frames around it that
+    did (before the first or after the last: that one's centre). An object hidden for a
+    moment moved from where it was lost to where it came back: held in place instead, a
+    moving object hidden for a second would read as a pause. ValueError for an object
     never seen or non-finite features."""
     f = np.asarray(features, np.float64)
     if f.ndim != 3 or f.shape[2] != N_FEATURES:
@@ -82,25 +86,27 @@ def filled_positions(features: np.ndarray) -> np.ndarray:
     t = np.arange(len(f))
     out = np.empty(f.shape[:2] + (3,))
     for k in range(f.shape[1]):
-        idx = np.where(seen[:, k], t, -1)
-        last = np.maximum.accumulate(idx)  # the last frame that saw it, or -1
-        first = np.flatnonzero(seen[:, k])[0]
-        src = np.where(last >= 0, last, first)
-        out[:, k] = f[src, k][:, POSITION]
+        frames = np.flatnonzero(seen[:, k])
+        centres = f[frames, k][:, POSITION]
+        out[:, k] = np.stack([np.interp(t, frames, centres[:, j]) for j in range(3)], axis=1)
     return out
 
 
-def reliable_frames(features: np.ndarray, min_share: float = 0.6) -> np.ndarray:
-    """(T, K) bool: frames that saw each object whole enough to place it: visible, with a
-    bounding box of its visible part at least ``min_share`` of the object's median one (a
-    part hidden behind the tutor's object moves the visible surface's centre by
-    centimetres; tests/test_stage3.py has such a frame)."""
+def reliable_frames(
+    features: np.ndarray, min_share: float = 0.6, max_share: float = 1.6
+) -> np.ndarray:
+    """(T, K) bool: frames that saw each object as itself, well enough to place it:
+    visible, with a bounding box (the product of its extents) between ``min_share`` and
+    ``max_share`` of the object's median one. Smaller: a part hidden behind the tutor's
+    object, the visible surface's centre centimetres off; larger: the tutor's object so
+    near that the segmentation joined the two into one component (tests/test_subgoals.py
+    builds both)."""
     f = np.asarray(features, np.float64)
     vis = f[:, :, VISIBILITY] > 0
     box = np.prod(np.maximum(f[:, :, SIZE], 1e-4), axis=2)  # (T, K)
     typical = np.array([np.median(box[vis[:, k], k]) if vis[:, k].any() else 0.0
                         for k in range(f.shape[1])])  # fmt: skip
-    return vis & (box >= min_share * typical[None])
+    return vis & (box >= min_share * typical[None]) & (box <= max_share * typical[None])
 
 
 def _span(pos: np.ndarray) -> float:
