@@ -66,6 +66,12 @@ def test_a_path_through_an_object_cannot_be_demonstrated(runner, world_cfg):
         watch(runner, [0], centres[None], [0], [d])
     with pytest.raises(ValueError, match="one row per demonstration"):
         watch(runner, [0, 0], centres[None], [0], [d])
+    bad = d._replace(positions=np.where(np.arange(len(d.positions))[:, None] == 3, np.nan,
+                                        d.positions))  # fmt: skip
+    with pytest.raises(ValueError, match="not finite"):
+        watch(runner, [0], centres[None], [0], [bad])
+    with pytest.raises(ValueError, match="T >= 2"):
+        watch(runner, [0], centres[None], [0], [d._replace(positions=d.positions[:1])])
 
 
 TINY = [

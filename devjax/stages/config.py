@@ -326,6 +326,8 @@ class Stage3Config:
       rings, directions, levels: the grid of ends (planner.end_grid).
       goal_tolerance: success: the moved object within this of its demonstrated goal (m).
       keep_tolerance: success: every other object within this of where it started (m).
+      contact_gap: a failure's report: another object displaced while the moved one's path
+        came within this (m, centres) of it was shoved by it, else swept by the hand.
       emulation_goals: held-out single-step goals of the goal-emulation study (0: none).
       exhaustive: (rings, directions, levels) of the study's exhaustive simulation.
       sweep_noise, sweep_tremor, sweep_threshold: the pause detector's sweep (the depth
@@ -358,6 +360,7 @@ class Stage3Config:
     levels: int = 7
     goal_tolerance: float = 0.03
     keep_tolerance: float = 0.02
+    contact_gap: float = 0.06
     emulation_goals: int = 6
     exhaustive: tuple[int, int, int] = (3, 8, 3)
     sweep_noise: tuple[float, ...] = (0.0, 0.01, 0.02)

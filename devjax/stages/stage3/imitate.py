@@ -79,7 +79,7 @@ def planning_state(state: SceneState) -> np.ndarray:
 def _plan_all(planner: Planner, states, goals, held, rest_z, tolerance, step_cost, depth,
               beam, refine_end):  # fmt: skip
     """Per sequence: the first step of its plan (refined), the plan's length, the unrefined
-    first step, and the current error."""
+    first step, the current error, and the whole plan."""
 
     def one(s, g, h, z):
         plan, length = beam_search(planner, s, g, h, z, depth, beam, tolerance, step_cost)
@@ -89,7 +89,7 @@ def _plan_all(planner: Planner, states, goals, held, rest_z, tolerance, step_cos
         aimed = first._replace(error=state_error(planner, first.state, aim))
         out = refine(planner, aimed, s, aim, z, h) if refine_end else aimed
         out = out._replace(error=state_error(planner, out.state, g))
-        return out, length, first, state_error(planner, s, g)
+        return out, length, first, state_error(planner, s, g), plan
 
     return jax.vmap(one)(states, goals, held, rest_z)
 
@@ -125,11 +125,12 @@ def imitate(
 
     Returns:
       the final state, and per sequence the steps taken: dicts of transition, primitive,
-      object, end (3,), plan length, predicted error before and after refinement, the error
+      object, end (3,), plan length and the plan's primitives (the first one runs), the
+      predicted effect, the predicted error before and after refinement, the error
       before the step, whether it ran, the object held after it, the perceived error after
-      it, and how far (m) it truly moved each object and where they are after it (``moved``,
-      ``truth_after`` (K, 3): the simulation's truth, for reports; the robot never reads
-      them).
+      it, and how far (m) it truly moved each object, where they are after it, and how near
+      the moved object's path came to each (``moved``, ``truth_after`` (K, 3),
+      ``path_gap``: the simulation's truth, for reports; the robot never reads them).
     """
     s = len(state.scene_index)
     if len(goals) != s:
@@ -154,11 +155,12 @@ def imitate(
         goal_now = np.stack([goals[i][min(transition[i], len(goals[i]) - 1)] if len(goals[i])
                              else cur[i] for i in range(s)])  # fmt: skip
         goal_now[still] = cur[still]
-        step, length, raw, err0 = _plan_all(planner, jnp.asarray(cur), jnp.asarray(goal_now),
+        step, length, raw, err0, plans = _plan_all(planner, jnp.asarray(cur), jnp.asarray(goal_now),
                                             jnp.asarray(state.held, jnp.int32),
                                             jnp.asarray(rest_z), cfg.tolerance, cfg.step_cost,
                                             cfg.depth, cfg.beam, cfg.refine)  # fmt: skip
         step, raw = jax.tree.map(np.asarray, step), jax.tree.map(np.asarray, raw)
+        plans = jax.tree.map(np.asarray, plans)
         length, err0 = np.asarray(length), np.asarray(err0)
         act = []
         for i in active:
@@ -186,6 +188,16 @@ def imitate(
                                [kinds[b] for b in prim], params)  # fmt: skip
         state = state.put(act, sub)
         after = planning_state(sub)
+        # How near the acted-on object's path came to each object's place before the step
+        # (horizontal centre distance, m; the truth, for the log): a small one says the
+        # moved object was pushed into the other, a large one that something else (the hand,
+        # the forearm) moved it.
+        gap = np.full((len(act), k), np.inf)
+        if res.batch is not None:
+            ran_rows = np.flatnonzero(res.ran)
+            path = res.batch.rollouts.obj_traj[:, :, :2]  # (R, T, 2)
+            d = np.linalg.norm(path[:, :, None] - before[ran_rows][:, None, :, :2], axis=3)
+            gap[ran_rows] = d.min(axis=1)
         for j, i in enumerate(act):
             g, g_after = goal_now[i], goal_now[i].copy()
             g_after[still[i]] = after[j][still[i]]
@@ -197,12 +209,15 @@ def imitate(
                 "plan_length": int(length[i]),
                 "predicted_error_grid": float(state_error_np(planner, raw.state[i], g)),
                 "predicted_error": float(step.error[i]),
+                "predicted_effect": step.effect[i].round(4).tolist(),
+                "plan": [names[int(b)] for b in plans.primitive[i][: int(length[i])]],
                 "error_before": float(err0[i]),
                 "ran": bool(res.ran[j]),
                 "held_after": int(res.held_after[j]),
                 "error_after": float(state_error_np(planner, after[j], g_after)),
                 "moved": np.linalg.norm(sub.qpos[j][centre] - before[j], axis=1).round(4).tolist(),
                 "truth_after": sub.qpos[j][centre].round(4).tolist(),
+                "path_gap": [round(float(v), 4) for v in gap[j]],
             })  # fmt: skip
             used[i] += 1
     return state, logs

@@ -175,10 +175,13 @@ def _failure(ok: bool, parse_error: str, goal_err: float, keep_err: np.ndarray,
         acted = any(st["object"] == j for st in steps)
         if acted:
             return "the robot acted on another object"
-        # Which of the robot's steps on object 0 displaced it (the hand, or object 0 pushed
-        # into it): the one that moved it most.
+        # Which of the robot's steps on object 0 displaced it, and how: object 0 pushed
+        # into it (its path came within the two's half widths of it), or the hand or the
+        # forearm swept it.
         worst = max(steps, key=lambda st: st["moved"][j])
-        return f"another object displaced by a {worst['primitive']} of the moved one"
+        near = worst.get("path_gap", [np.inf] * (j + 1))[j] <= s3.contact_gap
+        how = "the moved object shoved it" if near else "the hand or arm swept it"
+        return f"another object displaced: {how} (a {worst['primitive']})"
     if goal_err > s3.goal_tolerance:
         return "goal missed"
     return "other"
