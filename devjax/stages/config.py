@@ -333,6 +333,8 @@ class Stage3Config:
       sweep_noise, sweep_tremor, sweep_threshold: the pause detector's sweep (the depth
         noise and the tremor rendered, the speed threshold applied).
       sweep_demos: motionese demonstrations per (noise, tremor) of the sweep (0: none).
+      plan_batch: imitations planned at once (each holds its beam search's kernel values:
+        0.7 GB with a large Stage II's models; more on a card).
       batch: worlds per engine call (None: the engine's default).
     """
 
@@ -367,6 +369,7 @@ class Stage3Config:
     sweep_tremor: tuple[float, ...] = (0.0, 0.002, 0.006)
     sweep_threshold: tuple[float, ...] = (0.01, 0.02, 0.04)
     sweep_demos: int = 3
+    plan_batch: int = 4
     batch: int | None = None
 
     def __post_init__(self) -> None:
@@ -388,6 +391,8 @@ class Stage3Config:
         r, d, lv = self.exhaustive
         if r < 2 or d < 3 or lv < 1:
             raise ValueError("exhaustive needs rings >= 2, directions >= 3, levels >= 1")
+        if self.plan_batch < 1:
+            raise ValueError("plan_batch must be >= 1")
         if self.emulation_goals < 0 or self.sweep_demos < 0:
             raise ValueError("emulation_goals and sweep_demos must be >= 0")
         if self.batch is not None and self.batch < 1:

@@ -55,6 +55,7 @@ class ImitationSettings:
       refine: refine the first step's end by gradient descent (planner.refine).
       step_cost: a plan's error penalty per step (m).
       min_gain: a step must be predicted to lower the error by this much (m).
+      plan_batch: sequences planned at once (memory: ``_plan_all``).
     """
 
     tolerance: float = 0.03
@@ -65,6 +66,7 @@ class ImitationSettings:
     refine: bool = True
     step_cost: float = 0.005
     min_gain: float = 0.005
+    plan_batch: int = 4
 
 
 def planning_state(state: SceneState) -> np.ndarray:
@@ -75,11 +77,13 @@ def planning_state(state: SceneState) -> np.ndarray:
     return f
 
 
-@partial(jax.jit, static_argnames=("depth", "beam", "refine_end"))
+@partial(jax.jit, static_argnames=("depth", "beam", "refine_end", "plan_batch"))
 def _plan_all(planner: Planner, states, goals, held, rest_z, tolerance, step_cost, depth,
-              beam, refine_end):  # fmt: skip
+              beam, refine_end, plan_batch):  # fmt: skip
     """Per sequence: the first step of its plan (refined), the plan's length, the unrefined
-    first step, the current error, and the whole plan."""
+    first step, the current error, and the whole plan. ``plan_batch`` sequences at a time
+    (vmapped; ``lax.map`` over the chunks): a beam search holds beam x primitives x ends x
+    support vectors kernel values per sequence (0.7 GB with a large Stage II's models)."""
 
     def one(s, g, h, z):
         plan, length = beam_search(planner, s, g, h, z, depth, beam, tolerance, step_cost)
@@ -91,7 +95,7 @@ def _plan_all(planner: Planner, states, goals, held, rest_z, tolerance, step_cos
         out = out._replace(error=state_error(planner, out.state, g))
         return out, length, first, state_error(planner, s, g), plan
 
-    return jax.vmap(one)(states, goals, held, rest_z)
+    return jax.lax.map(lambda a: one(*a), (states, goals, held, rest_z), batch_size=plan_batch)
 
 
 def imitate(
@@ -158,7 +162,8 @@ def imitate(
         step, length, raw, err0, plans = _plan_all(planner, jnp.asarray(cur), jnp.asarray(goal_now),
                                             jnp.asarray(state.held, jnp.int32),
                                             jnp.asarray(rest_z), cfg.tolerance, cfg.step_cost,
-                                            cfg.depth, cfg.beam, cfg.refine)  # fmt: skip
+                                            cfg.depth, cfg.beam, cfg.refine,
+                                            cfg.plan_batch)  # fmt: skip
         step, raw = jax.tree.map(np.asarray, step), jax.tree.map(np.asarray, raw)
         plans = jax.tree.map(np.asarray, plans)
         length, err0 = np.asarray(length), np.asarray(err0)

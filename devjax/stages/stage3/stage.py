@@ -102,7 +102,7 @@ class Stage3Result:
 
 def settings_of(s3: Stage3Config) -> ImitationSettings:
     return ImitationSettings(s3.tolerance, s3.max_steps, s3.subgoal_steps, s3.depth, s3.beam,
-                             s3.refine, s3.step_cost, s3.min_gain)  # fmt: skip
+                             s3.refine, s3.step_cost, s3.min_gain, s3.plan_batch)  # fmt: skip
 
 
 def planner_of(cfg: RunConfig, executed: list[dict], predictors: Predictors, grid=None) -> Planner:
