@@ -10,7 +10,8 @@ The predictors: a run's Stage II models (``--run``), or by default random kernel
 of the paper configuration's sizes (77, 173 and 160 support vectors of 46 inputs, 4
 outputs; 50-65 for the detectors): the time depends on the sizes alone. Ends: the default
 grid (6 rings x 16 directions x 7 heights = 567 per primitive, 3 primitives). States and
-goals: random scenes of K objects. JAX: compile reported on its own (first call minus a
+goals: random scenes of K objects, vmapped ``--chunk`` at a time (``lax.map`` over the
+chunks: memory). JAX: compile reported on its own (first call minus a
 timed one), then the best of ``--repeats`` timed calls ending in ``block_until_ready``.
 Writes benchmarks/results/bench_planning-*.json (and regenerates RESULTS.md's summary).
 """
@@ -107,6 +108,12 @@ def main() -> int:
     ap.add_argument("--depth", type=int, default=3)
     ap.add_argument("--beam", type=int, default=8)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument(
+        "--chunk",
+        type=int,
+        default=32,
+        help="goals vmapped at once (a beam search holds ~70 MB a goal)",
+    )
     ap.add_argument("--peer-goals", type=int, default=32, help="goals the NumPy peer plans")
     args = ap.parse_args()
     if args.run:
@@ -121,10 +128,14 @@ def main() -> int:
                            held_heights=(-0.12, 0.06))  # fmt: skip
     ends = int(np.prod(planner.ends.shape[:2]))
     rng = np.random.default_rng(0)
-    grid = jax.jit(jax.vmap(best_step, in_axes=(None, 0, 0, 0, 0)))
-    fine = jax.jit(jax.vmap(refine, in_axes=(None, 0, 0, 0, 0, 0)))
-    beam = jax.jit(jax.vmap(partial(beam_search, depth=args.depth, beam=args.beam),
-                            in_axes=(None, 0, 0, 0, 0)))  # fmt: skip
+
+    def batched(fn):
+        """fn over a batch of goals: vmapped, ``--chunk`` goals at a time (lax.map)."""
+        return jax.jit(lambda p, *xs: jax.lax.map(lambda a: fn(p, *a), xs, batch_size=args.chunk))
+
+    grid = batched(best_step)
+    fine = batched(refine)
+    beam = batched(partial(beam_search, depth=args.depth, beam=args.beam))
     runs, rows = [], []
     for g in args.goals:
         s, goal = (
@@ -160,7 +171,7 @@ def main() -> int:
     _results.write("bench_planning", {
         "benchmark_name": "bench_planning", "source": source, "objects": args.objects,
         "ends_per_goal": ends * args.objects, "depth": args.depth, "beam": args.beam,
-        "runs": runs, "numpy_goals_per_s": peer, "numpy_goals": n,
+        "runs": runs, "chunk": args.chunk, "numpy_goals_per_s": peer, "numpy_goals": n,
         "numpy_max_error_difference": agree,
     }, rows)  # fmt: skip
     return 0

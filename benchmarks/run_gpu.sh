@@ -179,7 +179,8 @@ for s in "${steps[@]}"; do
       --threads "$(nproc)" ;;
     # Stage III's planning throughput (issue 33): goals planned per second, grid and beam
     # search, vmapped over 1,024 and 16,384 goals on the card.
-    planning) step planning 200 python3 benchmarks/bench_planning.py --goals 1024 16384 ;;
+    planning) step planning 200 python3 benchmarks/bench_planning.py --goals 1024 16384 \
+      --chunk 256 ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done
