@@ -159,11 +159,19 @@ def imitate(
         goal_now = np.stack([goals[i][min(transition[i], len(goals[i]) - 1)] if len(goals[i])
                              else cur[i] for i in range(s)])  # fmt: skip
         goal_now[still] = cur[still]
-        step, length, raw, err0, plans = _plan_all(planner, jnp.asarray(cur), jnp.asarray(goal_now),
-                                            jnp.asarray(state.held, jnp.int32),
-                                            jnp.asarray(rest_z), cfg.tolerance, cfg.step_cost,
-                                            cfg.depth, cfg.beam, cfg.refine,
-                                            cfg.plan_batch)  # fmt: skip
+        step, length, raw, err0, plans = _plan_all(
+            planner,
+            jnp.asarray(cur),
+            jnp.asarray(goal_now),
+            jnp.asarray(state.held, jnp.int32),
+            jnp.asarray(rest_z),
+            cfg.tolerance,
+            cfg.step_cost,
+            cfg.depth,
+            cfg.beam,
+            cfg.refine,
+            cfg.plan_batch,
+        )
         step, raw = jax.tree.map(np.asarray, step), jax.tree.map(np.asarray, raw)
         plans = jax.tree.map(np.asarray, plans)
         length, err0 = np.asarray(length), np.asarray(err0)
