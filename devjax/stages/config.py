@@ -304,7 +304,8 @@ class Stage3Config:
       tasks: the tasks, each with its kinds of demonstration.
       seeds: demonstrations (and imitations) per task and kind, where the task names none;
         each draws its placement (``jitter``), the tutor's tremor and the camera's noise.
-      jitter: every object's start moves by up to this much in x and y (m, uniform).
+      jitter: each start arrangement moves as a whole by up to this much in x and y (m,
+        uniform).
       frame_rate: the camera's frames per second while the robot watches (the SR-4000
         delivers up to 50).
       depth_noise: the camera's range noise in Stage III (m; the SR-4000's 1 cm), watching

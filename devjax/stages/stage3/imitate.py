@@ -98,6 +98,25 @@ def _plan_all(planner: Planner, states, goals, held, rest_z, tolerance, step_cos
     return jax.lax.map(lambda a: one(*a), (states, goals, held, rest_z), batch_size=plan_batch)
 
 
+def _padded(active: np.ndarray, least: int) -> np.ndarray:
+    """``active`` row indices padded with its first to a power of two >= ``least``."""
+    m = max(least, 1 << int(np.ceil(np.log2(max(len(active), 1)))))
+    return np.r_[active, np.full(m - len(active), active[0])]
+
+
+def _scatter(tree, rows: np.ndarray, s: int):
+    """A pytree of per-row arrays (for ``rows``) as arrays of all ``s`` sequences (rows not
+    planned read zeros; the first occurrence of a padded row wins)."""
+    first = np.unique(rows, return_index=True)[1]
+
+    def one(a):
+        full = np.zeros((s,) + a.shape[1:], a.dtype)
+        full[rows[first]] = a[first]
+        return full
+
+    return jax.tree.map(one, tree)
+
+
 def imitate(
     runner: SceneRunner,
     planner: Planner,
@@ -155,16 +174,19 @@ def imitate(
         if not len(active):
             break
         cur = planning_state(state).astype(np.float32)
-        # (a sequence with no goal left plans towards where it stands; it does not act)
         goal_now = np.stack([goals[i][min(transition[i], len(goals[i]) - 1)] if len(goals[i])
                              else cur[i] for i in range(s)])  # fmt: skip
         goal_now[still] = cur[still]
-        step, length, raw, err0, plans = _plan_all(
+        # Plan for the sequences still imitating only, padded (with the first of them) to a
+        # power of two of at least plan_batch rows: few shapes to compile, none wasted on
+        # finished sequences. Results are read back into rows of all S.
+        rows = _padded(active, cfg.plan_batch)
+        out = _plan_all(
             planner,
-            jnp.asarray(cur),
-            jnp.asarray(goal_now),
-            jnp.asarray(state.held, jnp.int32),
-            jnp.asarray(rest_z),
+            jnp.asarray(cur[rows]),
+            jnp.asarray(goal_now[rows]),
+            jnp.asarray(state.held[rows], jnp.int32),
+            jnp.asarray(rest_z[rows]),
             cfg.tolerance,
             cfg.step_cost,
             cfg.depth,
@@ -172,9 +194,8 @@ def imitate(
             cfg.refine,
             cfg.plan_batch,
         )
-        step, raw = jax.tree.map(np.asarray, step), jax.tree.map(np.asarray, raw)
-        plans = jax.tree.map(np.asarray, plans)
-        length, err0 = np.asarray(length), np.asarray(err0)
+        step, length, raw, err0, plans = (_scatter(jax.tree.map(np.asarray, o), rows, s)
+                                          for o in out)  # fmt: skip
         act = []
         for i in active:
             reached = err0[i] <= cfg.tolerance

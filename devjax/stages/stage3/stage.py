@@ -134,9 +134,12 @@ def _runner(cfg: RunConfig, scene: tuple, key, depth_noise: float | None = None)
 
 
 def task_placements(cfg: RunConfig, task: TaskConfig, rng: np.random.Generator) -> np.ndarray:
-    """(K, 3) the task's start centres jittered (z: on the table)."""
+    """(K, 3) the task's start centres, the arrangement moved as a whole by a random offset
+    (z: on the table). One offset for all the objects: the gaps between them are the task's
+    (jittered apart, two objects 2.5 cm apart came within 1 cm, where the camera sees them
+    as one: docs/stage3.md)."""
     c = np.array([[x, y, np.nan] for x, y in task.centres], np.float64)
-    c[:, :2] += rng.uniform(-cfg.stage3.jitter, cfg.stage3.jitter, (len(c), 2))
+    c[:, :2] += rng.uniform(-cfg.stage3.jitter, cfg.stage3.jitter, 2)
     top = cfg.world.table_top
     c[:, 2] = [top + get_object(n).half_height for n in task.objects]
     return c
@@ -210,7 +213,7 @@ def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log
         t0 = time.perf_counter()
         # A tutor's path through another object cannot be demonstrated (a jittered
         # placement may put one in the way): that demonstration fails, the rest go on.
-        blocked = {}
+        blocked: dict[int, str] = {}
         for j, r in enumerate(rows):
             try:
                 runner.poses(np.zeros(len(r[5].positions), np.int64),
@@ -220,15 +223,21 @@ def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log
         shown = [j for j in range(n) if j not in blocked]
         seen = [None] * n
         if shown:
-            for j, w in zip(shown, watch(runner, np.zeros(len(shown), np.int64), centres[shown],
-                                         np.zeros(len(shown), np.int64),
-                                         [rows[j][5] for j in shown]), strict=True):  # fmt: skip
+            got = watch(runner, np.zeros(len(shown), np.int64), centres[shown],
+                        np.zeros(len(shown), np.int64), [rows[j][5] for j in shown],
+                        require_seen=False)  # fmt: skip
+            for j, w in zip(shown, got, strict=True):
+                if w is None:
+                    blocked[j] = ("the robot does not see every object at the start (one "
+                                  "hidden, or too near another to be told apart)")  # fmt: skip
                 seen[j] = w
         seconds["watch_s"] = time.perf_counter() - t0
         segs = [(None, blocked[j]) if j in blocked else _segment(cfg, seen[j], rows[j][2])
                 for j in range(n)]  # fmt: skip
         t0 = time.perf_counter()
-        state = runner.reset(np.zeros(n, np.int64), centres)
+        # (an object the robot cannot see at the start takes an empty slot: its
+        # demonstration was not parsed, and nothing is planned for it)
+        state = runner.reset(np.zeros(n, np.int64), centres, require_seen=False)
         # A demonstration not parsed: nothing to imitate (its goal list is empty).
         goals = [seg.states[1:] if seg is not None else np.zeros((0, len(scene), 43))
                  for seg, _ in segs]  # fmt: skip

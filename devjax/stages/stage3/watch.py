@@ -64,7 +64,9 @@ def watch(
     centres: np.ndarray,
     actor: Sequence[int],
     demos: Sequence[Demonstration],
-) -> list[Watched]:
+    *,
+    require_seen: bool = True,
+) -> list[Watched | None]:
     """Render and perceive D demonstrations at once.
 
     Args:
@@ -74,9 +76,12 @@ def watch(
         table); the moved object's is replaced by its path.
       actor: (D,) the object each tutor moves.
       demos: D demonstrations (tutor.demonstrate), of any lengths.
+      require_seen: a demonstration whose first frame does not show every object (one
+        hidden behind another, or so near it that the two are one component) is a
+        ValueError; False: its entry is None (the robot could not tell what it watched).
 
     Returns:
-      one ``Watched`` per demonstration.
+      one ``Watched`` per demonstration (or None, above).
     """
     scene_index = np.asarray(scene_index, np.int64)
     actor = np.asarray(actor, np.int64)
@@ -112,6 +117,9 @@ def watch(
     out = []
     for i, (s, n) in enumerate(zip(starts, lengths, strict=True)):
         slot_of, missing = match_objects(truth[s], tracked[i, 0])
+        if missing and not require_seen:
+            out.append(None)
+            continue
         if missing:
             raise ValueError(
                 f"demonstration {i}: the camera does not see object(s) {missing} in the first "
