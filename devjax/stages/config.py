@@ -12,6 +12,7 @@ import dataclasses
 from devjax.engine.backend import BACKENDS
 from devjax.perception.camera import CameraConfig, check_sees_table
 from devjax.perception.features import PerceptionConfig
+from devjax.stages.stage3.imitate import ImitationSettings
 from devjax.stages.stage3.tutor import DemoStyle
 from devjax.world.objects import STAGE2_OBJECTS, ObjectSpec, get_object, random_objects
 from devjax.world.sampler import Stage1Sampler
@@ -24,6 +25,7 @@ ZONES = ("separate", "merged")
 ML_BACKENDS = ("jax", "sklearn")
 SIGNATURE_SETS = ("all", "representatives")
 DETECTORS = ("threshold", "minima")
+_IMITATION = ImitationSettings()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -349,14 +351,15 @@ class Stage3Config:
     smooth_s: float = 0.5
     move_min: float = 0.03
     detector: str = "threshold"
-    tolerance: float = 0.03
-    max_steps: int = 3
-    subgoal_steps: int = 1
-    depth: int = 3
-    beam: int = 8
-    refine: bool = True
-    step_cost: float = 0.005
-    min_gain: float = 0.005
+    # How the robot imitates: the defaults are stage3/imitate.py's (one place).
+    tolerance: float = _IMITATION.tolerance
+    max_steps: int = _IMITATION.max_steps
+    subgoal_steps: int = _IMITATION.subgoal_steps
+    depth: int = _IMITATION.depth
+    beam: int = _IMITATION.beam
+    refine: bool = _IMITATION.refine
+    step_cost: float = _IMITATION.step_cost
+    min_gain: float = _IMITATION.min_gain
     vis_weight: float = 0.1
     rings: int = 6
     directions: int = 16
@@ -370,7 +373,7 @@ class Stage3Config:
     sweep_tremor: tuple[float, ...] = (0.0, 0.002, 0.006)
     sweep_threshold: tuple[float, ...] = (0.01, 0.02, 0.04)
     sweep_demos: int = 3
-    plan_batch: int = 4
+    plan_batch: int = _IMITATION.plan_batch
     batch: int | None = None
 
     def __post_init__(self) -> None:
