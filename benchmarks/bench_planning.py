@@ -65,6 +65,7 @@ def numpy_grid(planner, states, goals) -> np.ndarray:
     """(G,) the best single step's error, one goal at a time in NumPy (the peer)."""
     w = np.asarray(planner.weights)
     models = [jax.tree.map(np.asarray, m) for m in planner.effect]
+    detectors = [jax.tree.map(np.asarray, m) for m in planner.affordance]
     ends = np.asarray(planner.ends)
     out = np.empty(len(states))
     for i, (s, g) in enumerate(zip(states, goals, strict=True)):
@@ -82,6 +83,11 @@ def numpy_grid(planner, states, goals) -> np.ndarray:
             eff = eff.reshape(k, len(e), 4)
             moved = np.linalg.norm(r[:, None] - eff * w, axis=-1)
             err = base.sum() - base[:, None] + moved
+            a = detectors[b]
+            za = (s - a.x_mean) / a.x_scale
+            da = (za * za).sum(1)[:, None] - 2 * za @ a.support.T + (a.support**2).sum(1)[None]
+            yes = (np.exp(-a.gamma[0] * np.maximum(da, 0)) @ a.coef[0] + a.bias[0]) > 0
+            err = np.where((yes & (s[:, 0] > 0))[:, None], err, np.inf)  # the same rule
             best = min(best, float(err.min()))
         out[i] = best
     return out
