@@ -439,13 +439,15 @@ def pause_sweep(cfg: RunConfig, log: Log) -> list[dict]:
         n = len(demos)
         with _runner(cfg, scene, key, depth_noise=noise) as runner:
             seen = watch(runner, np.zeros(n, np.int64), np.stack(starts), np.zeros(n, np.int64),
-                         demos)  # fmt: skip
+                         demos, require_seen=False)  # fmt: skip
         for threshold in s3.sweep_threshold:
             per = {tr: [] for tr in s3.sweep_tremor}
             found = {tr: [] for tr in s3.sweep_tremor}
             for j, (w, demo) in enumerate(zip(seen, demos, strict=True)):
                 tremor = s3.sweep_tremor[j // s3.sweep_demos]
                 try:
+                    if w is None:  # the camera could not tell the objects apart at the start
+                        raise ValueError("not seen")
                     seg = segment(w, threshold=threshold, min_pause_s=s3.pause_s,
                                   smooth_s=s3.smooth_s, move_min=s3.move_min)  # fmt: skip
                     per[tremor].append(boundary_f1(seg.pauses, demo.pauses, dt))
