@@ -32,7 +32,7 @@ from devjax.stages.sequences import SceneRunner
 from devjax.stages.stage1 import kind_of
 from devjax.stages.stage2.trials import camera_of, primitive_params, random_ends
 from devjax.stages.stage3.imitate import ImitationSettings, imitate
-from devjax.stages.stage3.planner import Planner, best_step, end_grid, make_planner, refine
+from devjax.stages.stage3.planner import Planner, best_step, make_planner, refine
 from devjax.stages.stage3.segmentation import boundary_f1
 from devjax.stages.stage3.subgoals import Segmentation, segment
 from devjax.stages.stage3.tutor import Demonstration, demonstrate
@@ -325,13 +325,15 @@ def summarize(records: list[dict]) -> dict[str, dict[str, dict]]:
     return table
 
 
-def emulation_study(cfg: RunConfig, planner: Planner, names, kinds, swipes, log: Log):
+def emulation_study(cfg: RunConfig, planner: Planner, coarse: Planner, names, kinds, swipes,
+                    log: Log):  # fmt: skip
     """Goal emulation alone (eq. 7) on held-out single-step goals: each goal is where a
     random execution (random primitive, Stage II.b's random end) left the first task's
     moved object from a random placement; the robot, reset to that placement, plans the
     step (the grid's choice and the refined one) and executes each; the exhaustive
     simulation runs every end of a coarse grid (``exhaustive``) of every primitive from the
-    same start. Errors are the truth's (the object's final centre against the goal's)."""
+    same start (``coarse``: the planner on that grid). Errors are the truth's (the object's
+    final centre against the goal's)."""
     s3 = cfg.stage3
     m = s3.emulation_goals
     if m < 1:
@@ -345,7 +347,6 @@ def emulation_study(cfg: RunConfig, planner: Planner, names, kinds, swipes, log:
     b = rng.integers(0, len(names), m)
     params = SwipeParams(*(np.asarray(f)[b] for f in swipes))
     params = params._replace(end=random_ends(jax.random.fold_in(key, 1), params, cfg))
-    coarse = planner_of_grid(cfg, planner, s3.exhaustive)
     rows = []
     with _runner(cfg, scene, key) as runner:
         idx = np.zeros(m, np.int64)
@@ -399,19 +400,6 @@ def emulation_study(cfg: RunConfig, planner: Planner, names, kinds, swipes, log:
                            "executed_cm": float(100 * ex_err[i, best])},
         })  # fmt: skip
     return rows
-
-
-def planner_of_grid(cfg: RunConfig, planner: Planner, grid) -> Planner:
-    """``planner`` with the ends of another grid (rings, directions, levels)."""
-    rings, directions, levels = grid
-    lo, hi = np.asarray(planner.lo), np.asarray(planner.hi)
-    reach = cfg.stage2.end_reach
-    ends = np.stack([
-        end_grid(np.asarray(planner.target[b]), reach, (float(lo[b, 2]), float(hi[b, 2])),
-                 rings, directions, levels if hi[b, 2] > lo[b, 2] else 1)
-        for b in range(len(planner.effect))
-    ])  # fmt: skip
-    return planner._replace(ends=jax.numpy.asarray(ends))
 
 
 def pause_sweep(cfg: RunConfig, log: Log) -> list[dict]:
@@ -497,7 +485,8 @@ def run_stage3(
         log(f"stage 3: {task.name}: {len(rec)} imitations in {time.perf_counter() - t0:.1f} s; "
             + ", ".join(f"{k} {v:.2f}" for k, v in rates.items()))  # fmt: skip
     t0 = time.perf_counter()
-    emulation = emulation_study(cfg, planner, names, kinds, swipes, log)
+    coarse = planner_of(cfg, executed, predictors, s3.exhaustive)  # the exhaustive ends
+    emulation = emulation_study(cfg, planner, coarse, names, kinds, swipes, log)
     seconds["emulation_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     sweep = pause_sweep(cfg, log)
