@@ -4,6 +4,10 @@
       [--object NAME] [--threads K] [--batch B] [--no-perception] [--quiet] [key=value ...]
   devjax run [CONFIG] [--out DIR] [--stages 1,2,3] [--resume] [--force] [key=value ...]
   devjax sweep SWEEP [--out DIR] [--stages 1,2,3] [--resume] [--force] [key=value ...]
+  devjax view RUN_DIR [--web] [--web-port P] [--grpc-port P] [--bind ADDR]
+
+``--record`` (run, sweep) writes a rerun recording of the run, ``recording.rrd``, which
+``devjax view`` opens.
 
 Entry points own process-wide settings: the JAX persistent compilation cache is switched on
 here (``DEVJAX_JAX_CACHE`` or ~/.cache/devjax/jax), never at import. This module imports
@@ -106,6 +110,17 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _view(args: argparse.Namespace) -> int:
+    from devjax.record import viewer
+
+    try:
+        return viewer.view(args.run_dir, web=args.web, web_port=args.web_port,
+                           grpc_port=args.grpc_port, bind=args.bind)  # fmt: skip
+    except ValueError as e:
+        print(f"devjax view: {e}", file=sys.stderr)
+        return 2
+
+
 def _stages(text: str) -> list[int]:
     try:
         return [int(s) for s in text.split(",") if s.strip()]
@@ -142,6 +157,8 @@ def _run_options(p: argparse.ArgumentParser, out_help: str) -> None:
     p.add_argument("--resume", action="store_true", help="skip stages already complete")
     p.add_argument("--force", action="store_true", help="replace another config's run")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--record", action="store_true", help="write a rerun recording, "
+                   "recording.rrd (record.enabled=true; see `devjax view`)")  # fmt: skip
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -187,6 +204,15 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("sweep", help="sweep YAML (base, set, grid or points)")
     _run_options(w, "sweep directory (default: runs/<sweep name>)")
     w.set_defaults(func=_sweep)
+
+    v = sub.add_parser("view", help="open a run's recording in the rerun viewer")
+    v.add_argument("run_dir", help="a run directory with recording.rrd (devjax run --record)")
+    v.add_argument("--web", action="store_true", help="serve the web viewer instead of "
+                   "opening the native one (for a machine without a display)")  # fmt: skip
+    v.add_argument("--web-port", type=int, default=9090, help="the web viewer's HTTP port")
+    v.add_argument("--grpc-port", type=int, default=9876, help="the recording's gRPC port")
+    v.add_argument("--bind", default="127.0.0.1", help="address to serve on (0.0.0.0: all)")
+    v.set_defaults(func=_view)
     return p
 
 
@@ -200,7 +226,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(w for w in rest if w not in extra)}")
     if extra:
         args.overrides = [*args.overrides, *extra]
-    _enable_compilation_cache()
+    if getattr(args, "record", False):
+        args.overrides = [*args.overrides, "record.enabled=true"]
+    if args.command != "view":  # the viewer needs no JAX
+        _enable_compilation_cache()
     return args.func(args)
 
 

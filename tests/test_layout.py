@@ -21,6 +21,7 @@ LAYERS = (
     "devjax.engine",
     "devjax.perception",
     "devjax.stages",
+    "devjax.record",
     "devjax.run",
     "devjax",  # devjax/__init__.py and the command line, above everything
 )

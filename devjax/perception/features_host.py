@@ -256,15 +256,16 @@ def _component(points, mask, camera, cfg: PerceptionConfig, world: WorldConfig) 
     return np.concatenate([[1.0], 0.5 * (hi + lo), hi - lo, shape]).astype(np.float32)
 
 
-def image_features(depth: np.ndarray, directions: np.ndarray, camera: np.ndarray,
-                   cfg: PerceptionConfig, world: WorldConfig) -> np.ndarray:  # fmt: skip
-    """(K, 43) float32 features of the K = ``max_objects`` largest objects of one range
-    image (H, W), largest first (unused slots all zeros): features.py's ``image_features``.
-
-    Args:
-      depth: (H, W) range image (``NO_HIT`` = no data); directions: (H, W, 3) the camera's
-        unit rays; camera: (3,) its centre.
-    """
+def segmentation(
+    depth: np.ndarray,
+    directions: np.ndarray,
+    camera: np.ndarray,
+    cfg: PerceptionConfig,
+    world: WorldConfig,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The first half of ``image_features``: (H, W, 3) world points of the median-filtered
+    range image (H, W) and (H, W) int32 component labels of the region of interest (0:
+    outside it; ``largest_components`` picks the objects among them)."""
     need = pixels_that_may_enter_roi(depth, roi_range_limit(directions, camera, cfg, world),
                                      cfg.median)  # fmt: skip
     depth = median_filter(depth, cfg.median, need)
@@ -275,6 +276,19 @@ def image_features(depth: np.ndarray, directions: np.ndarray, camera: np.ndarray
         rows, cols = np.nonzero(roi)
         box = (slice(rows.min(), rows.max() + 1), slice(cols.min(), cols.max() + 1))
         labels[box] = label_components(points[box], roi[box], cfg.depth_jump)
+    return points, labels
+
+
+def image_features(depth: np.ndarray, directions: np.ndarray, camera: np.ndarray,
+                   cfg: PerceptionConfig, world: WorldConfig) -> np.ndarray:  # fmt: skip
+    """(K, 43) float32 features of the K = ``max_objects`` largest objects of one range
+    image (H, W), largest first (unused slots all zeros): features.py's ``image_features``.
+
+    Args:
+      depth: (H, W) range image (``NO_HIT`` = no data); directions: (H, W, 3) the camera's
+        unit rays; camera: (3,) its centre.
+    """
+    points, labels = segmentation(depth, directions, camera, cfg, world)
     out = np.zeros((cfg.max_objects, N_FEATURES), np.float32)
     chosen, _ = largest_components(labels, cfg.max_objects)
     h, w = depth.shape

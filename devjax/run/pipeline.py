@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from devjax.run import config as config_mod
-from devjax.run import stage1, stage2, stage3
+from devjax.run import recording, stage1, stage2, stage3
 from devjax.run.rundir import RunDir
 from devjax.stages.config import RunConfig
 
@@ -68,6 +68,7 @@ def run(
         summaries[s] = step.execute(cfg, rd, tmp, log, progress)
         rd.commit(step.name, tmp, {"seconds": time.perf_counter() - t0})
         log(f"stage {s}: done in {time.perf_counter() - t0:.1f} s -> {rd.stage_dir(step.name)}")
+    recording.record(cfg, rd, log)  # after the stages, from their artifacts (off: nothing)
     rd.write_report(report(cfg, rd))
     return summaries
 
@@ -80,4 +81,5 @@ def report(cfg: RunConfig, rd: RunDir) -> str:
             lines += step.report(rd.stage_dir(step.name))
         elif s == 1:
             lines += ["Stage I has not run in this directory.", ""]
+    lines += recording.report(rd)
     return "\n".join(lines) + "\n"

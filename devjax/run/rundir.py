@@ -45,8 +45,15 @@ def config_text(resolved: dict) -> str:
     return yaml.safe_dump(resolved, sort_keys=True)
 
 
+# Config sections that change what is shown of a run, not what it computes: left out of
+# the run's identity, so that recording a finished run does not make it another config's.
+VIEW_ONLY = ("record",)
+
+
 def config_digest(resolved: dict) -> str:
-    return hashlib.sha256(config_text(resolved).encode()).hexdigest()[:16]
+    """The run's identity: the resolved config without its VIEW_ONLY sections."""
+    identity = {k: v for k, v in resolved.items() if k not in VIEW_ONLY}
+    return hashlib.sha256(config_text(identity).encode()).hexdigest()[:16]
 
 
 class RunDir:
@@ -74,8 +81,10 @@ class RunDir:
                         "--out, or --force to replace it"
                     )
                 for child in self.path.iterdir():
-                    if child.is_dir() and child.name.startswith(("stage", ".stage")):
+                    if child.is_dir() and child.name.startswith(("stage", ".stage", "recording")):
                         shutil.rmtree(child)
+                    elif child.name == "recording.rrd":
+                        child.unlink()
         for stale in self.path.glob(".stage*.partial-*"):
             shutil.rmtree(stale, ignore_errors=True)
         self._write_text(cfg_file, config_text(resolved))

@@ -452,6 +452,42 @@ class MLConfig:
             raise ValueError("tol must be in (0, 1)")
 
 
+# The recording (devjax/record/) is made from a stage's artifacts after the stage, never
+# inside it: with ``enabled`` false nothing of it runs. The section is not part of a run's
+# identity (run/rundir.py VIEW_ONLY): recording a finished run runs no stage again.
+@dataclasses.dataclass(frozen=True)
+class RecordConfig:
+    """What a run's rerun recording holds (``record``; devjax/record/).
+
+    Attributes:
+      enabled: write ``recording.rrd`` into the run directory (``devjax run --record``).
+      all_below: Stage I executions up to which every one is replayed in 3-D; above it, a
+        sample of ``per_cluster`` executions of each cluster of the primitives' channel.
+      per_cluster: executions of each cluster replayed when Stage I is larger.
+      frames: range images (with their segmentation) per replayed execution, evenly spaced
+        over the swipe.
+      stage2_max: Stage II executions logged per data set (affordance, effect); a seeded
+        sample when there are more.
+      imitations_max: Stage III imitations logged step by step (the first of each task and
+        kind also with its whole demonstration).
+    """
+
+    enabled: bool = False
+    all_below: int = 100
+    per_cluster: int = 8
+    frames: int = 3
+    stage2_max: int = 2000
+    imitations_max: int = 200
+
+    def __post_init__(self) -> None:
+        for name in ("all_below", "per_cluster", "frames", "stage2_max", "imitations_max"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+        if self.per_cluster < 1:
+            raise ValueError(f"per_cluster must be at least 1, got {self.per_cluster}")
+
+
 @dataclasses.dataclass(frozen=True)
 class RunConfig:
     """One run of the stages. ``seed`` is the only source of randomness."""
@@ -465,6 +501,7 @@ class RunConfig:
     stage2: Stage2Config = dataclasses.field(default_factory=Stage2Config)
     ml: MLConfig = dataclasses.field(default_factory=MLConfig)
     stage3: Stage3Config = dataclasses.field(default_factory=Stage3Config)
+    record: RecordConfig = dataclasses.field(default_factory=RecordConfig)
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):

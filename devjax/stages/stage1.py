@@ -296,14 +296,19 @@ def _time_param(values: np.ndarray) -> float:
     return float(values[did].mean()) if did.mean() > 0.5 else -1.0
 
 
+def cluster_order(labels: np.ndarray) -> np.ndarray:
+    """The cluster labels, largest cluster first (ties: the smaller label): the order of
+    ``form_primitives``' primitives."""
+    return np.argsort(-np.bincount(labels), kind="stable")
+
+
 def form_primitives(arrays: dict[str, np.ndarray], clusters: Clusters, zones: str) -> list[dict]:
     """The primitives of one channel's clusters, largest first (see the module docstring)."""
     rows, labels = clusters.rows, clusters.labels
     tac = zone_tactile(arrays["tactile"], zones).astype(np.float32)
     comp = compact_tactile(arrays, zones)
-    sizes = np.bincount(labels)
     prims, seen = [], {}
-    for c in np.argsort(-sizes, kind="stable"):
+    for c in cluster_order(labels):
         members = rows[labels == c]
         sig = tac[members].mean(0)
         name = name_from_signature(sig)
