@@ -81,3 +81,34 @@ TINY_STAGE2 = [
     "stage2.study_reaches=[0.06]",
     "ml.compare_splits=3",
 ]
+
+# The tiny Stage III of the orchestrator tests (one task, two demonstrations, small plans).
+TINY_STAGE3 = [
+    *TINY_STAGE2,
+    "stage3.seeds=1",
+    "stage3.frame_rate=5",
+    "stage3.rings=3",
+    "stage3.directions=6",
+    "stage3.levels=2",
+    "stage3.depth=2",
+    "stage3.beam=2",
+    "stage3.max_steps=1",
+    "stage3.emulation_goals=1",
+    "stage3.exhaustive=[2,3,1]",
+    "stage3.sweep_demos=1",
+    "stage3.sweep_noise=[0.01]",
+    "stage3.sweep_tremor=[0.002]",
+    "stage3.sweep_threshold=[0.02]",
+    "stage3.tasks=[{name: task3, objects: [box5, box4], centres: [[0.0, -0.08], [0.0, 0.0]],"
+    " goal: [0.0, 0.08], demos: [{name: naive, style: {path: arc, duration: 2.0, height: 0.07,"
+    " plane: horizontal, return_s: 1.0}}, {name: motionese, style: {path:"
+    " rectangle, duration: 4.0, height: 0.08, pauses: 2, return_s: 1.0}}]}]",
+]
+
+
+def tiny_stage3(*more: str):
+    """The tiny three-stage run's config, with ``more`` overrides."""
+    from devjax.run import config
+    from devjax.stages import RunConfig
+
+    return config.load(RunConfig, None, [*TINY_STAGE3, *more])

@@ -7,6 +7,7 @@ tests/test_svm_pallas.py`` (benchmarks/run_gpu.sh step gpu-tests).
 """
 
 import os
+import shutil
 from pathlib import Path
 
 import jax
@@ -45,3 +46,28 @@ def box_engine(world_cfg):
 
     with CpuEngine(world_cfg, [get_object("box5")], nthread=os.cpu_count()) as engine:
         yield engine
+
+
+@pytest.fixture(scope="session")
+def stage2_dir(tmp_path_factory):
+    """Stages I and II of the tiny three-stage run (canonical.TINY_STAGE3)."""
+    from canonical import tiny_stage3
+    from devjax.run import pipeline
+
+    out = tmp_path_factory.mktemp("run3")
+    pipeline.run(tiny_stage3(), out, stages=[1, 2], log=lambda s: None)
+    return out
+
+
+@pytest.fixture(scope="session")
+def run_dir(stage2_dir, tmp_path_factory):
+    """The tiny three-stage run, complete (Stage III resumed onto ``stage2_dir``'s copy),
+    and its log lines. Shared by the Stage III and recording tests: copy it to change it."""
+    from canonical import tiny_stage3
+    from devjax.run import pipeline
+
+    out = tmp_path_factory.mktemp("run3full")
+    shutil.copytree(stage2_dir, out, dirs_exist_ok=True)
+    logs = []
+    pipeline.run(tiny_stage3(), out, stages=[1, 2, 3], resume=True, log=logs.append)
+    return out, logs

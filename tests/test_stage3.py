@@ -10,11 +10,11 @@ import jax
 import numpy as np
 import pytest
 
-from canonical import TINY_STAGE2
+from canonical import tiny_stage3 as tiny
 from devjax.perception import CameraConfig
 from devjax.perception.features import POSITION, VISIBILITY
 from devjax.run import config, figures, pipeline
-from devjax.stages import RunConfig, SceneRunner, load_predictors
+from devjax.stages import SceneRunner, load_predictors
 from devjax.stages.stage3 import DemoStyle, boundary_f1, demonstrate, segment, watch
 from devjax.stages.stage3.stage import run_stage3
 from devjax.world import get_object
@@ -72,49 +72,6 @@ def test_a_path_through_an_object_cannot_be_demonstrated(runner, world_cfg):
         watch(runner, [0], centres[None], [0], [bad])
     with pytest.raises(ValueError, match="T >= 2"):
         watch(runner, [0], centres[None], [0], [d._replace(positions=d.positions[:1])])
-
-
-TINY = [
-    *TINY_STAGE2,
-    "stage3.seeds=1",
-    "stage3.frame_rate=5",
-    "stage3.rings=3",
-    "stage3.directions=6",
-    "stage3.levels=2",
-    "stage3.depth=2",
-    "stage3.beam=2",
-    "stage3.max_steps=1",
-    "stage3.emulation_goals=1",
-    "stage3.exhaustive=[2,3,1]",
-    "stage3.sweep_demos=1",
-    "stage3.sweep_noise=[0.01]",
-    "stage3.sweep_tremor=[0.002]",
-    "stage3.sweep_threshold=[0.02]",
-    "stage3.tasks=[{name: task3, objects: [box5, box4], centres: [[0.0, -0.08], [0.0, 0.0]],"
-    " goal: [0.0, 0.08], demos: [{name: naive, style: {path: arc, duration: 2.0, height: 0.07,"
-    " plane: horizontal, return_s: 1.0}}, {name: motionese, style: {path:"
-    " rectangle, duration: 4.0, height: 0.08, pauses: 2, return_s: 1.0}}]}]",
-]
-
-
-def tiny(*more):
-    return config.load(RunConfig, None, [*TINY, *more])
-
-
-@pytest.fixture(scope="module")
-def stage2_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("run3")
-    pipeline.run(tiny(), out, stages=[1, 2], log=lambda s: None)
-    return out
-
-
-@pytest.fixture(scope="module")
-def run_dir(stage2_dir, tmp_path_factory):
-    out = tmp_path_factory.mktemp("run3full")
-    shutil.copytree(stage2_dir, out, dirs_exist_ok=True)
-    logs = []
-    pipeline.run(tiny(), out, stages=[1, 2, 3], resume=True, log=logs.append)
-    return out, logs
 
 
 def _read(d, name):
