@@ -326,6 +326,18 @@ def _planning(p: dict, others: list[dict]) -> list[Row]:
     return out
 
 
+def _recording(p: dict, others: list[dict]) -> list[Row]:
+    """Each stage's recording time against the stage's own wall time (ratio: how many
+    times longer the stage took than its recording)."""
+    out = []
+    for name, s in p["stages"].items():
+        what = ", ".join(f"{k} {v}" for k, v in s["counts"].items() if isinstance(v, int))
+        out.append((f"rerun recording of {name} ({what}), s; {s['bytes'] / 1e6:.1f} MB",
+                    f"{s['seconds']:.1f}", f"the stage itself: {s['stage_seconds']:.0f} s",
+                    _ratio(s["stage_seconds"], s["seconds"])))  # fmt: skip
+    return out
+
+
 # In the table's order.
 HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_rollout": _rollout,
@@ -337,6 +349,7 @@ HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_svm": _svm,
     "bench_pipeline": _pipeline,
     "bench_planning": _planning,
+    "bench_recording": _recording,
     "bench_grasp": _grasp,
     "bench_settings": lambda p, o: [],  # pattern counts, not a figure of merit: see below
 }

@@ -180,3 +180,15 @@ def test_bad_record_settings_name_the_key():
         tiny("record.per_cluster=0")
     with pytest.raises(config.ConfigError, match="record.enabled"):
         tiny("record.enabled=3")
+
+
+def test_with_recording_off_nothing_of_rerun_is_loaded():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import devjax.cli, devjax.run.pipeline, devjax.run.sweep; "
+        "print(sorted(m for m in sys.modules if m == 'rerun' or m.startswith('devjax.record')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]"  # (MJX may print before it)

@@ -19,20 +19,16 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from devjax.record import stage1 as record1
-from devjax.record import stage2 as record2
-from devjax.record import stage3 as record3
-from devjax.record.stream import application_id, merge, recording
 from devjax.run import stage1, stage2, stage3
 from devjax.run.rundir import RunDir, read_json, write_json
 from devjax.stages.config import RunConfig
 
 FOLDER = "recording"
 FILE = "recording.rrd"
-PARTS = {  # stage folder -> (the recording's name, its recorder module)
-    stage1.NAME: ("Stage I: behaviour primitives", record1),
-    stage2.NAME: ("Stage II: affordances and effects", record2),
-    stage3.NAME: ("Stage III: imitation", record3),
+PARTS = {  # stage folder -> the recording's name
+    stage1.NAME: "Stage I: behaviour primitives",
+    stage2.NAME: "Stage II: affordances and effects",
+    stage3.NAME: "Stage III: imitation",
 }
 
 
@@ -46,18 +42,26 @@ def record(cfg: RunConfig, rd: RunDir, log: Callable[[str], None] = print) -> di
     recording is off or no stage is complete."""
     if not cfg.record.enabled:
         return None
+    # Imported here: with recording off, nothing of rerun or the recorders is loaded.
+    from devjax.record import stage1 as record1
+    from devjax.record import stage2 as record2
+    from devjax.record import stage3 as record3
+    from devjax.record.stream import application_id, merge, recording
+
+    recorders = {stage1.NAME: record1, stage2.NAME: record2, stage3.NAME: record3}
     folder = rd.path / FOLDER
     folder.mkdir(exist_ok=True)
     settings = dataclasses.asdict(cfg.record)
     app = application_id(rd.path)
     parts, stages = [], {}
-    for name, (title, recorder) in PARTS.items():
+    for name, title in PARTS.items():
         if not rd.is_complete(name):
             continue
         part, meta = folder / f"{name}.rrd", folder / f"{name}.json"
         done = _digest(rd.stage_dir(name) / "done.json")
         info = read_json(meta) if meta.exists() and part.exists() else None
         if info is None or info.get("done") != done or info.get("settings") != settings:
+            recorder = recorders[name]
             t0 = time.perf_counter()
             with recording(part, app, name, title) as rec:
                 rec.send_blueprint(recorder.blueprint())
