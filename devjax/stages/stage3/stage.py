@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
 import jax
 import numpy as np
@@ -190,41 +191,70 @@ def _failure(ok: bool, parse_error: str, goal_err: float, keep_err: np.ndarray,
     return "other"
 
 
+class Attempt(NamedTuple):
+    """One demonstration of a task to watch and imitate: its kind's name, its seed, the
+    generator of its random subgoal, the start arrangement (K, 3), the goal (3,), and the
+    tutor's demonstration."""
+
+    kind: str
+    seed: int
+    rng: np.random.Generator
+    start: np.ndarray
+    goal: np.ndarray
+    demo: Demonstration
+
+
 def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log: Log):
     """Every demonstration of task ``t`` (all kinds, all seeds) and its imitation; the
     records, the examples and the wall times (watch, imitate)."""
     s3 = cfg.stage3
     task = s3.tasks[t]
-    scene = tuple(get_object(n) for n in task.objects)
     dt = 1.0 / s3.frame_rate
     key = jax.random.fold_in(jax.random.fold_in(jax.random.key(cfg.seed), STREAM_TASKS), t)
-    rows = []  # (kind index, seed, rng, start, goal, demo)
+    attempts = []
     for d, demo_cfg in enumerate(task.demos):
         for i in range(task.seeds or s3.seeds):
             rng = np.random.default_rng((cfg.seed, STREAM_TASKS, t, d, i))
             start = task_placements(cfg, task, rng)
             goal = _goal_of(task, start)
             demo = demonstrate(demo_cfg.style, start[0], goal, dt, rng)
-            rows.append((d, i, rng, start, goal, demo))
-    n = len(rows)
-    centres = np.stack([r[3] for r in rows])
+            attempts.append(Attempt(demo_cfg.name, i, rng, start, goal, demo))
+    records, seen, seconds = imitate_all(cfg, t, planner, names, kinds, swipes, attempts, key)
+    examples = [_example(rec, a.demo, w, seg, dt)
+                for rec, a, (w, seg) in zip(records, attempts, seen, strict=True)
+                if a.seed == 0]  # fmt: skip
+    return records, examples, seconds
+
+
+def imitate_all(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes,
+                attempts: list[Attempt], key) -> tuple[list[dict], list[tuple], dict]:  # fmt: skip
+    """Watch every attempt's demonstration of task ``t`` and imitate them all together in
+    one scene runner (camera noise from ``key``). Returns one record per attempt (as in
+    imitations.json), what the robot saw and made of each ((Watched, Segmentation), None
+    where it saw or parsed nothing) and the wall times (watch, imitate)."""
+    s3 = cfg.stage3
+    task = s3.tasks[t]
+    scene = tuple(get_object(n) for n in task.objects)
+    dt = 1.0 / s3.frame_rate
+    n = len(attempts)
+    centres = np.stack([a.start for a in attempts])
     seconds = {}
     with _runner(cfg, scene, key) as runner:
         t0 = time.perf_counter()
         # A tutor's path through another object cannot be demonstrated (a jittered
         # placement may put one in the way): that demonstration fails, the rest go on.
         blocked: dict[int, str] = {}
-        for j, r in enumerate(rows):
+        for j, a in enumerate(attempts):
             try:
-                runner.poses(np.zeros(len(r[5].positions), np.int64),
-                             demonstration_centres(r[3], 0, r[5]))  # fmt: skip
+                runner.poses(np.zeros(len(a.demo.positions), np.int64),
+                             demonstration_centres(a.start, 0, a.demo))  # fmt: skip
             except ValueError as e:
                 blocked[j] = f"the tutor's path goes through another object ({e})"
         shown = [j for j in range(n) if j not in blocked]
         seen = [None] * n
         if shown:
             got = watch(runner, np.zeros(len(shown), np.int64), centres[shown],
-                        np.zeros(len(shown), np.int64), [rows[j][5] for j in shown],
+                        np.zeros(len(shown), np.int64), [attempts[j].demo for j in shown],
                         require_seen=False)  # fmt: skip
             for j, w in zip(shown, got, strict=True):
                 if w is None:
@@ -232,7 +262,7 @@ def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log
                                   "hidden, or too near another to be told apart)")  # fmt: skip
                 seen[j] = w
         seconds["watch_s"] = time.perf_counter() - t0
-        segs = [(None, blocked[j]) if j in blocked else _segment(cfg, seen[j], rows[j][2])
+        segs = [(None, blocked[j]) if j in blocked else _segment(cfg, seen[j], attempts[j].rng)
                 for j in range(n)]  # fmt: skip
         t0 = time.perf_counter()
         # (an object the robot cannot see at the start takes an empty slot: its
@@ -248,22 +278,20 @@ def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log
         centre = runner.index.objects_qpos[:, None] + np.arange(3)
         truth = final.qpos[:, centre]  # (n, K, 3)
         start_truth = state.qpos[:, centre]
-    records, examples = [], []
-    for j, ((d, i, _, start, goal, demo), (seg, err), w) in enumerate(
-        zip(rows, segs, seen, strict=True)
-    ):
-        goal_err = float(np.linalg.norm(truth[j, 0] - goal))
+    records = []
+    for j, (a, (seg, err)) in enumerate(zip(attempts, segs, strict=True)):
+        goal_err = float(np.linalg.norm(truth[j, 0] - a.goal))
         keep = np.linalg.norm(truth[j, 1:] - start_truth[j, 1:], axis=1)
         ok = not err and goal_err <= s3.goal_tolerance and bool((keep <= s3.keep_tolerance).all())
-        f1 = boundary_f1(seg.pauses, demo.pauses, dt) if seg is not None else 0.0
+        f1 = boundary_f1(seg.pauses, a.demo.pauses, dt) if seg is not None else 0.0
         rec = {
             "task": task.name,
-            "kind": task.demos[d].name,
-            "seed": i,
-            "start": start.round(4).tolist(),
-            "goal": goal.round(4).tolist(),
-            "frames": len(demo.positions),
-            "true_pauses": [list(p) for p in demo.pauses],
+            "kind": a.kind,
+            "seed": a.seed,
+            "start": a.start.round(4).tolist(),
+            "goal": a.goal.round(4).tolist(),
+            "frames": len(a.demo.positions),
+            "true_pauses": [list(p) for p in a.demo.pauses],
             "pauses": [] if seg is None else [[p.start * dt, p.end * dt] for p in seg.pauses],
             "subgoals": [] if seg is None else list(seg.kinds),
             "f1": f1,
@@ -276,9 +304,7 @@ def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log
         }
         rec["failure"] = _failure(ok, err, goal_err, keep, logs[j], s3)
         records.append(rec)
-        if i == 0:
-            examples.append(_example(rec, demo, w, seg, dt))
-    return records, examples, seconds
+    return records, [(w, seg) for w, (seg, _) in zip(seen, segs, strict=True)], seconds
 
 
 def _example(rec: dict, demo: Demonstration, watched, seg: Segmentation | None, dt: float):
