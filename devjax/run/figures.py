@@ -261,3 +261,44 @@ def pause_sweep(rows: list[dict], path: Path) -> Path:
         ax.set_ylabel("boundary F1")
         ax.legend(fontsize=7)
     return _save(plt, fig, path)
+
+
+def teaching_trends(summary: dict, path: Path) -> Path:
+    """Figs. 17-20 analogues: per attempt, the median duration, median curvature, mean
+    number of detected pauses and their median length, one line per tutor rule."""
+    plt = _pyplot()
+    panels = [("duration_s", "duration (s)", "Fig. 17: duration"),
+              ("curvature", "median curvature (1/m)", "Fig. 19: curvature"),
+              ("pauses", "detected pauses", "Fig. 20: pauses"),
+              ("pause_s", "pause length (s)", "Fig. 20: pause length")]  # fmt: skip
+    fig, axes = plt.subplots(1, 4, figsize=(14, 3.2))
+    for ax, (key, ylabel, title) in zip(axes, panels, strict=True):
+        for name, r in summary["rules"].items():
+            pts = [(int(k), v[key]) for k, v in r["per_attempt"].items() if v[key] is not None]
+            if pts:
+                ax.plot(*zip(*pts, strict=True), "o-", ms=3, label=name)
+        ax.set_xlabel("attempt")
+        ax.set_ylabel(ylabel)
+        ax.set_title(title, fontsize=9)
+        ax.legend(fontsize=7)
+    return _save(plt, fig, path)
+
+
+def attempts_to_success(summary: dict, path: Path) -> Path:
+    """Per tutor rule, the attempts each tutor needed (those that never succeeded at the
+    budget's right), beside the paper's three tutors."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 3.2))
+    budget = summary["budget"]
+    bins = np.arange(0.5, budget + 2.5)
+    data = []
+    for r in summary["rules"].values():
+        failed = r["tutors"] - r["succeeded"]
+        data.append(np.r_[np.asarray(r["attempts_to_success"], float), np.full(failed, budget + 1)])
+    ax.hist(data, bins=bins, label=list(summary["rules"]))
+    for a in summary["paper_attempts"]:
+        ax.axvline(a, color="k", ls="--", lw=0.8)
+    ax.set_xlabel(f"attempts to success ({budget + 1}: not within the budget; dashed: paper)")
+    ax.set_ylabel("tutors")
+    ax.legend(fontsize=7)
+    return _save(plt, fig, path)

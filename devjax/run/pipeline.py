@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from devjax.run import config as config_mod
-from devjax.run import recording, stage1, stage2, stage3
+from devjax.run import recording, stage1, stage2, stage3, teaching
 from devjax.run.rundir import RunDir
 from devjax.stages.config import RunConfig
 
@@ -37,6 +37,8 @@ STAGES: dict[int, Step] = {
     1: Step(stage1.NAME, stage1.execute, stage1.load_summary, stage1.report),
     2: Step(stage2.NAME, stage2.execute, stage2.load_summary, stage2.report),
     3: Step(stage3.NAME, stage3.execute, stage3.load_summary, stage3.report),
+    # Not among the default stages: tutors who learn, a population study (--stages 4).
+    4: Step(teaching.NAME, teaching.execute, teaching.load_summary, teaching.report),
 }
 
 
@@ -50,11 +52,11 @@ def run(
     log: Log = print,
     progress: bool = False,
 ) -> dict[int, object]:
-    """Run the chosen stages, in order; returns each stage's typed summary
-    (``Stage1Summary``, ``Stage2Summary``, ``Stage3Summary``)."""
-    bad = [s for s in stages if s not in (1, 2, 3)]
+    """Run the chosen stages, in order; returns each stage's summary (``Stage1Summary``,
+    ``Stage2Summary``, ``Stage3Summary``; the teaching study's as a dict)."""
+    bad = [s for s in stages if s not in STAGES]
     if bad:
-        raise ValueError(f"stages are 1, 2 and 3, got {bad}")
+        raise ValueError(f"stages are 1, 2, 3 and 4 (teaching), got {bad}")
     rd = RunDir(out, config_mod.to_dict(cfg), force=force)
     summaries = {}
     for s in sorted(set(stages)):

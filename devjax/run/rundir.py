@@ -48,11 +48,16 @@ def config_text(resolved: dict) -> str:
 # Config sections that change what is shown of a run, not what it computes: left out of
 # the run's identity, so that recording a finished run does not make it another config's.
 VIEW_ONLY = ("record",)
+# Sections only one stage reads: part of that stage's identity alone, so that (say) another
+# teaching study on a run's predictors does not make its stages 1-3 another config's.
+STAGE_ONLY = {"teaching": ("teaching",)}
 
 
-def config_digest(resolved: dict) -> str:
-    """The run's identity: the resolved config without its VIEW_ONLY sections."""
-    identity = {k: v for k, v in resolved.items() if k not in VIEW_ONLY}
+def config_digest(resolved: dict, stage: str | None = None) -> str:
+    """The identity of the run (``stage`` None) or of one of its stages: the resolved
+    config without its VIEW_ONLY sections and the STAGE_ONLY sections of other stages."""
+    drop = set(VIEW_ONLY) | {k for s, keys in STAGE_ONLY.items() if s != stage for k in keys}
+    identity = {k: v for k, v in resolved.items() if k not in drop}
     return hashlib.sha256(config_text(identity).encode()).hexdigest()[:16]
 
 
@@ -70,6 +75,7 @@ class RunDir:
             self.path = ensure_writable_dir(path)
         except ValueError as e:
             raise RunDirError(str(e)) from None
+        self.resolved = resolved
         self.digest = config_digest(resolved)
         cfg_file = self.path / CONFIG_NAME
         if cfg_file.exists():
@@ -92,13 +98,17 @@ class RunDir:
     def stage_dir(self, name: str) -> Path:
         return self.path / name
 
+    def stage_digest(self, name: str) -> str:
+        """The identity of stage ``name`` under this config (``config_digest``)."""
+        return config_digest(self.resolved, name) if name in STAGE_ONLY else self.digest
+
     def is_complete(self, name: str) -> bool:
         """The stage's folder exists, is complete and was made for this config."""
         done = self.stage_dir(name) / "done.json"
         if not done.exists():
             return False
         try:
-            return json.loads(done.read_text()).get("config") == self.digest
+            return json.loads(done.read_text()).get("config") == self.stage_digest(name)
         except (OSError, json.JSONDecodeError):
             return False
 
@@ -112,7 +122,7 @@ class RunDir:
     def commit(self, name: str, tmp: Path, info: dict | None = None) -> Path:
         """Mark the partial folder complete and move it into place atomically."""
         (tmp / "done.json").write_text(
-            json.dumps({"config": self.digest, **(info or {})}, indent=2) + "\n"
+            json.dumps({"config": self.stage_digest(name), **(info or {})}, indent=2) + "\n"
         )
         final = self.stage_dir(name)
         if final.exists():

@@ -99,6 +99,12 @@ def metrics(summaries: dict[int, object]) -> dict[str, object]:
             for kind, r in kinds.items():
                 out[f"stage3.{task}.{kind}.success_rate"] = round(r["success_rate"], 4)
                 out[f"stage3.{task}.{kind}.f1"] = round(r["f1"], 4)
+    s4: dict | None = summaries.get(4)
+    if s4 is not None:
+        for name, r in s4["rules"].items():
+            out[f"teaching.{name}.succeeded"] = round(r["succeeded"] / max(r["tutors"], 1), 4)
+            out[f"teaching.{name}.median_attempts"] = r["median_attempts"]
+            out[f"teaching.{name}.median_appropriate"] = r["median_appropriate"]
     return out
 
 

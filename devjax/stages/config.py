@@ -14,6 +14,7 @@ from devjax.perception.camera import CameraConfig, check_sees_table
 from devjax.perception.features import PerceptionConfig
 from devjax.stages.stage3.imitate import ImitationSettings
 from devjax.stages.stage3.tutor import DemoStyle
+from devjax.stages.stage3.tutors import TutorRule
 from devjax.world.objects import STAGE2_OBJECTS, ObjectSpec, get_object, random_objects
 from devjax.world.sampler import Stage1Sampler
 from devjax.world.scene import WorldConfig
@@ -452,6 +453,38 @@ class MLConfig:
             raise ValueError("tol must be in (0, 1)")
 
 
+@dataclasses.dataclass(frozen=True)
+class TeachingConfig:
+    """Tutors who learn to teach (``devjax run --stages 4``; stages/stage3/teaching.py).
+
+    Attributes:
+      task: the Stage III task taught (one of ``stage3.tasks``; the paper's: task3).
+      tutors: tutors of each rule.
+      budget: attempts a tutor makes at most (the paper's tutors needed 14-20).
+      rules: the populations: each a name, a rule (heuristic, cem, infer) and its
+        parameters (stages/stage3/tutors.py ``TutorRule``).
+      tremor: every tutor's hand tremor (m).
+    """
+
+    task: str = "task3"
+    tutors: int = 100
+    budget: int = 24
+    rules: tuple[TutorRule, ...] = (
+        TutorRule("heuristic", "heuristic"),
+        TutorRule("cem", "cem"),
+        TutorRule("infer", "infer"),
+    )
+    tremor: float = 0.002
+
+    def __post_init__(self) -> None:
+        if self.tutors < 1 or self.budget < 1:
+            raise ValueError("tutors and budget must be >= 1")
+        if not self.rules or len({r.name for r in self.rules}) != len(self.rules):
+            raise ValueError("rules must be named uniquely (and there must be one)")
+        if not 0 <= self.tremor <= 0.02:
+            raise ValueError("tremor must be in [0, 0.02] m")
+
+
 # The recording (devjax/record/) is made from a stage's artifacts after the stage, never
 # inside it: with ``enabled`` false nothing of it runs. The section is not part of a run's
 # identity (run/rundir.py VIEW_ONLY): recording a finished run runs no stage again.
@@ -501,6 +534,7 @@ class RunConfig:
     stage2: Stage2Config = dataclasses.field(default_factory=Stage2Config)
     ml: MLConfig = dataclasses.field(default_factory=MLConfig)
     stage3: Stage3Config = dataclasses.field(default_factory=Stage3Config)
+    teaching: TeachingConfig = dataclasses.field(default_factory=TeachingConfig)
     record: RecordConfig = dataclasses.field(default_factory=RecordConfig)
 
     def __post_init__(self) -> None:

@@ -478,11 +478,9 @@ def pause_sweep(cfg: RunConfig, log: Log) -> list[dict]:
     return rows
 
 
-def run_stage3(
-    cfg: RunConfig, executed: list[dict], predictors: Predictors, log: Log = print
-) -> Stage3Result:
-    """Everything of Stage III from Stage II's executed primitives and predictors."""
-    s3 = cfg.stage3
+def robot_of(cfg: RunConfig, executed: list[dict], predictors: Predictors, log: Log = print):
+    """What the robot imitates with: the executed primitives that have both predictors,
+    their names and kinds, the planner and their Table I swipes."""
     # A primitive without an effect predictor (too few successful executions in Stage II)
     # cannot be planned with: the robot imitates with the others.
     usable = [p for p in executed if p["name"] in predictors.effect
@@ -492,11 +490,17 @@ def run_stage3(
         log(f"stage 3: no effect predictor for {', '.join(left_out)}: planned without")
     if not usable:
         raise ValueError("Stage II learned no effect predictor: nothing to imitate with")
-    executed = usable
-    names = [p["name"] for p in executed]
+    names = [p["name"] for p in usable]
     kinds = [kind_of(n) for n in names]
-    planner = planner_of(cfg, executed, predictors)
-    swipes = swipes_of(cfg, executed)
+    return usable, names, kinds, planner_of(cfg, usable, predictors), swipes_of(cfg, usable)
+
+
+def run_stage3(
+    cfg: RunConfig, executed: list[dict], predictors: Predictors, log: Log = print
+) -> Stage3Result:
+    """Everything of Stage III from Stage II's executed primitives and predictors."""
+    s3 = cfg.stage3
+    executed, names, kinds, planner, swipes = robot_of(cfg, executed, predictors, log)
     seconds: dict[str, float] = {}
     records, examples = [], []
     for t, task in enumerate(s3.tasks):
