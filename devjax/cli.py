@@ -3,7 +3,8 @@
   devjax explore --out DIR [--config CONFIG] [--n N] [--seed S] [--backend auto|cpu|mjx]
       [--object NAME] [--threads K] [--batch B] [--no-perception] [--quiet] [key=value ...]
   devjax run [CONFIG] [--out DIR] [--stages 1,2,3] [--resume] [--force] [key=value ...]
-  devjax sweep SWEEP [--out DIR] [--stages 1,2,3] [--resume] [--force] [key=value ...]
+  devjax sweep SWEEP [--out DIR] [--stages 1,2,3] [--resume] [--force] [--reuse RUN]
+      [key=value ...]
   devjax view RUN_DIR [--web] [--web-port P] [--grpc-port P] [--bind ADDR]
 
 ``--record`` (run, sweep) writes a rerun recording of the run, ``recording.rrd``, which
@@ -141,6 +142,7 @@ def _sweep(args: argparse.Namespace) -> int:
             force=args.force,
             extra=tuple(args.overrides),
             progress=not args.quiet,
+            reuse=args.reuse,
         )
     except ValueError as e:
         print(f"devjax sweep: error: {e}", file=sys.stderr)
@@ -203,6 +205,9 @@ def _parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="one run per point of a grid of overrides, one CSV")
     w.add_argument("sweep", help="sweep YAML (base, set, grid or points)")
     _run_options(w, "sweep directory (default: runs/<sweep name>)")
+    w.add_argument("--reuse", default=None, help="a run directory whose complete stages a "
+                   "point copies where it would compute the same (e.g. stages 1-2 of a "
+                   "teaching sweep)")  # fmt: skip
     w.set_defaults(func=_sweep)
 
     v = sub.add_parser("view", help="open a run's recording in the rerun viewer")

@@ -176,3 +176,25 @@ def test_teaching_errors_name_what_is_wrong(tmp_path, run_dir):
                      log=lambda s: None)  # fmt: skip
     with pytest.raises(ValueError, match="stage 2's predictors"):
         pipeline.run(tiny(), tmp_path / "empty", stages=[4], log=lambda s: None)
+
+
+def test_a_sweep_drives_the_study_reusing_the_runs_earlier_stages(run_dir, tmp_path):
+    import yaml
+
+    from canonical import TINY_STAGE3
+
+    spec = tmp_path / "teach.yaml"
+    spec.write_text(yaml.safe_dump({
+        "set": [*TINY_STAGE3, "teaching.tutors=1", "teaching.budget=1",
+                "teaching.rules=[{name: h, rule: heuristic}]"],
+        "grid": {"teaching.robot_pause_s": [0.5, 2.0]},
+    }))  # fmt: skip
+    logs = []
+    csv_path = sweep.sweep(spec, tmp_path / "out", stages=(1, 2, 4), log=logs.append,
+                           progress=False, reuse=run_dir[0])  # fmt: skip
+    assert sum("stage1 reused" in line for line in logs) == 2
+    assert sum("stage2 reused" in line for line in logs) == 2
+    assert not any("stage 1: done" in line for line in logs)
+    text = csv_path.read_text()
+    assert "teaching.h.succeeded" in text.splitlines()[0]
+    assert len(text.strip().splitlines()) == 3

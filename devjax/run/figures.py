@@ -280,7 +280,8 @@ def teaching_trends(summary: dict, path: Path) -> Path:
         ax.set_xlabel("attempt")
         ax.set_ylabel(ylabel)
         ax.set_title(title, fontsize=9)
-        ax.legend(fontsize=7)
+        if ax.lines:
+            ax.legend(fontsize=7)
     return _save(plt, fig, path)
 
 

@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import csv
 import itertools
+import json
 import re
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 
@@ -118,8 +120,14 @@ def sweep(
     extra: tuple[str, ...] = (),
     log: Callable[[str], None] = print,
     progress: bool = True,
+    reuse: str | Path | None = None,
 ) -> Path:
-    """Run every point of the sweep in ``spec_path``; returns the CSV's path."""
+    """Run every point of the sweep in ``spec_path``; returns the CSV's path.
+
+    ``reuse``: a run directory whose complete stages are copied into a point's directory
+    where that point would compute the same stage (the stage's config digest matches):
+    a sweep over the teaching study's keys, say, runs stages 1 and 2 once. With it, every
+    point resumes."""
     spec_path = Path(spec_path)
     spec = config.read_yaml(spec_path)
     pts = points(spec, str(spec_path))
@@ -142,9 +150,11 @@ def sweep(
     for i, (p, cfg) in enumerate(zip(pts, cfgs, strict=True)):
         name = point_name(i, p)
         log(f"sweep: point {i + 1}/{len(pts)}: {name}")
-        summaries = pipeline.run(
-            cfg, out / name, stages=stages, resume=resume, force=force, log=log
-        )
+        if reuse is not None:
+            _reuse_stages(Path(reuse), cfg, out / name, stages, log)
+        # Reused stages are complete in the point's directory: resumed, not run again.
+        summaries = pipeline.run(cfg, out / name, stages=stages, force=force, log=log,
+                                 resume=resume or reuse is not None)  # fmt: skip
         rows.append({"run": name, **{k: _as_text(v) for k, v in p.items()}, **metrics(summaries)})
         if bar is not None:
             bar.update(1)
@@ -158,6 +168,27 @@ def sweep(
         w.writerows(rows)
     (out / "report.md").write_text(report(spec_path, rows, list(pts[0])))
     return csv_path
+
+
+def _reuse_stages(src: Path, cfg: RunConfig, dest: Path, stages, log) -> None:
+    """Copy ``src``'s complete stages that ``dest`` (a run of ``cfg``) lacks and would
+    compute the same, in order, stopping at the first that differs (later stages read it)."""
+    from devjax.run.rundir import RunDir
+
+    rd = RunDir(dest, config.to_dict(cfg))
+    for s in sorted(set(stages)):
+        step = pipeline.STAGES[s]
+        if rd.is_complete(step.name):
+            continue
+        done = src / step.name / "done.json"
+        try:
+            same = json.loads(done.read_text()).get("config") == rd.stage_digest(step.name)
+        except (OSError, ValueError):
+            same = False
+        if not same:
+            return
+        shutil.copytree(src / step.name, rd.stage_dir(step.name))
+        log(f"sweep: {step.name} reused from {src}")
 
 
 def report(spec_path: Path, rows: list[dict], keys: list[str]) -> str:

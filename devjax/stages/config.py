@@ -464,6 +464,10 @@ class TeachingConfig:
       rules: the populations: each a name, a rule (heuristic, cem, infer) and its
         parameters (stages/stage3/tutors.py ``TutorRule``).
       tremor: every tutor's hand tremor (m).
+      robot_pause_s: the robot's pause threshold while it is taught (None: stage3.pause_s):
+        the paper's open question (Section VI) is what it does to the teaching.
+      robot_depth_noise: its camera's depth noise while it is taught (None:
+        stage3.depth_noise).
     """
 
     task: str = "task3"
@@ -475,8 +479,14 @@ class TeachingConfig:
         TutorRule("infer", "infer"),
     )
     tremor: float = 0.002
+    robot_pause_s: float | None = None
+    robot_depth_noise: float | None = None
 
     def __post_init__(self) -> None:
+        if self.robot_pause_s is not None and not 0 < self.robot_pause_s <= 5:
+            raise ValueError("robot_pause_s must be null or in (0, 5] s")
+        if self.robot_depth_noise is not None and not 0 <= self.robot_depth_noise <= 0.05:
+            raise ValueError("robot_depth_noise must be null or in [0, 0.05] m")
         if self.tutors < 1 or self.budget < 1:
             raise ValueError("tutors and budget must be >= 1")
         if not self.rules or len({r.name for r in self.rules}) != len(self.rules):

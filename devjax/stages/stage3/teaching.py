@@ -79,6 +79,18 @@ def _rng(seed: int, rule: int, tutor: int, *more: int) -> np.random.Generator:
     return np.random.default_rng((seed, STREAM_TEACHING, rule, tutor, *more))
 
 
+def robot_config(cfg: RunConfig) -> RunConfig:
+    """The run's config with the robot's pause threshold and camera noise while it is
+    taught (``teaching.robot_pause_s``, ``robot_depth_noise``; None: Stage III's)."""
+    tc, s3 = cfg.teaching, cfg.stage3
+    s3 = dataclasses.replace(
+        s3,
+        pause_s=s3.pause_s if tc.robot_pause_s is None else tc.robot_pause_s,
+        depth_noise=s3.depth_noise if tc.robot_depth_noise is None else tc.robot_depth_noise,
+    )
+    return dataclasses.replace(cfg, stage3=s3)
+
+
 def initial_state(cfg: RunConfig) -> dict:
     """Every tutor before its first attempt: (rule, tutor) and its state."""
     tc = cfg.teaching
@@ -96,7 +108,9 @@ def teach(cfg: RunConfig, planner: Planner, names, kinds, swipes, log: Log = pri
     """Every round until each tutor succeeded or ``teaching.budget`` attempts. Returns the
     final state (``tutors``: each one's rule, index, the attempt it succeeded at or None,
     and its learner's state; ``attempts``: one row per attempt) and the wall times."""
-    tc, s3 = cfg.teaching, cfg.stage3
+    tc = cfg.teaching
+    cfg = robot_config(cfg)
+    s3 = cfg.stage3
     tasks = [t.name for t in s3.tasks]
     if tc.task not in tasks:
         raise ValueError(f"teaching.task {tc.task!r} is not one of stage3.tasks: {tasks}")
