@@ -35,9 +35,11 @@ def test_the_heuristic_goes_over_a_shoved_object_pauses_when_skipped_and_slows_d
     arc = DemoStyle("arc", duration=4.0, height=0.03, plane="horizontal")
     over = tutors.heuristic_next(rule, arc, SHOVED)
     assert over.plane == "vertical" and over.path == "triangle" and over.height > 0.03
-    rect = tutors.heuristic_next(rule, tutors.heuristic_next(rule, over, SHOVED), SHOVED)
-    assert rect.path == "rectangle" and rect.height > over.height
-    paused = dataclasses.replace(rect, pauses=1)
+    rect = tutors.heuristic_next(rule, over, SHOVED)
+    assert rect.path == "rectangle" and rect.height > over.height and rect.pauses == 0
+    # Over it already, and still shoved: the robot did not follow the path: pauses.
+    paused = tutors.heuristic_next(rule, rect, SHOVED)
+    assert paused.pauses == 1 and paused.height == rect.height
     more = tutors.heuristic_next(rule, paused, SKIPPED)
     assert more.pauses == 2 and more.pause_s > paused.pause_s
     slower = tutors.heuristic_next(rule, more, MISSED)

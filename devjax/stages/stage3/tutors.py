@@ -10,9 +10,10 @@ the robot's parse, plan or predictions.
 Three rules (``TutorRule``; each with its parameters in the config, stages/config.py):
 
 - ``heuristic``: from the failure seen: another object shoved or the path blocked -> over
-  it, higher and straighter (arc -> triangle -> rectangle, sharper corners, bent up);
-  the object not taken through the places the tutor stopped at -> more and longer pauses;
-  the goal missed -> slower. A success is repeated.
+  it, higher and straighter (arc -> triangle -> rectangle, sharper corners, bent up),
+  and once the path is a rectangle over it, more and longer pauses (the robot did not
+  follow the path); the object not taken through the places the tutor stopped at -> more
+  and longer pauses; the goal missed -> slower. A success is repeated.
 - ``cem``: a black-box search, the cross-entropy method over the demonstration's six
   parameters (duration, height, shape, pauses, pause length, bend), one sample an
   attempt: the next style is drawn from a Gaussian moved towards the elite of the
@@ -185,8 +186,11 @@ def heuristic_next(rule: TutorRule, style: DemoStyle, seen: Outcome) -> DemoStyl
     """The heuristic tutor's next demonstration after ``style`` was answered by ``seen``."""
     if seen.success:
         return style
-    if seen.blocked or seen.others_cm > 2.0:
+    over = style.path == "rectangle" and style.plane == "vertical" and style.height >= 0.08
+    if seen.blocked or (seen.others_cm > 2.0 and not over):
         return _over(style, rule.grow)
+    if seen.others_cm > 2.0:  # its path already goes over: the robot did not follow it
+        return _more_pauses(style, rule.pause_step)
     if style.pauses and seen.stops_visited < 1.0:
         return _more_pauses(style, rule.pause_step)
     slower = dataclasses.replace(style, duration=float(min(style.duration * rule.slow, 14.0)))
