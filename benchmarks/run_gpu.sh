@@ -181,6 +181,10 @@ for s in "${steps[@]}"; do
     # search, vmapped over 1,024 and 16,384 goals on the card.
     planning) step planning 200 python3 benchmarks/bench_planning.py --goals 1024 16384 \
       --chunk 256 ;;
+    # Teaching rounds on the card's engine (MJX; perception on the host's cores): needs a
+    # run with Stage II in runs/bench-teaching (carry it: stage1/, stage2/, config.yaml).
+    teaching) step teaching 500 python3 benchmarks/bench_teaching.py --run runs/bench-teaching \
+      --tutors 16 --rounds 2 --backend mjx ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done

@@ -338,6 +338,16 @@ def _recording(p: dict, others: list[dict]) -> list[Row]:
     return out
 
 
+def _teaching(p: dict, others: list[dict]) -> list[Row]:
+    """Teaching attempts per second, a round of the population together against the same
+    attempts one at a time."""
+    n = len(p["rules"]) * p["tutors_per_rule"]
+    return [(f"teaching attempts/s, a round of {n} tutors together ({p['backend']} engine)",
+             f"{p['attempts_per_s']:.3f}",
+             f"one at a time: {p['sequential_attempts_per_s']:.3f}",
+             _ratio(p["attempts_per_s"], p["sequential_attempts_per_s"]))]  # fmt: skip
+
+
 # In the table's order.
 HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_rollout": _rollout,
@@ -350,6 +360,7 @@ HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_pipeline": _pipeline,
     "bench_planning": _planning,
     "bench_recording": _recording,
+    "bench_teaching": _teaching,
     "bench_grasp": _grasp,
     "bench_settings": lambda p, o: [],  # pattern counts, not a figure of merit: see below
 }

@@ -102,6 +102,29 @@ def initial_state(cfg: RunConfig) -> dict:
     return {"round": 0, "tutors": tutors, "attempts": []}
 
 
+def round_attempts(cfg: RunConfig, state: dict, k: int) -> list[Attempt]:
+    """Round ``k``'s attempts: every tutor still teaching demonstrates its current style
+    (its placement, tremor and random subgoal drawn for this tutor and round)."""
+    tc, s3 = cfg.teaching, cfg.stage3
+    task = next(t for t in s3.tasks if t.name == tc.task)
+    dt = 1.0 / s3.frame_rate
+    out = []
+    for tu in state["tutors"]:
+        if tu["success_at"] is not None:
+            continue
+        rng = _rng(cfg.seed, tu["rule"], tu["tutor"], k)
+        start = task_placements(cfg, task, rng)
+        goal = _goal_of(task, start)
+        demo = demonstrate(style_from_json(tu["state"]["style"]), start[0], goal, dt, rng)
+        out.append(Attempt(tc.rules[tu["rule"]].name, tu["tutor"], rng, start, goal, demo))
+    return out
+
+
+def round_key(cfg: RunConfig, k: int):
+    """The camera noise's key of round ``k``."""
+    return jax.random.fold_in(jax.random.fold_in(jax.random.key(cfg.seed), STREAM_TEACHING), k)
+
+
 def teach(cfg: RunConfig, planner: Planner, names, kinds, swipes, log: Log = print,
           resume: dict | None = None, checkpoint: Callable[[dict], None] | None = None,
           ) -> tuple[dict, dict]:  # fmt: skip
@@ -115,7 +138,6 @@ def teach(cfg: RunConfig, planner: Planner, names, kinds, swipes, log: Log = pri
     if tc.task not in tasks:
         raise ValueError(f"teaching.task {tc.task!r} is not one of stage3.tasks: {tasks}")
     t = tasks.index(tc.task)
-    task = s3.tasks[t]
     dt = 1.0 / s3.frame_rate
     state = resume if resume is not None else initial_state(cfg)
     seconds = {"rounds_s": 0.0, "watch_s": 0.0, "imitate_s": 0.0}
@@ -125,18 +147,9 @@ def teach(cfg: RunConfig, planner: Planner, names, kinds, swipes, log: Log = pri
         if not active:
             break
         t0 = time.perf_counter()
-        attempts = []
-        for j in active:
-            tu = state["tutors"][j]
-            rng = _rng(cfg.seed, tu["rule"], tu["tutor"], k)
-            start = task_placements(cfg, task, rng)
-            goal = _goal_of(task, start)
-            style = style_from_json(tu["state"]["style"])
-            demo = demonstrate(style, start[0], goal, dt, rng)
-            attempts.append(Attempt(tc.rules[tu["rule"]].name, tu["tutor"], rng, start, goal,
-                                    demo))  # fmt: skip
-        key = jax.random.fold_in(jax.random.fold_in(jax.random.key(cfg.seed), STREAM_TEACHING), k)
-        records, _, secs = imitate_all(cfg, t, planner, names, kinds, swipes, attempts, key)
+        attempts = round_attempts(cfg, state, k)
+        records, _, secs = imitate_all(cfg, t, planner, names, kinds, swipes, attempts,
+                                       round_key(cfg, k))  # fmt: skip
         tutors = [dict(tu) for tu in state["tutors"]]
         rows = list(state["attempts"])
         for j, a, rec in zip(active, attempts, records, strict=True):
