@@ -103,8 +103,9 @@ def report(d: Path) -> list[str]:
         f"paused rectangle) from the {', '.join(map(str, s['paper_appropriate']))}th.",
         "",
         "| rule | tutors | succeeded | median attempts (all; successes) | appropriate from "
-        "(median) | duration trend | curvature trend | pauses trend |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "(median) | understood (tutors; median attempt) | duration trend | curvature trend "
+        "| pauses trend |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, r in s["rules"].items():
         tr = r["trends"]
@@ -114,13 +115,15 @@ def report(d: Path) -> list[str]:
             f"| {name} ({r['rule']}) | {r['tutors']} | {r['succeeded']} | "
             f"{_fmt(r['median_attempts']) if r['median_attempts'] else '> budget'}; "
             f"{_fmt(r['median_attempts_of_successes'])} | {_fmt(r['median_appropriate'])} | "
+            f"{len(r['understood_at'])}; {_fmt(r['median_understood'])} | "
             + " | ".join(cells)
             + " |"
         )
     lines += [
         "",
         "Trends: Spearman's rho of each metric against the attempt number over all the "
-        "rule's attempts (the paper's: duration up, curvature down, pauses up).",
+        "rule's attempts (the paper's: duration up, curvature down, pauses up). Understood: "
+        "the robot's object passed through every place a paused demonstration stopped at.",
         "",
         "![Figs. 17-20 analogues](teaching/fig17_20.png)",
         "",

@@ -196,7 +196,8 @@ def _trend(rows: list[dict], metric: str) -> dict:
 
 def summarize(cfg: RunConfig, state: dict) -> dict:
     """Per rule: the attempts to success (successes and those still failing at the budget),
-    the attempt from which teaching was appropriate, the per-attempt medians of Figs.
+    the attempt from which teaching was appropriate, the first attempt whose stops the
+    robot's object all passed through ("understood"), the per-attempt medians of Figs.
     17-20, and the trends (Spearman) beside the paper's."""
     tc = cfg.teaching
     out = {"task": tc.task, "budget": tc.budget, "paper_attempts": list(PAPER_ATTEMPTS),
@@ -205,10 +206,15 @@ def summarize(cfg: RunConfig, state: dict) -> dict:
         tutors = [tu for tu in state["tutors"] if tu["rule"] == r]
         rows = [a for a in state["attempts"] if a["rule"] == rule.name]
         won = [tu["success_at"] for tu in tutors if tu["success_at"] is not None]
-        appropriate = []
+        appropriate, understood = [], []
         for tu in tutors:
-            mine = [a["attempt"] for a in rows if a["tutor"] == tu["tutor"] and a["appropriate"]]
-            appropriate.append(min(mine) if mine else None)
+            mine = [a for a in rows if a["tutor"] == tu["tutor"]]
+            ok = [a["attempt"] for a in mine if a["appropriate"]]
+            appropriate.append(min(ok) if ok else None)
+            # The robot took the object through every place the tutor stopped at.
+            got = [a["attempt"] for a in mine
+                   if a["style"]["pauses"] and a["outcome"]["stops_visited"] >= 1.0]  # fmt: skip
+            understood.append(min(got) if got else None)
         # The median of all tutors' attempts to success, counting those that never
         # succeeded as beyond the budget: defined while at least half succeeded.
         ranked = sorted(won) + [None] * (len(tutors) - len(won))
@@ -225,6 +231,7 @@ def summarize(cfg: RunConfig, state: dict) -> dict:
                 "pauses": float(np.mean([a["pauses"] for a in at])),
                 "pause_s": _median([a["pause_s"] for a in at if a["pauses"]]),
                 "success": float(np.mean([a["outcome"]["success"] for a in at])),
+                "appropriate": float(np.mean([a["appropriate"] for a in at])),
             }
         out["rules"][rule.name] = {
             "rule": rule.rule,
@@ -235,6 +242,8 @@ def summarize(cfg: RunConfig, state: dict) -> dict:
             "median_attempts_of_successes": _median(won),
             "appropriate_at": [a for a in appropriate if a is not None],
             "median_appropriate": _median([a for a in appropriate if a is not None]),
+            "understood_at": [a for a in understood if a is not None],
+            "median_understood": _median([a for a in understood if a is not None]),
             "per_attempt": per_attempt,
             "trends": {m: _trend(rows, m) for m in ("duration_s", "curvature", "pauses")},
             "failures": _count(a["failure"] for a in rows if a["failure"]),
