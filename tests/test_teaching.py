@@ -133,12 +133,16 @@ def test_the_teaching_stage_writes_its_study(taught):
     summary = json.loads((d / "summary.json").read_text())
     assert set(summary["rules"]) == {"heuristic", "cem", "infer"}
     assert summary["paper_attempts"] == [14, 20, 18]
+    for r in summary["rules"].values():
+        assert r["tutors"] == 1 and len(r["understood_at"]) <= 1
+        assert r["succeeded"] == len(r["attempts_to_success"])
     for a in attempts:
         assert a["duration_s"] > 0 and a["curvature"] >= 0 and a["pauses"] >= 0
     assert not (out / ".teaching.rounds.json").exists()
     assert "## Teaching" in (out / "report.md").read_text()
     row = sweep.metrics({4: summary})
     assert "teaching.heuristic.succeeded" in row and "teaching.cem.median_attempts" in row
+    assert "teaching.infer.median_understood" in row
 
 
 def test_a_population_killed_mid_way_resumes_to_the_same_result(taught, run_dir, tmp_path,

@@ -67,22 +67,26 @@ def _log_demo(rec, cfg: RunConfig, ex: dict, execution: int, t0: float) -> float
     times = time_columns(t, np.full(f, execution))
     rec.send_columns(f"{root}/object/{mover}", indexes=times,
                      columns=rr.Transform3D.columns(translation=true))  # fmt: skip
-    for i in range(f):
+    # What the robot saw and made of it (nothing when it could not watch: a blocked path).
+    watched = seen.ndim == 3 and len(seen) == f
+    for i in range(f if watched else 0):
         at(rec, t[i], execution)
         ok = np.isfinite(seen[i]).all(axis=1)
         rec.log(f"{root}/seen", rr.Points3D(seen[i][ok], colors=cols[ok], radii=0.004))
     rel = t - t0
-    for name, values in (("speed", np.asarray(ex["speed"], np.float64)),
-                         ("pause", _in_intervals(rel, ex["pauses"])),
-                         ("true_pause", _in_intervals(rel, ex["true_pauses"]))):  # fmt: skip
+    series = [("pause", _in_intervals(rel, ex["pauses"])),
+              ("true_pause", _in_intervals(rel, ex["true_pauses"]))]  # fmt: skip
+    if len(ex["speed"]) == f:
+        series.append(("speed", np.asarray(ex["speed"], np.float64)))
+    for name, values in series:
         rec.send_columns(f"{root}/{name}", indexes=times,
                          columns=rr.Scalars.columns(scalars=values))  # fmt: skip
     goals = []
     for a, b in ex["subgoal_frames"]:
-        part = seen[a : b + 1, mover] if seen.shape[1] > mover else true[a : b + 1]
+        part = seen[a : b + 1, mover] if watched and seen.shape[1] > mover else true[a : b + 1]
         part = part[np.isfinite(part).all(axis=1)]
         goals.append(np.median(part, axis=0) if len(part) else np.full(3, np.nan))
-    goals = np.asarray(goals)
+    goals = np.asarray(goals).reshape(-1, 3)
     ok = np.isfinite(goals).all(axis=1)
     at(rec, t0, execution)
     rec.log(
