@@ -7,8 +7,9 @@ together (``teaching.teach``), against the same attempts imitated one at a time.
 RUN_DIR: a run with Stage II complete (its predictors and config; the paper
 configuration's by default in the docs). ``--tutors`` of each of the three rules, so a
 round is up to 3 x tutors attempts. The first round (compilation and the engine's start
-included) is reported on its own; then ``--rounds`` timed rounds. The peer: the first
-round's attempts again, one ``imitate_all`` call each, in the same process (warm).
+included) is reported on its own; then ``--rounds`` timed rounds. The peer: the last
+round's attempts again, one ``imitate_all`` call each, in the same process (warm), against
+that round's time.
 Writes benchmarks/results/bench_teaching-*.json (and regenerates RESULTS.md's summary).
 """
 
@@ -41,22 +42,25 @@ def main() -> int:
     d2 = args.run / "stage2"
     executed = read_json(d2 / "executed.json")
     _, names, kinds, planner, swipes = stage3.robot_of(cfg, executed, load_predictors(d2))
-    marks, sizes = [time.perf_counter()], []
+    marks, sizes, states = [time.perf_counter()], [], []
 
     def tick(state: dict) -> None:
         marks.append(time.perf_counter())
         sizes.append(sum(1 for a in state["attempts"] if a["attempt"] == state["round"]))
+        states.append(state)
 
     state, seconds = teaching.teach(cfg, planner, names, kinds, swipes, print, None, tick)
     rounds = [marks[i + 1] - marks[i] for i in range(len(marks) - 1)]
     first_s, timed = rounds[0], rounds[1:]
     attempts = sum(sizes[1:])
-    # The peer: the first round's attempts, one at a time (the engine and JAX warm now).
+    # The peer: the last round's attempts again, one at a time (warm now). Rounds differ (a
+    # path through the other object is not simulated, and the first rounds have many),
+    # so the same attempts, from the round where the tutors are furthest along.
     robot = teaching.robot_config(cfg)
     t = [x.name for x in robot.stage3.tasks].index(cfg.teaching.task)
-    first_round = teaching.initial_state(cfg)
-    peer_attempts = teaching.round_attempts(robot, first_round, 0)
-    key = teaching.round_key(cfg, 0)
+    last = len(states) - 1
+    peer_attempts = teaching.round_attempts(robot, states[last - 1], last)
+    key = teaching.round_key(cfg, last)
     t0 = time.perf_counter()
     for a in peer_attempts:
         stage3.imitate_all(robot, t, planner, names, kinds, swipes, [a], key)
@@ -64,6 +68,9 @@ def main() -> int:
     batched = attempts / sum(timed) if timed else None
     sequential = len(peer_attempts) / one_s
     payload = {
+        "peer_round": last + 1,
+        "peer_round_s": rounds[last],
+        "peer_round_attempts_per_s": sizes[last] / rounds[last],
         "run": str(args.run),
         "backend": cfg.backend,
         "tutors_per_rule": args.tutors,
@@ -80,7 +87,8 @@ def main() -> int:
         "parts_s": seconds,
     }
     rows = [("teaching rounds/s", f"{payload['rounds_per_s']:.4f}", f"{sizes[1:]} attempts"),
-            ("attempts/s, a round together", f"{batched:.3f}", ""),
+            ("attempts/s, the last round together", f"{sizes[last] / rounds[last]:.3f}", ""),
+            ("attempts/s, the timed rounds together", f"{batched:.3f}", ""),
             ("attempts/s, one at a time", f"{sequential:.3f}", "")]  # fmt: skip
     for r in rows:
         print(*r)

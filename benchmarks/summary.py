@@ -341,11 +341,12 @@ def _recording(p: dict, others: list[dict]) -> list[Row]:
 def _teaching(p: dict, others: list[dict]) -> list[Row]:
     """Teaching attempts per second, a round of the population together against the same
     attempts one at a time."""
-    n = len(p["rules"]) * p["tutors_per_rule"]
-    return [(f"teaching attempts/s, a round of {n} tutors together ({p['backend']} engine)",
-             f"{p['attempts_per_s']:.3f}",
-             f"one at a time: {p['sequential_attempts_per_s']:.3f}",
-             _ratio(p["attempts_per_s"], p["sequential_attempts_per_s"]))]  # fmt: skip
+    n = p["sequential_attempts"]
+    return [(f"teaching attempts/s, one round's {n} attempts together ({p['backend']} engine, "
+             f"{len(p['rules'])} rules x {p['tutors_per_rule']} tutors)",
+             f"{p['peer_round_attempts_per_s']:.3f}",
+             f"the same attempts one at a time: {p['sequential_attempts_per_s']:.3f}",
+             _ratio(p["peer_round_attempts_per_s"], p["sequential_attempts_per_s"]))]  # fmt: skip
 
 
 # In the table's order.
