@@ -146,7 +146,7 @@ def task_placements(cfg: RunConfig, task: TaskConfig, rng: np.random.Generator) 
     return c
 
 
-def _goal_of(task: TaskConfig, start: np.ndarray) -> np.ndarray:
+def task_goal(task: TaskConfig, start: np.ndarray) -> np.ndarray:
     """(3,) where the tutor puts object 0: the task's goal moved with the jittered start."""
     shift = start[0, :2] - np.asarray(task.centres[0])
     return np.r_[np.asarray(task.goal) + shift, start[0, 2]]
@@ -216,7 +216,7 @@ def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log
         for i in range(task.seeds or s3.seeds):
             rng = np.random.default_rng((cfg.seed, STREAM_TASKS, t, d, i))
             start = task_placements(cfg, task, rng)
-            goal = _goal_of(task, start)
+            goal = task_goal(task, start)
             demo = demonstrate(demo_cfg.style, start[0], goal, dt, rng)
             attempts.append(Attempt(demo_cfg.name, i, rng, start, goal, demo))
     records, seen, seconds = imitate_all(cfg, t, planner, names, kinds, swipes, attempts, key)
@@ -448,7 +448,7 @@ def pause_sweep(cfg: RunConfig, log: Log) -> list[dict]:
                 rng = np.random.default_rng((cfg.seed, STREAM_SWEEP, a, tremor_i, i))
                 start = task_placements(cfg, task, rng)
                 st = dataclasses.replace(style, tremor=tremor)
-                demos.append(demonstrate(st, start[0], _goal_of(task, start), dt, rng))
+                demos.append(demonstrate(st, start[0], task_goal(task, start), dt, rng))
                 starts.append(start)
         n = len(demos)
         with _runner(cfg, scene, key, depth_noise=noise) as runner:

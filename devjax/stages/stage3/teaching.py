@@ -34,7 +34,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from devjax.stages.config import RunConfig
 from devjax.stages.stage3.planner import Planner
-from devjax.stages.stage3.stage import Attempt, _goal_of, imitate_all, task_placements
+from devjax.stages.stage3.stage import Attempt, task_goal, imitate_all, task_placements
 from devjax.stages.stage3.tutor import Demonstration, demonstrate
 from devjax.stages.stage3.tutors import first, learn, outcome_of, stop_places, style_from_json
 
@@ -114,7 +114,7 @@ def round_attempts(cfg: RunConfig, state: dict, k: int) -> list[Attempt]:
             continue
         rng = _rng(cfg.seed, tu["rule"], tu["tutor"], k)
         start = task_placements(cfg, task, rng)
-        goal = _goal_of(task, start)
+        goal = task_goal(task, start)
         demo = demonstrate(style_from_json(tu["state"]["style"]), start[0], goal, dt, rng)
         out.append(Attempt(tc.rules[tu["rule"]].name, tu["tutor"], rng, start, goal, demo))
     return out
