@@ -88,7 +88,9 @@ class WorldShapes:
                 group = "hand"
             geoms.append(_Geom(g, f"{root}/{group}/{name}", _shape(model, g)))
         self.geoms = geoms
-        self._moving = np.array([gm.index for gm in geoms if model.geom_bodyid[gm.index] != 0])
+        # The geoms that move (not the table's), in the order ``poses`` gives them.
+        self.moving = [gm for gm in geoms if model.geom_bodyid[gm.index] != 0]
+        self._moving = np.array([gm.index for gm in self.moving])
 
     def log_static(self, rec: rr.RecordingStream) -> None:
         """Every geom's shape (once) and the table's pose."""
@@ -122,8 +124,7 @@ class WorldShapes:
         of execution ``execution``."""
         pos, quat = self.poses(qpos)
         times = time_columns(sim_time, np.full(len(qpos), execution))
-        moving = [gm for gm in self.geoms if self.model.geom_bodyid[gm.index] != 0]
-        for j, gm in enumerate(moving):
+        for j, gm in enumerate(self.moving):
             rec.send_columns(
                 gm.entity,
                 indexes=times,

@@ -28,7 +28,7 @@ from devjax.engine.batch import Swipes, start_poses
 from devjax.perception.tactile import Pattern
 from devjax.record.camera import RangeView
 from devjax.record.shapes import WorldShapes
-from devjax.record.stream import at, read_json, rgb, time_columns
+from devjax.record.stream import at, execution_period, log_touch, read_json, rgb
 from devjax.stages import dataset
 from devjax.stages.config import CHANNELS, RecordConfig, RunConfig
 from devjax.stages.simulation import simulate
@@ -117,7 +117,7 @@ def record(rec: rr.RecordingStream, cfg: RunConfig, d: Path, settings: RecordCon
     if view is not None:
         view.log_static(rec)
     T, dt = cfg.world.n_control, cfg.world.control_dt
-    period = (T + cfg.stage1.settle_steps) * dt
+    period = execution_period(cfg.world, cfg.stage1.settle_steps)
     for j, i in enumerate(sample):
         t0 = j * period
         q = np.repeat(q0[j][None], T + 2, axis=0)
@@ -129,11 +129,7 @@ def record(rec: rr.RecordingStream, cfg: RunConfig, d: Path, settings: RecordCon
         if not np.isfinite(q).all():  # a diverged replay: its start only
             q, times = q[:1], times[:1]
         shapes.log_motion(rec, q, times, int(i))
-        steps = time_columns(t0 + (np.arange(T) + 1) * dt, np.full(T, int(i)))
-        for z, zone in enumerate(("palm", "finger")):
-            rec.send_columns(f"tactile/{zone}", indexes=steps,
-                             columns=rr.Scalars.columns(scalars=rolls.tactile[j, :, z]
-                                                        .astype(np.float64)))  # fmt: skip
+        log_touch(rec, "tactile", rolls.tactile[j], t0, dt, int(i))
         at(rec, t0, int(i))
         rec.log("primitive", rr.TextLog(
             f"execution {int(i)}: primitive {primitive[i] or '(not clustered)'}, physics "

@@ -24,7 +24,7 @@ import rerun as rr
 
 from devjax.engine.batch import Swipes, start_poses
 from devjax.record.shapes import WorldShapes
-from devjax.record.stream import at, read_json, time_columns
+from devjax.record.stream import at, execution_period, log_touch, read_json
 from devjax.stages.config import RecordConfig, RunConfig
 from devjax.stages.predictors import EFFECT_FEATURES, load_predictors
 from devjax.world.objects import ObjectSpec
@@ -42,7 +42,8 @@ def _rows(n: int, most: int, seed: int) -> np.ndarray:
 
 
 class _Objects:
-    """The world of each Stage II object, built once, with its object geoms as shapes."""
+    """The world of each Stage II object, built once, with its object's geoms (their index
+    among the world's moving geoms, and the geom)."""
 
     def __init__(self, cfg: RunConfig, specs: list[dict]):
         self.cfg, self.specs, self._built = cfg, specs, {}
@@ -52,7 +53,7 @@ class _Objects:
             spec = ObjectSpec(**{**self.specs[k], "size": tuple(self.specs[k]["size"])})
             model = build_model(self.cfg.world, spec)
             shapes = WorldShapes(model)
-            obj = [g for g in shapes.geoms if "/objects/" in g.entity]
+            obj = [(k, g) for k, g in enumerate(shapes.moving) if "/objects/" in g.entity]
             self._built[k] = (model, WorldIndex.of(model, self.cfg.world), shapes, obj)
         return self._built[k]
 
@@ -61,8 +62,8 @@ def _log_data_set(rec, name: str, z: dict, objects: _Objects, names: list[str],
                   prim_names: list[str], predictors, cfg: RunConfig, rows: np.ndarray,
                   t_start: float) -> float:  # fmt: skip
     """Log the executions ``rows`` of one data set; returns the sim_time after them."""
-    T, dt = cfg.world.n_control, cfg.world.control_dt
-    period = (T + cfg.stage1.settle_steps) * dt
+    dt = cfg.world.control_dt
+    period = execution_period(cfg.world, cfg.stage1.settle_steps)
     in_hand = z.get("in_hand", np.zeros(len(z["object"]), bool))
     predicted = np.full((len(z["object"]), 3), np.nan)
     if predictors is not None:
@@ -89,9 +90,7 @@ def _log_data_set(rec, name: str, z: dict, objects: _Objects, names: list[str],
             if not np.isfinite(pose).all():
                 continue
             pos, quat = shapes.poses(pose)
-            moving = [g for g in shapes.geoms if model.geom_bodyid[g.index] != 0]
-            for g in geoms:
-                k = moving.index(g)
+            for k, g in geoms:
                 path = f"{name}/{tag}/{g.entity.rsplit('/', 1)[1]}"
                 rec.log(path, g.shape)
                 rec.log(path, rr.Transform3D(translation=pos[0, k], quaternion=quat[0, k]))
@@ -114,11 +113,7 @@ def _log_data_set(rec, name: str, z: dict, objects: _Objects, names: list[str],
                 f"{names[int(z['object'][i])]}{hand}: {ok}"
             ),
         )
-        steps = time_columns(t0 + (np.arange(T) + 1) * dt, np.full(T, int(i)))
-        for c, zone in enumerate(("palm", "finger")):
-            rec.send_columns(f"{name}/tactile/{zone}", indexes=steps,
-                             columns=rr.Scalars.columns(scalars=z["tactile"][i, :, c]
-                                                        .astype(np.float64)))  # fmt: skip
+        log_touch(rec, f"{name}/tactile", z["tactile"][i], t0, dt, int(i))
     return t_start + len(rows) * period
 
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from devjax.record.stream import at, read_json, rgb, time_columns
+from devjax.record.stream import at, execution_period, read_json, rgb, time_columns
 from devjax.stages.config import RecordConfig, RunConfig
 from devjax.world.objects import get_object
 
@@ -106,7 +106,7 @@ def _log_imitation(rec, cfg: RunConfig, r: dict, execution: int, t0: float) -> f
     root = f"imitation/{r['task']}/{r['kind']}"
     half = _half_sizes(cfg, r["task"])
     cols = rgb(np.arange(len(half)), 10)
-    period = (cfg.world.n_control + cfg.stage1.settle_steps) * cfg.world.control_dt
+    period = execution_period(cfg.world, cfg.stage1.settle_steps)
     state = np.asarray(r["start"], np.float64)
 
     def objects(positions):

@@ -78,6 +78,21 @@ def at(rec: rr.RecordingStream, sim_time: float, execution: int) -> None:
     rec.set_time(EXECUTION, sequence=int(execution))
 
 
+def execution_period(world, settle_steps: int) -> float:
+    """Simulated seconds one execution takes on ``sim_time``: the swipe and its settling."""
+    return (world.n_control + settle_steps) * world.control_dt
+
+
+def log_touch(rec: rr.RecordingStream, root: str, tactile: np.ndarray, t0: float, dt: float,
+              execution: int) -> None:  # fmt: skip
+    """An execution's touch bits (T, 2) as ``<root>/palm`` and ``<root>/finger`` series,
+    one value per control step from ``t0 + dt``."""
+    steps = time_columns(t0 + (np.arange(len(tactile)) + 1) * dt, np.full(len(tactile), execution))
+    for z, zone in enumerate(("palm", "finger")):
+        bits = rr.Scalars.columns(scalars=tactile[:, z].astype(np.float64))
+        rec.send_columns(f"{root}/{zone}", indexes=steps, columns=bits)
+
+
 def rerun_cli() -> list[str]:
     """The command of the rerun CLI that ships with rerun-sdk (rerun_cli)."""
     return [sys.executable, "-m", "rerun_cli"]

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections import Counter
 from collections.abc import Callable
 
 import jax
@@ -246,13 +247,6 @@ def summarize(cfg: RunConfig, state: dict) -> dict:
             "median_understood": _median([a for a in understood if a is not None]),
             "per_attempt": per_attempt,
             "trends": {m: _trend(rows, m) for m in ("duration_s", "curvature", "pauses")},
-            "failures": _count(a["failure"] for a in rows if a["failure"]),
+            "failures": dict(Counter(a["failure"] for a in rows if a["failure"])),
         }
-    return out
-
-
-def _count(items) -> dict[str, int]:
-    out: dict[str, int] = {}
-    for x in items:
-        out[x] = out.get(x, 0) + 1
     return out

@@ -219,10 +219,13 @@ def cem_style(x: np.ndarray, tremor: float) -> DemoStyle:
                      pause_s=float(x[4]), rounding=0.05, tremor=tremor)  # fmt: skip
 
 
+SUCCESS_SCORE = 100.0
+
+
 def cem_score(seen: Outcome) -> float:
     """Higher is better: a success above everything, else the errors a tutor sees."""
     if seen.success:
-        return 100.0
+        return SUCCESS_SCORE
     return -(seen.goal_cm + 2.0 * seen.others_cm) - (20.0 if seen.blocked else 0.0)
 
 
@@ -247,9 +250,9 @@ def cem_update(rule: TutorRule, state: dict, x: np.ndarray, seen: Outcome) -> di
     return {"mean": mean.tolist(), "std": std.tolist(), "samples": samples, "scores": scores}
 
 
-def cem_sample(state: dict, rng: np.random.Generator, best_if_won: bool = True) -> np.ndarray:
+def cem_sample(state: dict, rng: np.random.Generator) -> np.ndarray:
     """The next attempt's parameters: the best so far once it succeeded, else a draw."""
-    if best_if_won and state["scores"] and max(state["scores"]) >= 100.0:
+    if state["scores"] and max(state["scores"]) >= SUCCESS_SCORE:
         return np.asarray(state["samples"][int(np.argmax(state["scores"]))])
     x = rng.normal(state["mean"], state["std"])
     return np.clip(x, CEM_LOW, CEM_HIGH)
