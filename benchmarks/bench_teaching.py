@@ -2,14 +2,14 @@
 together (``teaching.teach``), against the same attempts imitated one at a time.
 
   python benchmarks/bench_teaching.py --run RUN_DIR [--tutors 4] [--rounds 2]
-      [--backend auto|cpu|mjx] [key=value ...]
+      [--peer-max M] [--backend auto|cpu|mjx] [key=value ...]
 
 RUN_DIR: a run with Stage II complete (its predictors and config; the paper
 configuration's by default in the docs). ``--tutors`` of each of the three rules, so a
 round is up to 3 x tutors attempts. The first round (compilation and the engine's start
 included) is reported on its own; then ``--rounds`` timed rounds. The peer: the last
-round's attempts again, one ``imitate_all`` call each, in the same process (warm), against
-that round's time.
+round's attempts again (the first ``--peer-max`` of them, all by default), one
+``imitate_all`` call each, in the same process (warm), against that round's time.
 Writes benchmarks/results/bench_teaching-*.json (and regenerates RESULTS.md's summary).
 """
 
@@ -33,6 +33,13 @@ def main() -> int:
     ap.add_argument("--run", type=Path, required=True)
     ap.add_argument("--tutors", type=int, default=4)
     ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument(
+        "--peer-max",
+        type=int,
+        default=None,
+        help="imitate at most this many of the last round's attempts one at a "
+        "time (a large round on a card would take longer than the rest)",
+    )
     ap.add_argument("--backend", default=None)
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args()
@@ -59,7 +66,7 @@ def main() -> int:
     robot = teaching.robot_config(cfg)
     t = [x.name for x in robot.stage3.tasks].index(cfg.teaching.task)
     last = len(states) - 1
-    peer_attempts = teaching.round_attempts(robot, states[last - 1], last)
+    peer_attempts = teaching.round_attempts(robot, states[last - 1], last)[: args.peer_max]
     key = teaching.round_key(cfg, last)
     t0 = time.perf_counter()
     for a in peer_attempts:
@@ -70,6 +77,7 @@ def main() -> int:
     payload = {
         "peer_round": last + 1,
         "peer_round_s": rounds[last],
+        "peer_round_attempts": sizes[last],
         "peer_round_attempts_per_s": sizes[last] / rounds[last],
         "run": str(args.run),
         "backend": cfg.backend,
@@ -92,7 +100,7 @@ def main() -> int:
             ("attempts/s, one at a time", f"{sequential:.3f}", "")]  # fmt: skip
     for r in rows:
         print(*r)
-    print(f"wrote {_results.write('bench_teaching', payload, rows)}")
+    print(f"wrote {_results.write(f'bench_teaching-{cfg.backend}', payload, rows)}")
     return 0
 
 

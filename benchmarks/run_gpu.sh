@@ -183,8 +183,12 @@ for s in "${steps[@]}"; do
       --chunk 256 ;;
     # Teaching rounds on the card's engine (MJX; perception on the host's cores): needs a
     # run with Stage II in runs/bench-teaching (carry it: stage1/, stage2/, config.yaml).
-    teaching) step teaching 500 python3 benchmarks/bench_teaching.py --run runs/bench-teaching \
-      --tutors 16 --rounds 2 --backend mjx ;;
+    # 32 tutors a rule (rounds of ~96 attempts), the peer on 8 of them one at a time; then
+    # the CPU engine on the host's cores, the same rounds.
+    teaching) step teaching 330 python3 benchmarks/bench_teaching.py --run runs/bench-teaching \
+      --tutors 32 --rounds 2 --peer-max 8 --backend mjx
+      step teaching-host 230 python3 benchmarks/bench_teaching.py --run runs/bench-teaching \
+      --tutors 32 --rounds 2 --peer-max 8 --backend cpu ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done

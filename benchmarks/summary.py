@@ -341,11 +341,12 @@ def _recording(p: dict, others: list[dict]) -> list[Row]:
 def _teaching(p: dict, others: list[dict]) -> list[Row]:
     """Teaching attempts per second, a round of the population together against the same
     attempts one at a time."""
-    n = p["sequential_attempts"]
+    n, m = p.get("peer_round_attempts", p["sequential_attempts"]), p["sequential_attempts"]
+    peer = "the same attempts" if m == n else f"{m} of them"
     return [(f"teaching attempts/s, one round's {n} attempts together ({p['backend']} engine, "
              f"{len(p['rules'])} rules x {p['tutors_per_rule']} tutors)",
              f"{p['peer_round_attempts_per_s']:.3f}",
-             f"the same attempts one at a time: {p['sequential_attempts_per_s']:.3f}",
+             f"{peer} one at a time: {p['sequential_attempts_per_s']:.3f}",
              _ratio(p["peer_round_attempts_per_s"], p["sequential_attempts_per_s"]))]  # fmt: skip
 
 

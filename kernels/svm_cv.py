@@ -25,7 +25,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
+from jax.sharding import PartitionSpec
 
+from kernels import sharding
 from kernels.precision import matmul
 from kernels.svm import SOLVERS, kernel_matrix, ovo_vote, pair_signs, smo_svc_ovo, smo_svr
 
@@ -106,20 +108,21 @@ def _score(K, y, dual, rho, test, task, scoring, n_classes):
     jax.jit,
     static_argnames=(
         "task", "kernel", "n_classes", "n_splits", "scoring", "max_iter", "steps_per_loop",
-        "gamma_batch", "c_batch", "solver",
+        "gamma_batch", "c_batch", "solver", "mesh",
     ),
 )  # fmt: skip
 def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_classes,
                  n_splits, scoring, tol, max_iter, steps_per_loop, gamma_batch,
-                 c_batch, solver):  # fmt: skip
+                 c_batch, solver, mesh=None):  # fmt: skip
     B = Y.shape[0]
+    nG = gammas.shape[0]
     nC, nE = Cs.shape[0], epsilons.shape[0]
     # Every (label set, fold, epsilon) problem of one C, flattened for one vmap.
     b, k, e = (a.ravel() for a in jnp.meshgrid(
         jnp.arange(B), jnp.arange(n_splits), jnp.arange(nE), indexing="ij"
     ))  # fmt: skip
 
-    def one_gamma(g):
+    def one_gamma(X, Y, folds, mask, Cs, epsilons, g):
         K = kernel_matrix(kernel, X, X, g)
 
         def problem(bi, ki, ci, ei):
@@ -138,8 +141,25 @@ def _grid_search(X, Y, folds, mask, Cs, gammas, epsilons, *, task, kernel, n_cla
         s = jax.lax.map(one_c, jnp.arange(nC), batch_size=c_batch)
         return s.reshape(nC, B, n_splits, nE).transpose(1, 2, 0, 3)
 
-    # gamma_batch gammas at a time in one vmap (their kernels side by side in memory).
-    scores = jax.lax.map(one_gamma, gammas, batch_size=gamma_batch)  # (nG, B, K, nC, nE)
+    def some_gammas(X, Y, folds, mask, Cs, epsilons, gs):
+        # gamma_batch gammas at a time in one vmap (their kernels side by side in memory).
+        def one(g):
+            return one_gamma(X, Y, folds, mask, Cs, epsilons, g)
+
+        return jax.lax.map(one, gs, batch_size=gamma_batch)  # (len(gs), B, K, nC, nE)
+
+    if mesh is None:
+        scores = some_gammas(X, Y, folds, mask, Cs, epsilons, gammas)
+    else:
+        # The gammas split over the devices, each solving its own gammas' problems with
+        # the data on every device: problems never talk to each other (no collective).
+        # The grid is padded with copies of its last gamma, whose scores are dropped.
+        size = -(-nG // mesh.size) * mesh.size
+        gs = jnp.concatenate([gammas, jnp.repeat(gammas[-1:], size - nG)])
+        row, whole = PartitionSpec(sharding.AXIS), PartitionSpec()
+        scores = jax.shard_map(some_gammas, mesh=mesh, in_specs=(whole,) * 6 + (row,),
+                               out_specs=row, check_vma=False)(
+            X, Y, folds, mask, Cs, epsilons, gs)[:nG]  # fmt: skip
     scores = scores.transpose(1, 3, 0, 4, 2)  # (B, nC, nG, nE, K)
     mean = scores.mean(-1)
     flat = jnp.argmax(mean.reshape(B, -1), axis=1)  # first maximum: scikit-learn's tie rule
@@ -211,6 +231,7 @@ def grid_search_cv(
     gamma_batch: int | None = None,
     c_batch: int | None = None,
     solver: str = "xla",
+    mesh=None,
 ) -> GridSearchResult:
     """K-fold cross-validated grid search of C-SVC or epsilon-SVR, batched over label sets,
     folds and the grid; then a refit at the best point of each label set.
@@ -251,6 +272,9 @@ def grid_search_cv(
         GPU program per problem, the loop inside it, so that a finished problem stops
         costing; at most svm_pallas.MAX_N samples, 2 N for SVR). The same steps and
         scores; on a CPU "pallas" runs interpreted (slow: for tests).
+      mesh: None (JAX's default device), or a mesh of devices (kernels/sharding.py) over
+        which the gammas are split: each device solves every problem of its gammas (the
+        data on every device), with the same arithmetic as one device does.
 
     Returns:
       GridSearchResult (see there); with y of shape (N,), B = 1.
@@ -293,6 +317,7 @@ def grid_search_cv(
         gamma_batch=_map_batch("gamma_batch", gamma_batch, int(np.prod(np.shape(gammas)))),
         c_batch=_map_batch("c_batch", c_batch, int(np.prod(np.shape(Cs)))),
         solver=solver,
+        mesh=mesh if sharding.split(mesh) else None,
     )
 
 

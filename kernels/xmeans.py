@@ -71,9 +71,10 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
-from kernels.checks import checked
+from kernels.checks import check_data, checked
 from kernels.kmeans import (
     absolute_tol,
     draw,
@@ -404,5 +405,33 @@ def _xmeans(
     )
 
 
-# The public entry point: the jitted function behind a check of X and weights.
-xmeans = checked(_xmeans)
+def xmeans(X, key: Array, *, mesh=None, **kwargs) -> XMeansResult:
+    """X-means of one dataset: ``_xmeans``'s arguments (the same docstring, below), checked
+    (kernels/checks.py), and ``mesh``: None (JAX's default device), or a mesh of devices
+    (kernels/sharding.py) over which the N points are split. Split, the points are padded
+    to a multiple of the device count with points of weight 0 (which change no sum, count
+    or draw) and the computation follows the data: each device assigns its own points, the
+    per-cluster sums are all-reduced (XLA's partitioner places the collectives). The result
+    is that of one device up to the order of those sums: the same labels, centres within
+    float32 rounding (tests/test_sharding.py).
+    """
+    from kernels import sharding
+
+    if not sharding.split(mesh):
+        return _checked(X, key, **kwargs)
+    check_data(X, kwargs.get("weights"))
+    X = np.asarray(X)
+    n = X.shape[0]
+    w = kwargs.pop("weights", None)
+    w = np.ones(n, X.dtype) if w is None else np.asarray(w, X.dtype)
+    size = sharding.padded(n, mesh)
+    Xs = sharding.rows(sharding.pad_rows(X, size), mesh)
+    ws = sharding.rows(sharding.pad_rows(w, size, fill=0), mesh)
+    res = _xmeans(Xs, key, weights=ws, **kwargs)
+    return res._replace(labels=res.labels[:n])
+
+
+# The jitted function behind a check of X and weights (the one-device path).
+_checked = checked(_xmeans)
+xmeans.__doc__ += _xmeans.__doc__
+xmeans.__wrapped__ = _xmeans  # as ``checked`` leaves it (tests read the jit cache there)

@@ -1,4 +1,5 @@
-"""Test settings: CPU JAX with a persistent compilation cache, shared engines per module.
+"""Test settings: CPU JAX (four devices) with a persistent compilation cache, shared
+engines per module.
 
 JAX runs on the CPU unless DEVJAX_TEST_PLATFORMS names others: the GPU-marked tests need
 an accelerator, so on a GPU machine run them with
@@ -14,6 +15,9 @@ import jax
 import pytest
 
 jax.config.update("jax_platforms", os.environ.get("DEVJAX_TEST_PLATFORMS", "cpu"))
+# Four CPU devices, so that the sharded paths (tests/test_sharding.py) run in this process;
+# everything else asks for one device (the default of every ``devices`` argument).
+jax.config.update("jax_num_cpu_devices", 4)
 jax.config.update(
     "jax_compilation_cache_dir",
     os.environ.get("DEVJAX_JAX_CACHE", str(Path(__file__).resolve().parents[1] / ".jax_cache")),

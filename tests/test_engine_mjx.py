@@ -16,6 +16,10 @@ BATCH = 8
 FLEX_TOL = 0.05  # rad: finger joints of the two engines, over most of a calm swipe
 FLEX_PEAK_TOL = 0.15  # rad: at any one control step, up to a shift of FLEX_SHIFT steps
 FLEX_SHIFT = 10  # control steps (0.2 s): how far apart one finger's slip may come
+# MJX on one device against the same worlds split over four (another compiled program).
+SHARDED_HAND_TOL = 5e-3  # m: the mount, driven by the controller, nudged by contacts
+SHARDED_OBJECT_TOL = 0.01  # m: an object untouched or held (the two engines' bound here)
+SHARDED_TOUCH_BITS = 0.005  # share of the (worlds, steps, sensors) touch bits that differ
 
 
 @pytest.fixture(scope="module")
@@ -26,12 +30,16 @@ def mjx_engine(world_cfg):
     return MjxEngine(world_cfg, [get_object("box5")], batch=BATCH)
 
 
-@pytest.fixture(scope="module")
-def canonical_both(mjx_engine, box_engine):
+def _canonical_swipes() -> Swipes:
     pats, params = canonical_params()
     n = len(pats)
-    origin = np.tile(ORIGIN, (n, 1))
-    swipes = Swipes(np.zeros(n, int), params, origin)
+    return Swipes(np.zeros(n, int), params, np.tile(ORIGIN, (n, 1)))
+
+
+@pytest.fixture(scope="module")
+def canonical_both(mjx_engine, box_engine):
+    pats, _ = canonical_params()
+    swipes = _canonical_swipes()
     mjx = mjx_engine.run(swipes).rollouts
     cpu = box_engine.run(swipes).rollouts
     return {p: i for i, p in enumerate(pats)}, mjx, cpu
@@ -44,6 +52,29 @@ def test_four_canonical_patterns_match_the_cpu_engine(canonical_both):
     np.testing.assert_array_equal(got, contact_pattern(cpu.tactile))
     np.testing.assert_array_equal(mjx.close, cpu.close)  # the reflex fires at the same step
     assert not mjx.diverged.any()
+
+
+def test_four_devices_keep_every_contact_pattern(canonical_both, world_cfg):
+    """The worlds split over four devices (2 a device, the chunk of 8 the one-device engine
+    runs whole): the same contact patterns, the same reflex, and the same motion up to the
+    float rounding of another compiled program (docs/scale.md), which contact can amplify."""
+    from devjax.engine import MjxEngine
+    from devjax.world import get_object
+
+    rows, one, _ = canonical_both
+    engine = MjxEngine(world_cfg, [get_object("box5")], batch=2, devices=4)
+    assert (engine.devices, engine.batch) == (4, 8)
+    four = engine.run(_canonical_swipes()).rollouts
+    np.testing.assert_array_equal(contact_pattern(four.tactile), contact_pattern(one.tactile))
+    # A touch bit may flip where a contact begins or ends within rounding of the threshold.
+    assert (four.tactile != one.tactile).mean() <= SHARDED_TOUCH_BITS
+    for field in ("close", "touching", "diverged", "hand_closed"):
+        np.testing.assert_array_equal(getattr(four, field), getattr(one, field), field)
+    np.testing.assert_allclose(four.hand_traj, one.hand_traj, atol=SHARDED_HAND_TOL)
+    for p in (Pattern.NO_TOUCH, Pattern.GRASP):  # not chaotic (as against the CPU engine)
+        i = rows[p]
+        np.testing.assert_allclose(four.obj_traj[i, :, :3], one.obj_traj[i, :, :3],
+                                   atol=SHARDED_OBJECT_TOL)  # fmt: skip
 
 
 def test_final_positions_match_where_the_swipe_is_not_chaotic(canonical_both):

@@ -104,11 +104,16 @@ def test_diverged_world_is_not_seen_and_has_nan_features(canonical):
     np.testing.assert_array_equal(got.visible[[0, 2, 3]], seen.visible[[0, 2, 3]])
 
 
-def test_noisy_observation_is_the_same_whatever_the_chunking(canonical, world_cfg):
+@pytest.fixture(scope="module")
+def short(canonical):
+    """The canonical batch's first three control steps: enough here, and they keep the
+    extra compiles small."""
     _, batch, rolls, _, _ = canonical
-    # Three control steps are enough here and keep the two extra compiles small.
     steps3 = Rollouts(*(x[:, :3] if x.ndim == 3 else x for x in dataclasses.astuple(rolls)))
-    short = dataclasses.replace(batch, rollouts=steps3)
+    return dataclasses.replace(batch, rollouts=steps3)
+
+
+def test_noisy_observation_is_the_same_whatever_the_chunking(short, world_cfg):
     noisy, obj = CameraConfig(depth_noise=0.01), [get_object("box5")]
     whole, pairs = (
         Observer(world_cfg, obj, noisy, batch=4),
@@ -127,6 +132,20 @@ def test_noisy_observation_is_the_same_whatever_the_chunking(canonical, world_cf
     _same_observation(
         CpuObserver(world_cfg, obj, noisy, workers=1).observe(short, jax.random.key(3)), a
     )
+
+
+def test_four_devices_see_what_one_does(short, world_cfg):
+    """The worlds' frames split over four devices (one world a device): the same noise
+    (each world's key is its row's), and the same features up to the rounding of another
+    compiled program, as between two chunkings."""
+    noisy, obj = CameraConfig(depth_noise=0.01), [get_object("box5")]
+    one = Observer(world_cfg, obj, noisy, batch=4).observe(short, jax.random.key(3))
+    split = Observer(world_cfg, obj, noisy, batch=1, devices=4)
+    assert split.batch == 4 and split.mesh.size == 4
+    four = split.observe(short, jax.random.key(3))
+    np.testing.assert_array_equal(four.visible, one.visible)
+    np.testing.assert_allclose(four.feat_before, one.feat_before, atol=CHUNKING_TOL)
+    np.testing.assert_allclose(four.feat_after, one.feat_after, atol=CHUNKING_TOL)
 
 
 def _same_observation(got, ref):

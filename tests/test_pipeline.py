@@ -119,6 +119,18 @@ def test_cli_run(first_run, tmp_path, capsys):
     assert "--stages must be like 1,2,3" in capsys.readouterr().err
 
 
+def test_stage1_on_four_devices_finds_the_same_primitives(first_run, tmp_path):
+    """X-means' points split over four devices (the CPU engine, which JAX's devices do not
+    concern): the same primitives as the first run's one device; and the devices are not
+    the run's identity, so a resume on one device runs nothing again."""
+    out, _ = first_run
+    pipeline.run(tiny("devices=4"), tmp_path, stages=[1], log=lambda s: None)
+    assert _read(tmp_path, "primitives.json") == _read(out, "primitives.json")
+    logs = []
+    pipeline.run(tiny("devices=1"), tmp_path, stages=[1], resume=True, log=logs.append)
+    assert "stage 1: complete, skipped (--resume)" in logs
+
+
 def test_sweep_runs_every_point_and_writes_one_csv(first_run, tmp_path):
     import csv
 

@@ -48,13 +48,16 @@ def make_engine(
     *,
     batch: int | None = None,
     nthread: int | None = None,
+    devices: int | None = 1,
 ) -> Engine:
     """An engine of the named backend (``cpu`` or ``mjx``; resolve ``auto`` first).
 
-    ``batch`` None keeps the engine's own default; ``nthread`` is for the CPU engine only."""
+    ``batch`` None keeps the engine's own default; ``nthread`` is for the CPU engine only,
+    ``devices`` (how many of JAX's devices a call's worlds are split over, None: all) for
+    MJX only."""
     kw = {} if batch is None else {"batch": batch}
     if backend == "cpu":
         return CpuEngine(cfg, objects, nthread=nthread, **kw)
     if backend == "mjx":
-        return MjxEngine(cfg, objects, **kw)
+        return MjxEngine(cfg, objects, devices=devices, **kw)
     raise ValueError(f"make_engine needs backend 'cpu' or 'mjx', got {backend!r}")

@@ -35,6 +35,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
+from jax.sharding import PartitionSpec
 
 from devjax.engine.batch import Rollouts, Swipes
 from devjax.engine.chunks import MAX_SPEED, Engine, object_table
@@ -48,6 +49,7 @@ from devjax.engine.touch import proximity_touch, scene_shapes, zone_shapes
 from devjax.world.mjx_models import ModelTable, gather_model, padded_size
 from devjax.world.scene import Scene, WorldConfig, WorldIndex, build_model, scene_objects
 from devjax.world.swipe import SwipeParams, take_params
+from kernels import sharding
 
 # On JAX's CPU backend larger chunks hung after compilation (docs/measured-choices.md,
 # "Engines"), so chunks there are at most this size: MJX on a CPU is for tests and parity.
@@ -215,10 +217,10 @@ def _swipe(
     )
 
 
-@partial(jax.jit, static_argnames=("st", "treedef", "varying"))
+@partial(jax.jit, static_argnames=("st", "treedef", "varying", "mesh"))
 def _rollout_chunk(
     st, treedef, varying, shared, stacked, data, zones, shapes, member, qpos, params, origin,
-    actor, hand_closed,
+    actor, hand_closed, mesh=None,
 ):  # fmt: skip
     """B worlds of one object group (B = the chunk's padded size).
 
@@ -228,36 +230,59 @@ def _rollout_chunk(
       member: (B,) int32 row of each world's object in ``stacked``.
       qpos: (B, nq); params: batched swipes (B); origin: (B, 3); actor: (B,) int32;
       hand_closed: (B,) bool.
+      mesh: None, or a mesh of G devices (B a multiple of G): each device runs its B / G
+        worlds on its own (``shard_map``), the model on every device.
     """
 
-    def world(i, shape, q, p, o, a, c):
-        m = gather_model(treedef, varying, shared, stacked, i)
-        return _swipe(st, m, data, zones, shape, q, p, o, a, c)
+    def worlds(shared, stacked, data, zones, *batched):
+        def world(i, shape, q, p, o, a, c):
+            m = gather_model(treedef, varying, shared, stacked, i)
+            return _swipe(st, m, data, zones, shape, q, p, o, a, c)
 
-    return jax.vmap(world)(member, shapes, qpos, params, origin, actor, hand_closed)
+        return jax.vmap(world)(*batched)
+
+    args = (shared, stacked, data, zones, member, shapes, qpos, params, origin, actor, hand_closed)
+    if mesh is None:
+        return worlds(*args)
+    # Worlds never talk to each other: no collective, and the solver's while loops stop on
+    # each device when its own worlds have converged (one sharded vmap would wait for all).
+    # check_vma off: MJX's solver mixes per-world and constant values in lax.cond branches,
+    # which the varying-axes check rejects although no value crosses devices.
+    row, whole = PartitionSpec(sharding.AXIS), PartitionSpec()
+    return jax.shard_map(worlds, mesh=mesh, in_specs=(whole,) * 4 + (row,) * 7,
+                         out_specs=row, check_vma=False)(*args)  # fmt: skip
 
 
 class MjxEngine(Engine):
-    """Runs batches of swipes on MuJoCo MJX (JAX implementation) on JAX's default device.
+    """Runs batches of swipes on MuJoCo MJX (JAX implementation) on JAX's devices.
 
     Args:
       cfg: the world (the same physics options as the CPU engine gets).
       objects: the object table (objects, or scenes of K objects); ``run`` refers to it by
         index.
-      batch: worlds per jitted call; larger runs go in chunks of this many (at most
-        ``CPU_MAX_BATCH`` on JAX's CPU backend).
+      batch: worlds per jitted call and device (at most ``CPU_MAX_BATCH`` on JAX's CPU
+        backend); larger runs go in chunks of ``batch`` x devices worlds.
+      devices: how many of JAX's devices a chunk's worlds are split over (1 by default,
+        None: all; kernels/sharding.py). At one ``batch``, two or more devices give the same rollouts
+        bit for bit whatever their count; one device (an unsplit program) the same up to
+        float rounding (docs/scale.md).
     """
 
     name = "mjx"
 
-    def __init__(self, cfg: WorldConfig, objects: Sequence[Scene], batch: int = 4096):
+    def __init__(self, cfg: WorldConfig, objects: Sequence[Scene], batch: int = 4096,
+                 devices: int | None = 1):  # fmt: skip
         if batch < 1:
             raise ValueError(f"batch must be >= 1, got {batch}")
         self.cfg = cfg
         self.objects = object_table(objects)
-        self.batch = int(batch)
+        mesh = sharding.mesh(devices)
+        self.mesh = mesh if sharding.split(mesh) else None
+        self.devices = mesh.size
+        per_device = int(batch)
         if jax.default_backend() == "cpu":
-            self.batch = min(self.batch, CPU_MAX_BATCH)
+            per_device = min(per_device, CPU_MAX_BATCH)
+        self.batch = per_device * self.devices  # a chunk: the engine's unit of work
         self.models = [build_model(cfg, o) for o in self.objects]
         self.index = WorldIndex.of(self.models[0], cfg)
         self._table = ModelTable(self.models)
@@ -284,6 +309,13 @@ class MjxEngine(Engine):
         # Force touch never reads them, but one signature serves both sensings.
         self._zones = zone_shapes(self.models[0], idx, cfg.hand.palm_pad)
         self._object_shapes = scene_shapes([scene_objects(o) for o in self.objects])
+        if self.mesh is not None:  # the model on every device once, not at every call
+            self._zones = sharding.replicated_tree(self._zones, self.mesh)
+            self._table.groups = [
+                dataclasses.replace(g, **{f: sharding.replicated_tree(getattr(g, f), self.mesh)
+                                          for f in ("shared", "stacked", "data")})
+                for g in self._table.groups
+            ]  # fmt: skip
         self._compiled: dict = {}
 
     @property
@@ -296,8 +328,12 @@ class MjxEngine(Engine):
         returns the seconds it took (tracing, lowering and XLA compilation; ~0 if built)."""
         t0 = time.perf_counter()
         g = int(self._table.group_of[object_index])
-        self._executable(self._static_for(g, settle_steps), g, padded_size(n, self.batch))
+        self._executable(self._static_for(g, settle_steps), g, self._size(n))
         return time.perf_counter() - t0
+
+    def _size(self, n: int) -> int:
+        """A chunk of ``n`` worlds' padded size: a multiple of the device count."""
+        return sharding.padded(padded_size(n, self.batch), self.mesh)
 
     @property
     def compile_count(self) -> int:
@@ -314,7 +350,11 @@ class MjxEngine(Engine):
         key = (st, g, size)
         if key not in self._compiled:
             group = self._table.groups[g]
-            f32 = jax.ShapeDtypeStruct
+            rows = {} if self.mesh is None else {"sharding": sharding.row_spec(self.mesh)}
+
+            def f32(shape, dtype):  # a batched argument: its rows split over the devices
+                return jax.ShapeDtypeStruct(shape, dtype, **rows)
+
             params = SwipeParams(
                 *(f32((size, 3), jnp.float32),) * 3,
                 f32((size,), jnp.float32),
@@ -336,6 +376,7 @@ class MjxEngine(Engine):
                 f32((size, 3), jnp.float32),
                 f32((size,), jnp.int32),
                 f32((size,), jnp.bool_),
+                mesh=self.mesh,
             ).compile()
         return self._compiled[key]
 
@@ -360,24 +401,24 @@ class MjxEngine(Engine):
         groups = self._table.group_of[object_index]
         for g in np.unique(groups):
             rows = np.flatnonzero(groups == g)
-            size = padded_size(len(rows), self.batch)
+            size = self._size(len(rows))
             pad = np.concatenate([rows, np.full(size - len(rows), rows[0])])
             group = self._table.groups[g]
             p = take_params(params, pad)
-            res = self._executable(self._static_for(int(g), settle_steps), int(g), size)(
-                group.shared,
-                group.stacked,
-                group.data,
-                self._zones,
+            batched = (
                 self._object_shapes.take(object_index[pad]),
-                jnp.asarray(self._table.row_of[object_index[pad]]),
-                jnp.asarray(qpos[pad], jnp.float32),
-                SwipeParams(*(jnp.asarray(f, jnp.float32) for f in p)),
-                jnp.asarray(origin[pad], jnp.float32),
-                jnp.asarray(swipes.actor[pad], jnp.int32),
-                jnp.asarray(swipes.hand_closed[pad]),
+                np.asarray(self._table.row_of[object_index[pad]], np.int32),
+                np.asarray(qpos[pad], np.float32),
+                SwipeParams(*(np.asarray(f, np.float32) for f in p)),
+                np.asarray(origin[pad], np.float32),
+                np.asarray(swipes.actor[pad], np.int32),
+                np.asarray(swipes.hand_closed[pad], bool),
             )
-            res = jax.device_get(res)
+            batched = (jax.tree.map(jnp.asarray, batched) if self.mesh is None
+                       else sharding.rows_tree(batched, self.mesh))  # fmt: skip
+            res = self._executable(self._static_for(int(g), settle_steps), int(g), size)(
+                group.shared, group.stacked, group.data, self._zones, *batched
+            )
             for field, value in zip(dataclasses.fields(Rollouts), res, strict=True):
-                getattr(out, field.name)[rows] = np.asarray(value)[: len(rows)]
+                getattr(out, field.name)[rows] = sharding.gathered(value)[: len(rows)]
         return out.quarantine()

@@ -38,12 +38,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
+from jax.sharding import PartitionSpec
 
 from devjax.engine.batch import Batch
 from devjax.perception.camera import CameraConfig, Frame, RangeCamera
 from devjax.perception.features import N_FEATURES, PerceptionConfig, image_features, visibility
 from devjax.world.mjx_models import ModelTable, gather_model, padded_size
 from devjax.world.scene import Scene, WorldConfig, WorldIndex, build_model
+from kernels import sharding
 
 
 class Observation(NamedTuple):
@@ -102,7 +104,7 @@ def _poses(st: _ObserveStatic, qpos0: Array, hand: Array, flex: Array, obj: Arra
     return q.at[..., st.object_qpos : st.object_qpos + 7].set(obj)
 
 
-@partial(jax.jit, static_argnames=("st", "cam", "treedef", "varying"))
+@partial(jax.jit, static_argnames=("st", "cam", "treedef", "varying", "mesh"))
 def _observe_chunk(
     st: _ObserveStatic,
     cam: RangeCamera,
@@ -117,7 +119,8 @@ def _observe_chunk(
     flex: Array,
     obj: Array,
     qpos_final: Array,
-    keys: Array,
+    key_data: Array,
+    mesh=None,
 ):
     """B worlds of one object group.
 
@@ -125,15 +128,35 @@ def _observe_chunk(
       shared, stacked, data: the group's model leaves and mjx.Data (mjx_models.ModelGroup).
       member: (B,) int32 each world's row in ``stacked``.
       qpos_start, qpos_final: (B, nq); hand (B, T, 3), flex (B, T, F), obj (B, T, 7).
-      keys: (B,) PRNG keys.
+      key_data: (B, 2) uint32, the worlds' PRNG keys (``jax.random.key_data``).
+      mesh: None, or a mesh of G devices (B a multiple of G): each device renders its
+        B / G worlds on its own (``shard_map``).
 
     Returns:
       visible (B, T) bool (all False when ``st.visibility`` is off), feat_before (B, 43),
       feat_after (B, 43).
     """
+    args = (shared, stacked, data, member, qpos_start, hand, flex, obj, qpos_final, key_data)
+
+    def worlds(shared, stacked, data, *batched):
+        return _observe_worlds(st, cam, treedef, varying, shared, stacked, data, *batched)
+
+    if mesh is None:
+        return worlds(*args)
+    # Frames never need another device's: no collective (check_vma off as in the engine:
+    # MJX's kinematics mixes per-world and constant values).
+    row, whole = PartitionSpec(sharding.AXIS), PartitionSpec()
+    return jax.shard_map(worlds, mesh=mesh, in_specs=(whole,) * 3 + (row,) * 7,
+                         out_specs=row, check_vma=False)(*args)  # fmt: skip
+
+
+def _observe_worlds(st, cam, treedef, varying, shared, stacked, data, member, qpos_start,
+                    hand, flex, obj, qpos_final, key_data):  # fmt: skip
+    """``_observe_chunk`` on the worlds one device holds."""
     from mujoco import mjx
 
     B, T = hand.shape[:2]
+    keys = jax.random.wrap_key_data(key_data)
     traj = _poses(st, qpos_start[:, None, :], hand, flex, obj)
 
     def frame_of(row, q):  # -> (mjx.Model, Frame)
@@ -182,13 +205,16 @@ class Observer:
       world: the world the swipes ran in.
       objects: the object table the rollouts' ``object_index`` refers to.
       camera, perception: the camera and the image pipeline.
-      batch: worlds per jitted call (None: 1024 on an accelerator, 16 on the CPU).
+      batch: worlds per jitted call and device (None: 1024 on an accelerator, 16 on the
+        CPU).
       full_frames_per_step, visibility_frames_per_step: frames rendered at once inside a
         call (None: 64 and 2048 on an accelerator, 4 and 64 on the CPU); the memory of a
         call grows with these (every ray is tested against every geom: some GB at these
         sizes on a GPU), not with ``batch``.
       visibility: render the T visibility frames of every swipe; False gives the features
         before and after alone (``visible`` None), at 2 frames a swipe instead of T + 2.
+      devices: how many of JAX's devices a chunk's worlds are split over (1 by default,
+        None: all; kernels/sharding.py).
     """
 
     def __init__(
@@ -202,19 +228,29 @@ class Observer:
         full_frames_per_step: int | None = None,
         visibility_frames_per_step: int | None = None,
         visibility: bool = True,
+        devices: int | None = 1,
     ):
         if not objects:
             raise ValueError("the observer needs at least one object")
         on_cpu = jax.default_backend() == "cpu"
         self.world = world
         self.objects = tuple(objects)
-        self.batch = int(batch or (16 if on_cpu else 1024))
-        if self.batch < 1:
+        per_device = int(batch or (16 if on_cpu else 1024))
+        if per_device < 1:
             raise ValueError(f"batch must be >= 1, got {batch}")
         self.models = [build_model(world, o) for o in self.objects]
         self.index = WorldIndex.of(self.models[0], world)
         self.camera = RangeCamera(camera or CameraConfig(), world, self.models[0])
         self._table = ModelTable(self.models)
+        mesh = sharding.mesh(devices)
+        self.mesh = mesh if sharding.split(mesh) else None
+        self.batch = per_device * mesh.size
+        if self.mesh is not None:  # the models on every device once
+            self._table.groups = [
+                dataclasses.replace(g, **{f: sharding.replicated_tree(getattr(g, f), self.mesh)
+                                          for f in ("shared", "stacked", "data")})
+                for g in self._table.groups
+            ]  # fmt: skip
         idx = self.index
         self._static = _ObserveStatic(
             camera=self.camera.cfg,
@@ -244,7 +280,8 @@ class Observer:
             )
         object_index, rollouts = batch.swipes.object_index, batch.rollouts
         n = len(batch)
-        keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(n))
+        keys = np.asarray(jax.random.key_data(
+            jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(n))))  # fmt: skip
         T = rollouts.hand_traj.shape[1]
         out = Observation.blank(n, T)
         for start in range(0, n, self.batch):
@@ -256,22 +293,15 @@ class Observer:
         groups = self._table.group_of[object_index[rows]]
         for g in np.unique(groups):
             mine = rows[groups == g]
-            size = padded_size(len(mine), self.batch)
+            size = sharding.padded(padded_size(len(mine), self.batch), self.mesh)
             pad = np.concatenate([mine, np.full(size - len(mine), mine[0])])
             group = self._table.groups[g]
 
             def f32(a, pad=pad):
-                return jnp.asarray(np.nan_to_num(a[pad]), jnp.float32)
+                return np.asarray(np.nan_to_num(a[pad]), np.float32)
 
-            vis, before, after = _observe_chunk(
-                self._static,
-                self.camera,
-                group.treedef,
-                group.varying,
-                group.shared,
-                group.stacked,
-                group.data,
-                jnp.asarray(self._table.row_of[object_index[pad]]),
+            batched = (
+                np.asarray(self._table.row_of[object_index[pad]], np.int32),
                 f32(qpos_start),
                 f32(rollouts.hand_traj),
                 f32(rollouts.flex_traj),
@@ -279,7 +309,13 @@ class Observer:
                 f32(rollouts.qpos_final),
                 keys[pad],
             )
+            batched = (tuple(jnp.asarray(a) for a in batched) if self.mesh is None
+                       else sharding.rows_tree(batched, self.mesh))  # fmt: skip
+            vis, before, after = _observe_chunk(
+                self._static, self.camera, group.treedef, group.varying, group.shared,
+                group.stacked, group.data, *batched, mesh=self.mesh,
+            )  # fmt: skip
             k = len(mine)
-            out.visible[mine] = np.asarray(vis)[:k]
-            out.feat_before[mine] = np.asarray(before)[:k]
-            out.feat_after[mine] = np.asarray(after)[:k]
+            out.visible[mine] = sharding.gathered(vis)[:k]
+            out.feat_before[mine] = sharding.gathered(before)[:k]
+            out.feat_after[mine] = sharding.gathered(after)[:k]

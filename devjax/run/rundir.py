@@ -45,9 +45,10 @@ def config_text(resolved: dict) -> str:
     return yaml.safe_dump(resolved, sort_keys=True)
 
 
-# Config sections that change what is shown of a run, not what it computes: left out of
-# the run's identity, so that recording a finished run does not make it another config's.
-VIEW_ONLY = ("record",)
+# Config sections that change what is shown of a run or where it computes, not what it
+# computes: left out of the run's identity, so that recording a finished run, or resuming
+# it on another number of devices (docs/scale.md), does not make it another config's.
+VIEW_ONLY = ("record", "devices")
 # Sections only one stage reads: part of that stage's identity alone, so that (say) another
 # teaching study on a run's predictors does not make its stages 1-3 another config's.
 STAGE_ONLY = {"teaching": ("teaching",)}

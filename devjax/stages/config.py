@@ -537,6 +537,13 @@ class RunConfig:
 
     seed: int = 0
     backend: str = "auto"
+    # How many of JAX's devices the batched work is split over: the MJX engine's worlds,
+    # the JAX perception's frames, X-means' points, the SVM grid's splits and gammas
+    # (kernels/sharding.py). null: every device JAX sees (all local cards; after
+    # jax.distributed.initialize every host's). One by default, as JAX does: the same
+    # config gives the same numbers on any machine unless more are asked for (split,
+    # they agree to float rounding: docs/scale.md). Not part of the run's identity.
+    devices: int | None = 1
     world: WorldConfig = dataclasses.field(default_factory=WorldConfig)
     camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
     perception: PerceptionConfig = dataclasses.field(default_factory=PerceptionConfig)
@@ -552,5 +559,10 @@ class RunConfig:
             raise ValueError(f"seed must be an integer, got {self.seed!r}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {list(BACKENDS)}, got {self.backend!r}")
+        if self.devices is not None and (
+            isinstance(self.devices, bool) or not isinstance(self.devices, int) or self.devices < 1
+        ):
+            raise ValueError(f"devices must be a positive integer or null (all), got "
+                             f"{self.devices!r}")  # fmt: skip
         if self.stage1.perceive:
             check_sees_table(self.camera, self.world)

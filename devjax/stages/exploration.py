@@ -102,6 +102,7 @@ def explore(
         swipes,
         backend=cfg.backend,
         batch=s1.batch,
+        devices=cfg.devices,
         nthread=nthread,
         settle_steps=s1.settle_steps,
         then=release_reruns,

@@ -35,9 +35,11 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import PartitionSpec
 
 from devjax.stages.config import MLConfig
 from devjax.stages.predictors import SVMModel
+from kernels import sharding
 
 TASKS = ("svc", "svr")
 
@@ -99,6 +101,7 @@ def fit_curve_point(
     folds: np.ndarray,
     ml: MLConfig,
     backend: str | None = None,
+    mesh=None,
 ) -> CurveFit:
     """Fit and predict S x B problems on one dataset.
 
@@ -110,6 +113,7 @@ def fit_curve_point(
       folds: (S, N) int32 cross-validation fold of each row (-1 outside the training
         objects), as ``grouped_folds`` gives.
       ml: grid, folds, tolerance; backend: ``jax`` or ``sklearn`` (None: ``ml.backend``).
+      mesh: devices the S splits are split over (kernels/sharding.py; None: one device).
     """
     if task not in TASKS:
         raise ValueError(f"task must be one of {TASKS}, got {task!r}")
@@ -142,7 +146,7 @@ def fit_curve_point(
         Ys = np.broadcast_to(np.nan_to_num(Y), (S, B, N))
     t0 = time.perf_counter()
     if backend == "jax":
-        pred, best = _fit_jax(task, Xs, Ys, masks, folds, ml)
+        pred, best = _fit_jax(task, Xs, Ys, masks, folds, ml, mesh)
     elif backend == "sklearn":
         pred, best = _fit_sklearn(task, Xs, Ys, masks, folds, ml)
     else:
@@ -178,33 +182,53 @@ def _grid_index(task: str, grid: dict, params: dict) -> tuple[int, int, int]:
     )
 
 
-@partial(jax.jit, static_argnames=("task", "n_folds", "solver"))
-def _jax_curve_point(Xs, Ys, masks, folds, Cs, gammas, epsilons, tol, *, task, n_folds, solver):
+@partial(jax.jit, static_argnames=("task", "n_folds", "solver", "mesh"))
+def _jax_curve_point(Xs, Ys, masks, folds, Cs, gammas, epsilons, tol, *, task, n_folds, solver,
+                     mesh=None):  # fmt: skip
     """Every split's grid search and predictions in one call: Xs (S, N, D), Ys and masks
-    (S, B, N), folds (S, B, N) -> predictions (S, B, N), best indices (S, B, 3)."""
+    (S, B, N), folds (S, B, N) -> predictions (S, B, N), best indices (S, B, 3). With a
+    mesh (S a multiple of its devices), each device searches its own splits."""
     from kernels import cv_predict, grid_search_cv
 
-    def one_split(X, Y, m, fo):
-        res = grid_search_cv(X, Y, task=task, mask=m, folds=fo, n_splits=n_folds, Cs=Cs,
-                             gammas=gammas, epsilons=epsilons, tol=tol,
-                             solver=solver)  # fmt: skip
-        return cv_predict(res, X, X, task=task), res.best_index
+    def splits(Xs, Ys, masks, folds, Cs, gammas, epsilons, tol):
+        def one_split(X, Y, m, fo):
+            res = grid_search_cv(X, Y, task=task, mask=m, folds=fo, n_splits=n_folds, Cs=Cs,
+                                 gammas=gammas, epsilons=epsilons, tol=tol,
+                                 solver=solver)  # fmt: skip
+            return cv_predict(res, X, X, task=task), res.best_index
 
-    return jax.vmap(one_split)(Xs, Ys, masks, folds)
+        return jax.vmap(one_split)(Xs, Ys, masks, folds)
+
+    args = (Xs, Ys, masks, folds, Cs, gammas, epsilons, tol)
+    if mesh is None:
+        return splits(*args)
+    # Splits never talk to each other (check_vma off: the SMO loop's cond mixes per-problem
+    # and constant values).
+    row, whole = PartitionSpec(sharding.AXIS), PartitionSpec()
+    return jax.shard_map(splits, mesh=mesh, in_specs=(row,) * 4 + (whole,) * 4, out_specs=row,
+                         check_vma=False)(*args)  # fmt: skip
 
 
-def _fit_jax(task, Xs, Ys, masks, folds, ml) -> tuple[np.ndarray, np.ndarray]:
+def _fit_jax(task, Xs, Ys, masks, folds, ml, mesh=None) -> tuple[np.ndarray, np.ndarray]:
     grid = _grid(task, ml)
     S, B, N = masks.shape
     # Rows outside the training objects (fold -1) are masked out of every problem, so the
     # fold they are given does not matter. A constant model's problem (one class, too few
     # rows) is solved as a degenerate problem and overwritten by the caller.
     f = np.broadcast_to(np.maximum(folds, 0)[:, None, :], (S, B, N))
+    per_split = (
+        np.asarray(Xs, np.float32),
+        np.asarray(Ys, np.int32 if task == "svc" else np.float32),
+        np.asarray(masks),
+        np.asarray(f, np.int32),
+    )
+    mesh = mesh if sharding.split(mesh) else None
+    if mesh is not None:  # padded with copies of split 0 to a multiple of the devices
+        size = sharding.padded(S, mesh)
+        per_split = sharding.rows_tree(tuple(sharding.pad_rows(a, size) for a in per_split),
+                                       mesh)  # fmt: skip
     pred, best = _jax_curve_point(
-        jnp.asarray(Xs, jnp.float32),
-        jnp.asarray(Ys, jnp.int32 if task == "svc" else jnp.float32),
-        jnp.asarray(masks),
-        jnp.asarray(f, jnp.int32),
+        *per_split,
         jnp.asarray(grid["Cs"], jnp.float32),
         jnp.asarray(grid["gammas"], jnp.float32),
         jnp.asarray(grid["epsilons"], jnp.float32),
@@ -212,8 +236,9 @@ def _fit_jax(task, Xs, Ys, masks, folds, ml) -> tuple[np.ndarray, np.ndarray]:
         task=task,
         n_folds=ml.folds,
         solver=ml.solver,
+        mesh=mesh,
     )
-    return np.asarray(pred, np.float64), np.asarray(best)
+    return (sharding.gathered(pred)[:S].astype(np.float64), sharding.gathered(best)[:S])
 
 
 def _fit_sklearn(task, Xs, Ys, masks, folds, ml) -> tuple[np.ndarray, np.ndarray]:
@@ -284,6 +309,7 @@ def fit_models(
     folds: np.ndarray,
     ml: MLConfig,
     backend: str | None = None,
+    mesh=None,
 ) -> tuple[SVMModel, np.ndarray, float]:
     """The B models of one training set, to keep (predictors.py), fitted as in
     ``fit_curve_point``.
@@ -291,6 +317,7 @@ def fit_models(
     Args:
       X: (N, D); Y: (B, N); masks: (B, N) training rows of each model; folds: (N,) as
         ``grouped_folds`` gives.
+      mesh: devices the grid's gammas are split over (kernels/sharding.py; None: one).
 
     Returns:
       (model, best (B, 3) grid indices, seconds). The model's decision is > 0 for class 1
@@ -327,7 +354,7 @@ def fit_models(
 
         res = grid_search_cv(Z, Yn[fit].astype(np.int32 if task == "svc" else np.float32),
                              task=task, mask=mr[fit], folds=fr, n_splits=ml.folds,
-                             tol=ml.tol, solver=ml.solver, **grid)  # fmt: skip
+                             tol=ml.tol, solver=ml.solver, mesh=mesh, **grid)  # fmt: skip
         dual, rho = np.asarray(res.dual_coef)[:, 0], np.asarray(res.rho)[:, 0]
         # kernels' SVC decision is > 0 for the pair's first class (0): flip it.
         sign = -1.0 if task == "svc" else 1.0

@@ -174,7 +174,7 @@ class SceneRunner:
       scenes: the scene table (each a tuple of K objects; every scene the same K).
       camera, perception: what the robot perceives the scenes with (the CPU pass,
         perception/observe_cpu.py, on either engine: a step images each world once).
-      backend: ``auto``, ``cpu`` or ``mjx``; batch, nthread: as ``simulate``.
+      backend: ``auto``, ``cpu`` or ``mjx``; batch, nthread, devices: as ``simulate``.
       settle_steps: control intervals the scene settles after each step.
       key: PRNG key of the depth noise (each step's images draw from ``fold_in``).
 
@@ -191,13 +191,15 @@ class SceneRunner:
         backend: str = "cpu",
         batch: int | None = None,
         nthread: int | None = None,
+        devices: int | None = 1,
         settle_steps: int = 25,
         key: jax.Array | None = None,
     ):
         self.world = world
         self.scenes = tuple(tuple(scene_objects(s)) for s in scenes)
         self.backend, self.backend_reason = resolve_backend(backend)
-        self.engine = make_engine(self.backend, world, self.scenes, batch=batch, nthread=nthread)
+        self.engine = make_engine(self.backend, world, self.scenes, batch=batch, nthread=nthread,
+                                  devices=devices)  # fmt: skip
         self.index = self.engine.index
         self.k = self.index.n_objects
         self.perception = perception or PerceptionConfig()

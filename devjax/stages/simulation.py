@@ -85,6 +85,7 @@ def simulate(
     backend: str = "auto",
     batch: int | None = None,
     nthread: int | None = None,
+    devices: int | None = 1,
     settle_steps: int = 25,
     then: Callable[[Batch], Swipes | None] | None = None,
     camera: CameraConfig | None = None,
@@ -101,8 +102,10 @@ def simulate(
     Args:
       world, objects: the world and the object table the swipes' indices refer to.
       swipes: the first pass (N).
-      backend: ``auto``, ``cpu`` or ``mjx``; batch: worlds per engine call (None: the
-        engine's default); nthread: the CPU engine's threads (None: every core).
+      backend: ``auto``, ``cpu`` or ``mjx``; batch: worlds per engine call and device (None:
+        the engine's default); nthread: the CPU engine's threads (None: every core);
+        devices: how many of JAX's devices the MJX engine and the JAX perception split a
+        call's worlds over (1 by default, None: all; kernels/sharding.py).
       settle_steps: control intervals the scene settles after each swipe.
       then: ``f(first pass) -> Swipes or None``, a second pass run on the same engine.
       camera: the camera to perceive with (None: no perception, ``seen`` None);
@@ -119,7 +122,8 @@ def simulate(
         bar = tqdm(total=len(swipes), unit="swipe", desc=label, leave=False)
     name, why = resolve_backend(backend)
     t0 = time.perf_counter()
-    with make_engine(name, world, objects, batch=batch, nthread=nthread) as engine:
+    with make_engine(name, world, objects, batch=batch, nthread=nthread,
+                     devices=devices) as engine:  # fmt: skip
         chunk_log = ChunkLog(bar, log, label)
         chunk_log.expect(len(swipes))
         passes = [engine.run(swipes, settle_steps=settle_steps, progress=chunk_log)]
@@ -141,7 +145,8 @@ def simulate(
             observer = CpuObserver(world, objects, camera, perception, workers=nthread,
                                    visibility=visibility)  # fmt: skip
         else:
-            observer = Observer(world, objects, camera, perception, visibility=visibility)
+            observer = Observer(world, objects, camera, perception, visibility=visibility,
+                                devices=devices)  # fmt: skip
         seen = observer.observe(done, key)
         perception_s = time.perf_counter() - t1
     return Simulated(done, seen, name, why, physics_s, first_pass_s, perception_s)

@@ -230,17 +230,19 @@ def cluster_channels(
     arrays: dict[str, np.ndarray], cfg: RunConfig, log: Callable[[str], None] = lambda s: None
 ) -> dict[str, Clusters]:
     """Every channel's clusters, scored against the physics' contact pattern."""
-    from kernels import dtw_cluster, dtw_matrix, xmeans
+    from kernels import dtw_cluster, dtw_matrix, sharding, xmeans
 
     s = cfg.stage1
     ok = np.flatnonzero(~arrays["diverged"])
     truth = arrays["pattern"]
     key = jax.random.key(cfg.seed)
+    mesh = sharding.mesh(cfg.devices)  # X-means' points split over the devices
     out = {}
     for name, X in channels(arrays, s.zones).items():
         res = xmeans(
             X[ok],
             jax.random.fold_in(key, _STREAM_XMEANS),
+            mesh=mesh,
             kmax=s.kmax,
             criterion=s.criterion,
             full_search=s.full_search,

@@ -16,6 +16,7 @@ import numpy as np
 from devjax.stages.config import RunConfig
 from devjax.stages.learners import fit_curve_point, grouped_folds
 from devjax.stages.stage2.trials import STREAM_SPLITS
+from kernels import sharding
 
 
 def curve_splits(cfg: RunConfig, n_objects: int) -> np.ndarray:
@@ -53,6 +54,7 @@ def usable(arrays: dict) -> np.ndarray:
 def affordance_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) -> dict:
     """Per primitive: accuracy on held-out objects for each number of training objects."""
     s2, ml = cfg.stage2, cfg.ml
+    mesh = sharding.mesh(cfg.devices)
     orders = curve_splits(cfg, s2.n_objects) if orders is None else orders
     out = {}
     for b, p in enumerate(executed):
@@ -65,7 +67,8 @@ def affordance_curves(arrays, executed, cfg, backend=None, orders=None, sizes=No
             if not ok.any():
                 continue
             train, test, folds = train[ok], test[ok], folds[ok]
-            fit = fit_curve_point("svc", X, y[None].astype(int), train[:, None], folds, ml, backend)
+            fit = fit_curve_point("svc", X, y[None].astype(int), train[:, None], folds, ml, backend,
+                                  mesh=mesh)  # fmt: skip
             hit = (fit.pred[:, 0] == y[None]) & test
             acc = hit.sum(1) / np.maximum(test.sum(1), 1)
             base = np.array([max(y[t].mean(), 1 - y[t].mean()) for t in test])
@@ -79,6 +82,7 @@ def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) 
     """Per primitive: error (cm) between predicted and measured final position on held-out
     objects, and the visibility prediction accuracy, for each number of training objects."""
     s2, ml = cfg.stage2, cfg.ml
+    mesh = sharding.mesh(cfg.devices)
     orders = curve_splits(cfg, s2.n_objects) if orders is None else orders
     out = {}
     for b, p in enumerate(executed):
@@ -96,7 +100,7 @@ def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) 
             ok = masks.sum(-1).min(1) > 0
             if not ok.any():
                 continue
-            fit = fit_curve_point("svr", X, Y, masks[ok], folds[ok], ml, backend)
+            fit = fit_curve_point("svr", X, Y, masks[ok], folds[ok], ml, backend, mesh=mesh)
             err, vis, still, axes = _effect_errors(fit.pred, Y, measured, test[ok])
             extra = {}
             if "in_hand" in arrays:  # the same error over the held starts alone

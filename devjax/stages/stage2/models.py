@@ -9,12 +9,14 @@ from devjax.stages.learners import fit_models, grouped_folds
 from devjax.stages.predictors import Predictors
 from devjax.stages.stage2.curves import effect_targets, usable
 from devjax.stages.stage2.trials import STREAM_FOLDS
+from kernels import sharding
 
 
 def fit_predictors(aff_arrays, eff_arrays, executed, cfg, backend=None) -> tuple[Predictors, dict]:
     """aff_b and eff_b of every executed primitive on every object (hyper-parameters by
     object-grouped CV); (predictors, the grid points chosen and fit times)."""
     ml = cfg.ml
+    mesh = sharding.mesh(cfg.devices)
     order = np.random.default_rng([cfg.seed, STREAM_FOLDS]).permutation(cfg.stage2.n_objects)
     aff, eff, info = {}, {}, {}
     for b, p in enumerate(executed):
@@ -22,7 +24,14 @@ def fit_predictors(aff_arrays, eff_arrays, executed, cfg, backend=None) -> tuple
         folds = grouped_folds(aff_arrays["object"][rows], order, ml.folds)
         y = aff_arrays["success"][rows].astype(int)[None]
         model, best, secs = fit_models(
-            "svc", aff_arrays["feat_before"][rows], y, np.ones_like(y, bool), folds, ml, backend
+            "svc",
+            aff_arrays["feat_before"][rows],
+            y,
+            np.ones_like(y, bool),
+            folds,
+            ml,
+            backend,
+            mesh=mesh,
         )
         aff[p["name"]] = model
         info[p["name"]] = {"affordance_grid_index": best[0].tolist(), "affordance_s": secs}
@@ -33,7 +42,7 @@ def fit_predictors(aff_arrays, eff_arrays, executed, cfg, backend=None) -> tuple
             continue
         X, Y, measured = effect_targets(eff_arrays, rows)
         folds = grouped_folds(eff_arrays["object"][rows], order, ml.folds)
-        model, best, secs = fit_models("svr", X, Y, measured, folds, ml, backend)
+        model, best, secs = fit_models("svr", X, Y, measured, folds, ml, backend, mesh=mesh)
         eff[p["name"]] = model
         info[p["name"]].update(effect_grid_index=best.tolist(), effect_s=secs)
     return Predictors(aff, eff, {"fits": info}), info

@@ -167,6 +167,7 @@ def execute(
         Swipes(obj, params, origin),
         backend=cfg.backend,
         batch=cfg.stage2.batch,
+        devices=cfg.devices,
         settle_steps=cfg.stage1.settle_steps,
         camera=camera_of(cfg),
         perception=cfg.perception,
@@ -256,6 +257,7 @@ def execute_in_hand(
     centres = origin[:, None].astype(np.float64)  # (N, 1, 3): one object a world
     with SceneRunner(cfg.world, objects, camera_of(cfg), cfg.perception, backend=cfg.backend,
                      batch=cfg.stage2.batch, settle_steps=cfg.stage1.settle_steps,
+                     devices=cfg.devices,
                      key=jax.random.fold_in(key, STREAM_PERCEPTION)) as run:  # fmt: skip
         # An object the camera misses at its placement is not acted on (its steps skip).
         state = run.reset(obj.astype(np.int64), centres, require_seen=False)

@@ -131,7 +131,8 @@ def _runner(cfg: RunConfig, scene: tuple, key, depth_noise: float | None = None)
     noise = s3.depth_noise if depth_noise is None else depth_noise
     camera = dataclasses.replace(camera_of(cfg), depth_noise=noise)
     return SceneRunner(cfg.world, [scene], camera, cfg.perception, backend=cfg.backend,
-                       batch=s3.batch, settle_steps=cfg.stage1.settle_steps, key=key)  # fmt: skip
+                       batch=s3.batch, settle_steps=cfg.stage1.settle_steps, key=key,
+                       devices=cfg.devices)  # fmt: skip
 
 
 def task_placements(cfg: RunConfig, task: TaskConfig, rng: np.random.Generator) -> np.ndarray:
