@@ -263,9 +263,9 @@ class MjxEngine(Engine):
       batch: worlds per jitted call and device (at most ``CPU_MAX_BATCH`` on JAX's CPU
         backend); larger runs go in chunks of ``batch`` x devices worlds.
       devices: how many of JAX's devices a chunk's worlds are split over (1 by default,
-        None: all; kernels/sharding.py). At one ``batch``, two or more devices give the same rollouts
-        bit for bit whatever their count; one device (an unsplit program) the same up to
-        float rounding (docs/scale.md).
+        None: all; kernels/sharding.py). At one ``batch``, two or more devices give the
+        same rollouts bit for bit whatever their count; one device (an unsplit program)
+        the same up to float rounding, which contact can amplify (docs/scale.md).
     """
 
     name = "mjx"
