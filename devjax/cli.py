@@ -4,7 +4,7 @@
       [--object NAME] [--threads K] [--batch B] [--no-perception] [--quiet] [key=value ...]
   devjax run [CONFIG] [--out DIR] [--stages 1,2,3] [--resume] [--force] [key=value ...]
   devjax sweep SWEEP [--out DIR] [--stages 1,2,3] [--resume] [--force] [--reuse RUN]
-      [key=value ...]
+      [--executor local|ray] [--address ADDR] [--workers N] [key=value ...]
   devjax view RUN_DIR [--web] [--web-port P] [--grpc-port P] [--bind ADDR]
 
 ``--record`` (run, sweep) writes a rerun recording of the run, ``recording.rrd``, which
@@ -143,6 +143,9 @@ def _sweep(args: argparse.Namespace) -> int:
             extra=tuple(args.overrides),
             progress=not args.quiet,
             reuse=args.reuse,
+            executor=args.executor,
+            address=args.address,
+            workers=args.workers,
         )
     except ValueError as e:
         print(f"devjax sweep: error: {e}", file=sys.stderr)
@@ -208,6 +211,12 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--reuse", default=None, help="a run directory whose complete stages a "
                    "point copies where it would compute the same (e.g. stages 1-2 of a "
                    "teaching sweep)")  # fmt: skip
+    w.add_argument("--executor", default="local", help="local (this process, one point "
+                   "after another) or ray (a Ray task a point: run/executors.py)")  # fmt: skip
+    w.add_argument("--address", default=None, help="with --executor ray: a running Ray "
+                   "cluster's address (default: start a local instance)")  # fmt: skip
+    w.add_argument("--workers", type=int, default=None, help="with --executor ray: points "
+                   "at once on the local instance (default: every core)")  # fmt: skip
     w.set_defaults(func=_sweep)
 
     v = sub.add_parser("view", help="open a run's recording in the rerun viewer")

@@ -131,25 +131,86 @@ def test_stage1_on_four_devices_finds_the_same_primitives(first_run, tmp_path):
     assert "stage 1: complete, skipped (--resume)" in logs
 
 
-def test_sweep_runs_every_point_and_writes_one_csv(first_run, tmp_path):
-    import csv
-
+@pytest.fixture(scope="module")
+def zones_sweep(tmp_path_factory):
+    """A two-point sweep (zones separate and merged) run by the local executor: (its spec,
+    its directory, its summary.csv)."""
     from devjax.run import sweep
 
-    spec = tmp_path / "s.yaml"
+    d = tmp_path_factory.mktemp("sweep")
+    spec = d / "s.yaml"
     spec.write_text("set: [" + ", ".join(TINY) + "]\ngrid:\n  stage1.zones: [separate, merged]\n")
-    path = sweep.sweep(spec, tmp_path / "out", stages=(1,), log=lambda s: None, progress=False)
+    path = sweep.sweep(spec, d / "out", stages=(1,), log=lambda s: None, progress=False)
+    return spec, d / "out", path
+
+
+def test_sweep_runs_every_point_and_writes_one_csv(first_run, zones_sweep):
+    import csv
+
+    _, out_dir, path = zones_sweep
     rows = list(csv.DictReader(open(path)))
     assert [r["stage1.zones"] for r in rows] == ["separate", "merged"]
     out, _ = first_run
     first = _read(out, "summary.json")
     assert int(rows[0]["stage1.n_primitives"]) == first["n_primitives"]  # the same run
     assert {"stage1.compact.ari", "stage1.dtw.clusters", "stage1.paper_kinds"} <= set(rows[0])
-    assert "| merged |" in (tmp_path / "out" / "report.md").read_text()
-    merged = json.loads(
-        (tmp_path / "out" / rows[1]["run"] / "stage1" / "primitives.json").read_text()
-    )
+    assert "| merged |" in (out_dir / "report.md").read_text()
+    merged = json.loads((out_dir / rows[1]["run"] / "stage1" / "primitives.json").read_text())
     assert {p["name"].split("-")[0] for p in merged} <= {"no", "touch", "hold"}
+
+
+@pytest.mark.filterwarnings("ignore:os.fork:RuntimeWarning")  # Ray starts its processes
+def test_a_sweep_on_ray_gives_the_same_csv_and_a_killed_worker_loses_no_point(
+    zones_sweep, tmp_path
+):
+    """The same sweep as Ray tasks on a local instance of 2 workers, the worker of the
+    first point killed as soon as the point starts: Ray runs it again on another worker,
+    and summary.csv is the local executor's, byte for byte."""
+    import os
+    import signal
+    import threading
+    import time
+
+    from devjax.run import executors, sweep
+
+    spec, _, local_csv = zones_sweep
+    out = tmp_path / "ray"
+    marker = out / sweep.point_name(0, {"stage1.zones": "separate"}) / executors.MARKER
+    killed = []
+
+    def kill_first_worker():
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not killed:
+            try:
+                pid = json.loads(marker.read_text())["pid"]
+            except (OSError, ValueError, KeyError):
+                time.sleep(0.05)
+                continue
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    killer = threading.Thread(target=kill_first_worker, daemon=True)
+    killer.start()
+    logs = []
+    path = sweep.sweep(spec, out, stages=(1,), log=logs.append, progress=False,
+                       executor="ray", workers=2)  # fmt: skip
+    killer.join()
+    assert killed, "the first point's worker was never seen"
+    assert json.loads(marker.read_text())["pid"] != killed[0]  # another worker finished it
+    assert path.read_text() == local_csv.read_text()
+    assert sum("done:" in line for line in logs) == 2
+
+
+def test_bad_executor_options(zones_sweep, tmp_path):
+    from devjax.run import sweep
+
+    spec, _, _ = zones_sweep
+    for kw, match in (({"executor": "slurm"}, "executor must be one of"),
+                      ({"workers": 2}, "are for --executor ray"),
+                      ({"executor": "ray", "workers": 0}, "--workers must be >= 1")):  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            sweep.sweep(spec, tmp_path / "x", stages=(1,), progress=False, **kw)
+    assert not (tmp_path / "x").exists()
 
 
 @pytest.mark.parametrize(
@@ -180,7 +241,7 @@ def test_shipped_sweeps_are_valid():
         spec = config.read_yaml(f)
         base = config.read_yaml(f.parent / spec["base"]) if "base" in spec else {}
         for p in sweep.points(spec, str(f)):
-            over = [f"{k}={sweep._as_text(v)}" for k, v in p.items()]
+            over = [f"{k}={sweep.text_of(v)}" for k, v in p.items()]
             config.from_dict(RunConfig, config.apply_overrides(base, over))
 
 

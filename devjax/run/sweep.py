@@ -27,8 +27,9 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
-from devjax.run import config, pipeline
+from devjax.run import config, executors, pipeline
 from devjax.run.config import ConfigError
+from devjax.run.executors import EXECUTORS
 from devjax.stages.config import CHANNELS, RunConfig
 from devjax.stages.stage1 import Stage1Summary
 from devjax.stages.stage2 import Stage2Summary
@@ -37,7 +38,8 @@ from devjax.stages.stage3.stage import Stage3Summary
 PAPER_KINDS = ("grasp", "no-touch", "push", "release")
 
 
-def _as_text(v) -> str:
+def text_of(v) -> str:
+    """A value as the CSV and a run directory's name write it."""
     return "null" if v is None else str(v).lower() if isinstance(v, bool) else str(v)
 
 
@@ -66,7 +68,7 @@ def points(spec: dict, where: str = "sweep") -> list[dict[str, object]]:
 
 
 def point_name(index: int, point: dict) -> str:
-    label = ",".join(f"{k}={_as_text(v)}" for k, v in point.items())
+    label = ",".join(f"{k}={text_of(v)}" for k, v in point.items())
     return f"{index:03d}_" + re.sub(r"[^A-Za-z0-9._=,-]", "_", label)[:120]
 
 
@@ -124,13 +126,26 @@ def sweep(
     log: Callable[[str], None] = print,
     progress: bool = True,
     reuse: str | Path | None = None,
+    executor: str = "local",
+    address: str | None = None,
+    workers: int | None = None,
 ) -> Path:
     """Run every point of the sweep in ``spec_path``; returns the CSV's path.
 
     ``reuse``: a run directory whose complete stages are copied into a point's directory
     where that point would compute the same stage (the stage's config digest matches):
     a sweep over the teaching study's keys, say, runs stages 1 and 2 once. With it, every
-    point resumes."""
+    point resumes.
+
+    ``executor``: ``local`` (this process, in order) or ``ray`` (a Ray task a point, on a
+    local instance of ``workers`` CPUs or the cluster at ``address``: executors.py). The
+    CSV is the same whichever runs the points."""
+    if executor not in EXECUTORS:
+        raise ConfigError(f"executor must be one of {list(EXECUTORS)}, got {executor!r}")
+    if executor == "local" and (address is not None or workers is not None):
+        raise ConfigError("--address and --workers are for --executor ray")
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
     spec_path = Path(spec_path)
     spec = config.read_yaml(spec_path)
     pts = points(spec, str(spec_path))
@@ -141,28 +156,21 @@ def sweep(
         raise ConfigError(f"{spec_path}.set: expected a list of key.path=value strings")
     cfgs = []
     for p in pts:
-        over = [*common, *extra, *(f"{k}={_as_text(v)}" for k, v in p.items())]
+        over = [*common, *extra, *(f"{k}={text_of(v)}" for k, v in p.items())]
         cfgs.append(config.from_dict(RunConfig, config.apply_overrides(base_data, over)))
-    out = Path(out)
-    rows = []
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(pts), unit="run", desc="sweep")
-    for i, (p, cfg) in enumerate(zip(pts, cfgs, strict=True)):
-        name = point_name(i, p)
-        log(f"sweep: point {i + 1}/{len(pts)}: {name}")
-        if reuse is not None:
-            _reuse_stages(Path(reuse), cfg, out / name, stages, log)
-        # Reused stages are complete in the point's directory: resumed, not run again.
-        summaries = pipeline.run(cfg, out / name, stages=stages, force=force, log=log,
-                                 resume=resume or reuse is not None)  # fmt: skip
-        rows.append({"run": name, **{k: _as_text(v) for k, v in p.items()}, **metrics(summaries)})
-        if bar is not None:
-            bar.update(1)
-    if bar is not None:
-        bar.close()
+    out = Path(out).resolve()
+    invocation = executors.new_invocation()
+    work = [
+        executors.Point(i, point_name(i, p), dict(p), config.to_dict(cfg),
+                        str(out / point_name(i, p)), tuple(stages), resume, force,
+                        None if reuse is None else str(Path(reuse).resolve()), invocation)
+        for i, (p, cfg) in enumerate(zip(pts, cfgs, strict=True))
+    ]  # fmt: skip
+    out.mkdir(parents=True, exist_ok=True)
+    if executor == "ray":
+        rows = executors.run_ray(work, log, progress, address=address, workers=workers)
+    else:
+        rows = executors.run_local(work, log, progress)
     fields = list(dict.fromkeys(k for r in rows for k in r))
     csv_path = out / "summary.csv"
     with open(csv_path, "w", newline="") as f:
@@ -173,7 +181,7 @@ def sweep(
     return csv_path
 
 
-def _reuse_stages(src: Path, cfg: RunConfig, dest: Path, stages, log) -> None:
+def reuse_stages(src: Path, cfg: RunConfig, dest: Path, stages, log) -> None:
     """Copy ``src``'s complete stages that ``dest`` (a run of ``cfg``) lacks and would
     compute the same, in order, stopping at the first that differs (later stages read it)."""
     from devjax.run.rundir import RunDir
