@@ -189,6 +189,10 @@ for s in "${steps[@]}"; do
       --tutors 32 --rounds 2 --peer-max 8 --backend mjx
       step teaching-host 230 python3 benchmarks/bench_teaching.py --run runs/bench-teaching \
       --tutors 32 --rounds 2 --peer-max 8 --backend cpu ;;
+    # Issue 36/37: throughput against card count on a host of several GPUs (every card
+    # seen; the same total work and per-card batch at every count).
+    scaling) step scaling 560 python3 benchmarks/bench_scaling.py --swipes 65536 \
+      --per-device 4096 --perceive --xmeans 1000000x400 --svm 2000 --tag cards ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done

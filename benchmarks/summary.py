@@ -350,6 +350,33 @@ def _teaching(p: dict, others: list[dict]) -> list[Row]:
              _ratio(p["peer_round_attempts_per_s"], p["sequential_attempts_per_s"]))]  # fmt: skip
 
 
+def _scaling(p: dict, others: list[dict]) -> list[Row]:
+    """Throughput at G devices against G x one device's, in the same run (the ratio is the
+    scaling efficiency); on fake CPU devices a check of the split, not a speed."""
+    fake = " (fake CPU devices: a check, not a speed)" if p.get("fake_cpu_devices") else ""
+    out = []
+    ex = p.get("explore")
+    if ex:
+        one = next((r for r in ex["runs"] if r["devices"] == 1), None)
+        for r in ex["runs"]:
+            if r["devices"] == 1 or one is None:
+                continue
+            out.append((f"MJX exploration swipes/s, {r['devices']} devices, {r['per_device']} "
+                        f"worlds a device{fake}", f"{r['swipes_per_s']:.1f}",
+                        f"{r['devices']} x one device: {r['devices'] * one['swipes_per_s']:.1f}",
+                        f"{r['efficiency']:.2f}"))  # fmt: skip
+    for key, what in (("xmeans", "X-means"), ("svm", "SVM grid search")):
+        rows = p.get(key) or []
+        one = next((r for r in rows if r["devices"] == 1), None)
+        for r in rows:
+            if r["devices"] == 1 or one is None:
+                continue
+            size = f"N = {r['n']:,} x D = {r['d']}" if key == "xmeans" else f"N = {r['n']:,}"
+            out.append((f"{what} s, {size}, {r['devices']} devices{fake}", f"{r['wall_s']:.3f}",
+                        f"one device: {one['wall_s']:.3f}", f"{r['efficiency']:.2f}"))  # fmt: skip
+    return out
+
+
 # In the table's order.
 HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_rollout": _rollout,
@@ -363,6 +390,7 @@ HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_planning": _planning,
     "bench_recording": _recording,
     "bench_teaching": _teaching,
+    "bench_scaling": _scaling,
     "bench_grasp": _grasp,
     "bench_settings": lambda p, o: [],  # pattern counts, not a figure of merit: see below
 }

@@ -2,7 +2,8 @@
 
   devjax explore --out DIR [--config CONFIG] [--n N] [--seed S] [--backend auto|cpu|mjx]
       [--object NAME] [--threads K] [--batch B] [--no-perception] [--quiet] [key=value ...]
-  devjax run [CONFIG] [--out DIR] [--stages 1,2,3] [--resume] [--force] [key=value ...]
+  devjax run [CONFIG] [--out DIR] [--stages 1,2,3] [--resume] [--force] [--distributed]
+      [key=value ...]
   devjax sweep SWEEP [--out DIR] [--stages 1,2,3] [--resume] [--force] [--reuse RUN]
       [--executor local|ray] [--address ADDR] [--workers N] [key=value ...]
   devjax view RUN_DIR [--web] [--web-port P] [--grpc-port P] [--bind ADDR]
@@ -96,10 +97,20 @@ def _run(args: argparse.Namespace) -> int:
         path, overrides = None, [path, *overrides]
     if path is None and DEFAULT_CONFIG.exists():
         path = str(DEFAULT_CONFIG)
+    scratch = None
     try:
         stages = _stages(args.stages)
-        cfg = config.load(RunConfig, path, overrides)
         out = args.out or str(Path("runs") / (Path(path).stem if path else "default"))
+        if args.distributed:  # every host's devices, unless the run names a count
+            from devjax.run import distributed
+
+            index, count = distributed.initialize()
+            if not any(o.startswith("devices=") for o in overrides):
+                overrides.append("devices=null")
+            print(f"devjax run: process {index} of {count}")
+            if index:
+                out = scratch = distributed.out_dir(out, index)
+        cfg = config.load(RunConfig, path, overrides)
         print(f"devjax run: config {path or '(built-in defaults)'}, run directory {out}")
         pipeline.run(
             cfg, out, stages=stages, resume=args.resume, force=args.force, progress=not args.quiet
@@ -107,6 +118,11 @@ def _run(args: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"devjax run: error: {e}", file=sys.stderr)
         return 2
+    finally:
+        if scratch is not None:
+            import shutil
+
+            shutil.rmtree(scratch, ignore_errors=True)
     print(f"report: {Path(out) / 'report.md'}")
     return 0
 
@@ -203,6 +219,9 @@ def _parser() -> argparse.ArgumentParser:
         "config", nargs="?", default=None, help="YAML config (default: configs/paper.yaml)"
     )
     _run_options(r, "run directory (default: runs/<config name>)")
+    r.add_argument("--distributed", action="store_true", help="one run over several hosts "
+                   "(jax.distributed.initialize; devices=null unless given): "
+                   "devjax/run/distributed.py, docs/scale.md")  # fmt: skip
     r.set_defaults(func=_run)
 
     w = sub.add_parser("sweep", help="one run per point of a grid of overrides, one CSV")

@@ -10,7 +10,7 @@ import jax
 import numpy as np
 import pytest
 
-from canonical import ORIGIN, canonical_params
+from canonical import ORIGIN, TINY_RUN, canonical_params
 from devjax.run import config
 from devjax.stages.config import MLConfig, RunConfig
 from devjax.stages.learners import fit_curve_point
@@ -116,3 +116,60 @@ def test_two_and_four_devices_give_the_same_rollouts_and_frames_bit_for_bit(worl
         np.testing.assert_array_equal(getattr(out[2][0], field), getattr(out[4][0], field))
     for field in ("visible", "feat_before", "feat_after"):
         np.testing.assert_array_equal(getattr(out[2][1], field), getattr(out[4][1], field))
+
+
+def test_importing_devjax_starts_no_jax_backend():
+    """No JAX array is made at import: an entry point must be free to set JAX up first
+    (jax.distributed.initialize refuses once the backend has started)."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("from jax._src import xla_bridge as xb\n"
+            "import devjax.cli, devjax.run.pipeline, devjax.run.sweep, devjax.record, kernels\n"
+            "import devjax.stages, devjax.run.distributed\n"
+            "print(xb.backends_are_initialized())")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "JAX_PLATFORMS": "cpu"}, check=True)  # fmt: skip
+    assert out.stdout.strip().splitlines()[-1] == "False", out.stdout + out.stderr
+
+
+@pytest.mark.slow
+def test_a_run_over_two_processes_is_the_run_on_four_devices(tmp_path):
+    """``devjax run --distributed``: two processes of two CPU devices each (gloo), the tiny
+    Stage I on the MJX engine over the four: process 0 writes the run directory, process 1
+    leaves nothing, and the dataset and primitives are those of one process on four devices
+    (every device runs the same program)."""
+    import os
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as s:  # a free port for the coordinator
+        s.bind(("localhost", 0))
+        port = s.getsockname()[1]
+    over = [*TINY_RUN, "backend=mjx", "stage1.batch=2"]
+    devjax = [sys.executable, "-m", "devjax.cli"]
+    env = {**os.environ, "JAX_PLATFORMS": "cpu", "DEVJAX_JAX_CACHE": str(tmp_path / "cache")}
+    procs = [
+        subprocess.Popen([*devjax, "run", "--distributed", "--out", str(tmp_path / "two"),
+                          "--stages", "1", "--quiet", *over],
+                         env={**env, "XLA_FLAGS": "--xla_force_host_platform_device_count=2",
+                              "JAX_COORDINATOR_ADDRESS": f"localhost:{port}",
+                              "JAX_NUM_PROCESSES": "2", "JAX_PROCESS_ID": str(i)},
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for i in (0, 1)
+    ]  # fmt: skip
+    logs = [p.communicate(timeout=1200)[0] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], logs
+    assert "process 1 of 2" in logs[1] and "devjax-process1-" in logs[1]
+    one = subprocess.run([*devjax, "run", "--out", str(tmp_path / "one"), "--stages", "1",
+                          "--quiet", *over, "devices=4"],
+                         env={**env, "XLA_FLAGS": "--xla_force_host_platform_device_count=4"},
+                         capture_output=True, text=True, timeout=1200)  # fmt: skip
+    assert one.returncode == 0, one.stdout + one.stderr
+    a, b = (tmp_path / d / "stage1" for d in ("two", "one"))
+    assert (a / "primitives.json").read_text() == (b / "primitives.json").read_text()
+    da, db = (np.load(d / "explore" / "explore.npz") for d in (a, b))
+    for k in ("tactile", "obj_traj", "feat_before", "feat_after", "visible"):
+        np.testing.assert_array_equal(da[k], db[k], k)

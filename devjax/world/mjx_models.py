@@ -90,7 +90,10 @@ class ModelTable:
 
         if not models:
             raise ValueError("a model table needs at least one model")
-        mx_models = [mjx.put_model(m, impl="jax") for m in models]
+        # On this process's first device: MJX's default, jax.devices()[0], is process 0's
+        # in a multi-host run (docs/scale.md), which other processes cannot read.
+        local = jax.local_devices()[0]
+        mx_models = [mjx.put_model(m, impl="jax", device=local) for m in models]
         by_key: dict[object, list[int]] = {}
         for i, m in enumerate(mx_models):
             by_key.setdefault(jax.tree_util.tree_structure(_normalized(m)), []).append(i)
@@ -111,7 +114,7 @@ class ModelTable:
                     shared=leaves,
                     varying=varying,
                     stacked=[jnp.stack([o[k] for o in others]) for k in varying],
-                    data=mjx.make_data(first),
+                    data=mjx.make_data(first, device=local),
                 )
             )
         self.group_of = np.empty(len(models), np.int64)

@@ -43,7 +43,9 @@ from devjax.perception.features import N_FEATURES, VISIBILITY
 from devjax.stages.predictors import EFFECT_FEATURES, Predictors, SVMModel, svm_output
 from devjax.stages.sequences import HOLD_LIFT
 
-_EFF = jnp.array(EFFECT_FEATURES)
+# NumPy, not a JAX array: a JAX array made at import starts JAX's backend, which an entry
+# point must be free to configure first (jax.distributed.initialize: run/distributed.py).
+_EFF = np.array(EFFECT_FEATURES)
 
 
 class Planner(NamedTuple):
