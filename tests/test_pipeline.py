@@ -171,11 +171,11 @@ def test_a_sweep_on_ray_gives_the_same_csv_and_a_killed_worker_loses_no_point(
     import threading
     import time
 
-    from devjax.run import executors, sweep
+    from devjax.run import sweep, sweep_point
 
     spec, _, local_csv = zones_sweep
     out = tmp_path / "ray"
-    marker = out / sweep.point_name(0, {"stage1.zones": "separate"}) / executors.MARKER
+    marker = out / sweep.point_name(0, {"stage1.zones": "separate"}) / sweep_point.MARKER
     killed = []
 
     def kill_first_worker():
@@ -235,13 +235,13 @@ def test_bad_sweeps(tmp_path, text, match):
 def test_shipped_sweeps_are_valid():
     from pathlib import Path
 
-    from devjax.run import sweep
+    from devjax.run import sweep, sweep_point
 
     for f in sorted(Path("configs").glob("sweep_*.yaml")):
         spec = config.read_yaml(f)
         base = config.read_yaml(f.parent / spec["base"]) if "base" in spec else {}
         for p in sweep.points(spec, str(f)):
-            over = [f"{k}={sweep.text_of(v)}" for k, v in p.items()]
+            over = [f"{k}={sweep_point.text_of(v)}" for k, v in p.items()]
             config.from_dict(RunConfig, config.apply_overrides(base, over))
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from canonical import tiny_stage3 as tiny
-from devjax.run import config, pipeline, sweep
+from devjax.run import config, pipeline, sweep, sweep_point
 from devjax.stages.stage3 import stage as stage3
 from devjax.stages.stage3 import teaching, tutors
 from devjax.stages.stage3.tutor import DemoStyle
@@ -140,7 +140,7 @@ def test_the_teaching_stage_writes_its_study(taught):
         assert a["duration_s"] > 0 and a["curvature"] >= 0 and a["pauses"] >= 0
     assert not (out / ".teaching.rounds.json").exists()
     assert "## Teaching" in (out / "report.md").read_text()
-    row = sweep.metrics({4: summary})
+    row = sweep_point.metrics({4: summary})
     assert "teaching.heuristic.succeeded" in row and "teaching.cem.median_attempts" in row
     assert "teaching.infer.median_understood" in row
 

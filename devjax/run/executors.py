@@ -23,88 +23,13 @@ docs/scale.md has the launch recipe for a cluster.
 
 from __future__ import annotations
 
-import dataclasses
-import json
-import os
-import socket
-import uuid
 from collections.abc import Callable, Sequence
-from pathlib import Path
+
+from devjax.run.sweep_point import Point, run_point
 
 EXECUTORS = ("local", "ray")
 # Ray retries a task whose worker died this many times (a lost machine, a kill).
 MAX_RETRIES = 3
-# The marker a point leaves in its run directory (which sweep invocation, which worker).
-MARKER = ".sweep-point.json"
-
-
-@dataclasses.dataclass(frozen=True)
-class Point:
-    """One point of a sweep, as plain data (what a Ray task is sent).
-
-    Fields:
-      index, name: its place in the sweep and its run directory's name.
-      overrides: its own overrides (key path -> value), the CSV's first columns.
-      config: its resolved config (``config.to_dict``).
-      run_dir: where it runs (absolute: workers elsewhere see the same path).
-      stages, resume, force: as ``pipeline.run``'s.
-      reuse: a run directory to copy complete stages from (``sweep.reuse_stages``).
-      invocation: the sweep invocation's id (the marker's).
-    """
-
-    index: int
-    name: str
-    overrides: dict
-    config: dict
-    run_dir: str
-    stages: tuple[int, ...]
-    resume: bool
-    force: bool
-    reuse: str | None
-    invocation: str
-
-
-def new_invocation() -> str:
-    """A fresh id for one call of ``sweep``: retried points know their own by it."""
-    return uuid.uuid4().hex
-
-
-def run_point(point: Point, log: Callable[[str], None] | None = None) -> dict:
-    """Run one point (its stages, in its directory); returns its CSV row."""
-    from devjax.run import config, pipeline
-    from devjax.run.sweep import metrics, reuse_stages, text_of
-    from devjax.stages.config import RunConfig
-
-    log = log or (lambda s: print(f"[{point.name}] {s}", flush=True))
-    cfg = config.from_dict(RunConfig, point.config)
-    out = Path(point.run_dir)
-    retried = _marked_by(out, point.invocation)
-    out.mkdir(parents=True, exist_ok=True)
-    _mark(out, point.invocation)
-    if retried:
-        log("sweep: this point's earlier attempt was lost (its worker died): resuming it")
-    if point.reuse is not None:
-        reuse_stages(Path(point.reuse), cfg, out, point.stages, log)
-    # Reused stages, and a lost attempt's complete stages, are resumed, not run again.
-    summaries = pipeline.run(cfg, out, stages=point.stages, force=point.force, log=log,
-                             resume=point.resume or retried or point.reuse is not None)  # fmt: skip
-    return {"run": point.name, **{k: text_of(v) for k, v in point.overrides.items()},
-            **metrics(summaries)}  # fmt: skip
-
-
-def _marked_by(out: Path, invocation: str) -> bool:
-    try:
-        return json.loads((out / MARKER).read_text()).get("invocation") == invocation
-    except (OSError, ValueError):
-        return False
-
-
-def _mark(out: Path, invocation: str) -> None:
-    text = json.dumps({"invocation": invocation, "host": socket.gethostname(),
-                       "pid": os.getpid()})  # fmt: skip
-    tmp = out / f".{MARKER}.tmp-{os.getpid()}"
-    tmp.write_text(text + "\n")
-    os.replace(tmp, out / MARKER)
 
 
 def _worker_env() -> dict[str, str]:

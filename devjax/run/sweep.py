@@ -14,33 +14,22 @@ A sweep file (YAML):
 
 Each point runs in ``OUT/<index>_<key>=<value>...`` (resumable as any run), and
 ``OUT/summary.csv`` gets one row per point: its overrides, then the metrics of its stages
-(``metrics``). Every point's config is checked before the first one runs.
+(``sweep_point.metrics``). Every point's config is checked before the first one runs.
 """
 
 from __future__ import annotations
 
 import csv
 import itertools
-import json
 import re
-import shutil
 from collections.abc import Callable
 from pathlib import Path
 
-from devjax.run import config, executors, pipeline
+from devjax.run import config, executors
 from devjax.run.config import ConfigError
 from devjax.run.executors import EXECUTORS
+from devjax.run.sweep_point import Point, new_invocation, text_of
 from devjax.stages.config import CHANNELS, RunConfig
-from devjax.stages.stage1 import Stage1Summary
-from devjax.stages.stage2 import Stage2Summary
-from devjax.stages.stage3.stage import Stage3Summary
-
-PAPER_KINDS = ("grasp", "no-touch", "push", "release")
-
-
-def text_of(v) -> str:
-    """A value as the CSV and a run directory's name write it."""
-    return "null" if v is None else str(v).lower() if isinstance(v, bool) else str(v)
 
 
 def points(spec: dict, where: str = "sweep") -> list[dict[str, object]]:
@@ -70,49 +59,6 @@ def points(spec: dict, where: str = "sweep") -> list[dict[str, object]]:
 def point_name(index: int, point: dict) -> str:
     label = ",".join(f"{k}={text_of(v)}" for k, v in point.items())
     return f"{index:03d}_" + re.sub(r"[^A-Za-z0-9._=,-]", "_", label)[:120]
-
-
-def metrics(summaries: dict[int, object]) -> dict[str, object]:
-    """The flat summary metrics of a run's stage summaries (``pipeline.run``'s)."""
-    out: dict[str, object] = {}
-    s1: Stage1Summary | None = summaries.get(1)
-    if s1 is not None:
-        out["stage1.n_primitives"] = s1.n_primitives
-        out["stage1.kinds"] = " ".join(s1.kinds)
-        out["stage1.paper_kinds"] = s1.kinds == PAPER_KINDS
-        out["stage1.executions"] = s1.exploration["executions"]
-        out["stage1.held_rate"] = s1.exploration.get("held_rate")
-        out["stage1.touch"] = s1.touch
-        agree = s1.exploration.get("pattern_agreement")
-        out["stage1.pattern_agreement"] = None if agree is None else round(agree["share"], 4)
-        for pat, count in s1.exploration["patterns"].items():
-            out[f"stage1.pattern.{pat}"] = count
-        for ch, c in s1.channels.items():
-            out[f"stage1.{ch}.clusters"] = c.n_clusters
-            out[f"stage1.{ch}.ari"] = round(c.ari, 4)
-            out[f"stage1.{ch}.purity"] = round(c.purity, 4)
-    s2: Stage2Summary | None = summaries.get(2)
-    if s2 is not None:
-        for b, v in s2.affordance_accuracy.items():
-            out[f"stage2.{b}.affordance_accuracy"] = round(v, 4)
-        for b, v in s2.effect_error_cm.items():
-            out[f"stage2.{b}.effect_error_cm"] = round(v, 3)
-    s3: Stage3Summary | None = summaries.get(3)
-    if s3 is not None:
-        for task, kinds in s3.tasks.items():
-            for kind, r in kinds.items():
-                out[f"stage3.{task}.{kind}.success_rate"] = round(r["success_rate"], 4)
-                out[f"stage3.{task}.{kind}.f1"] = round(r["f1"], 4)
-    s4: dict | None = summaries.get(4)
-    if s4 is not None:
-        for name, r in s4["rules"].items():
-            out[f"teaching.{name}.succeeded"] = round(r["succeeded"] / max(r["tutors"], 1), 4)
-            out[f"teaching.{name}.median_attempts"] = r["median_attempts"]
-            out[f"teaching.{name}.median_appropriate"] = r["median_appropriate"]
-            out[f"teaching.{name}.understood"] = round(len(r["understood_at"]) /
-                                                       max(r["tutors"], 1), 4)  # fmt: skip
-            out[f"teaching.{name}.median_understood"] = r["median_understood"]
-    return out
 
 
 def sweep(
@@ -159,9 +105,9 @@ def sweep(
         over = [*common, *extra, *(f"{k}={text_of(v)}" for k, v in p.items())]
         cfgs.append(config.from_dict(RunConfig, config.apply_overrides(base_data, over)))
     out = Path(out).resolve()
-    invocation = executors.new_invocation()
+    invocation = new_invocation()
     work = [
-        executors.Point(i, point_name(i, p), dict(p), config.to_dict(cfg),
+        Point(i, point_name(i, p), dict(p), config.to_dict(cfg),
                         str(out / point_name(i, p)), tuple(stages), resume, force,
                         None if reuse is None else str(Path(reuse).resolve()), invocation)
         for i, (p, cfg) in enumerate(zip(pts, cfgs, strict=True))
@@ -179,27 +125,6 @@ def sweep(
         w.writerows(rows)
     (out / "report.md").write_text(report(spec_path, rows, list(pts[0])))
     return csv_path
-
-
-def reuse_stages(src: Path, cfg: RunConfig, dest: Path, stages, log) -> None:
-    """Copy ``src``'s complete stages that ``dest`` (a run of ``cfg``) lacks and would
-    compute the same, in order, stopping at the first that differs (later stages read it)."""
-    from devjax.run.rundir import RunDir
-
-    rd = RunDir(dest, config.to_dict(cfg))
-    for s in sorted(set(stages)):
-        step = pipeline.STAGES[s]
-        if rd.is_complete(step.name):
-            continue
-        done = src / step.name / "done.json"
-        try:
-            same = json.loads(done.read_text()).get("config") == rd.stage_digest(step.name)
-        except (OSError, ValueError):
-            same = False
-        if not same:
-            return
-        shutil.copytree(src / step.name, rd.stage_dir(step.name))
-        log(f"sweep: {step.name} reused from {src}")
 
 
 def report(spec_path: Path, rows: list[dict], keys: list[str]) -> str:
