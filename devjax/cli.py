@@ -7,6 +7,7 @@
   devjax sweep SWEEP [--out DIR] [--stages 1,2,3] [--resume] [--force] [--reuse RUN]
       [--executor local|ray] [--address ADDR] [--workers N] [key=value ...]
   devjax view RUN_DIR [--web] [--web-port P] [--grpc-port P] [--bind ADDR]
+  devjax check RUN_DIR
 
 ``--record`` (run, sweep) writes a rerun recording of the run, ``recording.rrd``, which
 ``devjax view`` opens.
@@ -125,6 +126,22 @@ def _run(args: argparse.Namespace) -> int:
             shutil.rmtree(scratch, ignore_errors=True)
     print(f"report: {Path(out) / 'report.md'}")
     return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    """Verify a run directory: 0 intact, 1 damaged (each damaged file named), 2 not one."""
+    from devjax.run.check import check
+    from devjax.run.rundir import RunDirError
+
+    try:
+        lines, ok = check(args.run_dir)
+    except RunDirError as e:
+        print(f"devjax check: error: {e}", file=sys.stderr)
+        return 2
+    for line in lines:
+        print(line)
+    print(f"{args.run_dir}: {'intact' if ok else 'DAMAGED'}")
+    return 0 if ok else 1
 
 
 def _view(args: argparse.Namespace) -> int:
@@ -246,6 +263,10 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--grpc-port", type=int, default=9876, help="the recording's gRPC port")
     v.add_argument("--bind", default="127.0.0.1", help="address to serve on (0.0.0.0: all)")
     v.set_defaults(func=_view)
+
+    c = sub.add_parser("check", help="verify a run directory's artifacts against its records")
+    c.add_argument("run_dir", help="a run directory (devjax run --out)")
+    c.set_defaults(func=_check)
     return p
 
 
@@ -261,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
         args.overrides = [*args.overrides, *extra]
     if getattr(args, "record", False):
         args.overrides = [*args.overrides, "record.enabled=true"]
-    if args.command != "view":  # the viewer needs no JAX
+    if args.command not in ("view", "check"):  # those need no JAX
         _enable_compilation_cache()
     return args.func(args)
 

@@ -57,22 +57,36 @@ def run(
     bad = [s for s in stages if s not in STAGES]
     if bad:
         raise ValueError(f"stages are 1, 2, 3 and 4 (teaching), got {bad}")
-    rd = RunDir(out, config_mod.to_dict(cfg), force=force)
-    summaries = {}
-    for s in sorted(set(stages)):
-        step = STAGES[s]
-        if resume and rd.is_complete(step.name):
-            log(f"stage {s}: complete, skipped (--resume)")
-            summaries[s] = step.load_summary(rd.stage_dir(step.name))
-            continue
-        t0 = time.perf_counter()
-        tmp = rd.begin(step.name)
-        summaries[s] = step.execute(cfg, rd, tmp, log, progress)
-        rd.commit(step.name, tmp, {"seconds": time.perf_counter() - t0})
-        log(f"stage {s}: done in {time.perf_counter() - t0:.1f} s -> {rd.stage_dir(step.name)}")
-    recording.record(cfg, rd, log)  # after the stages, from their artifacts (off: nothing)
-    rd.write_report(report(cfg, rd))
-    return summaries
+    rd = RunDir(out, config_mod.to_dict(cfg), force=force, lock=True)
+    try:
+        if rd.cleared_lock:
+            c = rd.cleared_lock
+            log(f"run directory: cleared the lock of a run that is no longer running (pid "
+                f"{c.get('pid')} on {c.get('host')}, since {c.get('since')})")  # fmt: skip
+        summaries = {}
+        for s in sorted(set(stages)):
+            step = STAGES[s]
+            if resume:
+                complete, why = rd.stage_state(step.name)
+                if complete:
+                    note = f" ({why})" if why else ""
+                    log(f"stage {s}: complete, skipped (--resume){note}")
+                    summaries[s] = step.load_summary(rd.stage_dir(step.name))
+                    continue
+                if why:
+                    log(f"stage {s}: {rd.stage_dir(step.name)} is not usable: {why}; "
+                        "running it again")  # fmt: skip
+            t0 = time.perf_counter()
+            tmp = rd.begin(step.name)
+            summaries[s] = step.execute(cfg, rd, tmp, log, progress)
+            rd.commit(step.name, tmp, {"seconds": time.perf_counter() - t0})
+            log(f"stage {s}: done in {time.perf_counter() - t0:.1f} s -> "
+                f"{rd.stage_dir(step.name)}")  # fmt: skip
+        recording.record(cfg, rd, log)  # after the stages, from their artifacts (off: nothing)
+        rd.write_report(report(cfg, rd))
+        return summaries
+    finally:
+        rd.unlock()
 
 
 def report(cfg: RunConfig, rd: RunDir) -> str:

@@ -10,21 +10,33 @@ it to ``DIR/stage1`` with a ``done.json`` inside (one ``os.replace``, atomic on 
 file system). A run killed mid-stage leaves only a partial folder, which the next run
 deletes, and the stage runs again from its inputs: stages are deterministic functions of
 (config, earlier artifacts), so the result is that of a run never killed.
+
+done.json lists the stage's artifacts with size and sha256 (integrity.py): a stage is
+complete only while they are all there, unchanged, so a resume runs a damaged stage again
+and says which file was damaged, and ``devjax check DIR`` verifies a whole directory. One
+process writes a run directory at a time: ``RunDir.lock`` holds ``DIR/.lock`` (an
+``flock``, which the kernel drops when its process dies, so a killed run's lock is cleared
+by the next run, which says so).
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
 import shutil
+import socket
+import time
 from pathlib import Path
 
 import yaml
 
+from devjax.run import integrity
 from devjax.stages.dataset import ensure_writable_dir
 
 CONFIG_NAME = "config.yaml"
+LOCK_NAME = ".lock"
 
 
 def write_json(path: Path, obj) -> None:
@@ -32,13 +44,58 @@ def write_json(path: Path, obj) -> None:
     path.write_text(json.dumps(obj, indent=2) + "\n")
 
 
-def read_json(path: Path):
-    """An artifact written by ``write_json``."""
-    return json.loads(path.read_text())
-
-
 class RunDirError(ValueError):
     """A run directory that cannot be used as asked."""
+
+
+class ArtifactError(RunDirError):
+    """An artifact that cannot be read: the message names the file and its stage."""
+
+
+def _stage_of(path: Path) -> str:
+    """The stage folder an artifact lies in (``stage1``, ``teaching``, ...), by its path."""
+    for part in reversed(Path(path).resolve().parts[:-1]):
+        if part.startswith(("stage", "teaching", ".stage", ".teaching")):
+            return part.lstrip(".").split(".partial")[0]
+    return "no stage"
+
+
+def unreadable(path: Path, why: str) -> ArtifactError:
+    """The error of an artifact that could not be read: the file, its stage, the remedy."""
+    stage = _stage_of(path)
+    return ArtifactError(
+        f"{path}: {why} (an artifact of {stage}). The run directory is damaged: "
+        f"`devjax check {Path(path).resolve().parents[1] if stage != 'no stage' else '.'}` "
+        "says what else; --resume runs a damaged stage again"
+    )
+
+
+def read_json(path: Path):
+    """An artifact written by ``write_json``; ArtifactError (naming the file and the stage
+    that wrote it) when it is missing or not JSON."""
+    try:
+        return json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise unreadable(path, "missing") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise unreadable(path, f"cannot be read ({e})") from None
+    except json.JSONDecodeError as e:
+        raise unreadable(path, f"is not valid JSON ({e})") from None
+
+
+def load_npz(path: Path) -> dict:
+    """A .npz artifact read whole into {name: array}; ArtifactError as ``read_json``."""
+    import zipfile
+
+    import numpy as np
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except FileNotFoundError:
+        raise unreadable(path, "missing") from None
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
+        raise unreadable(path, f"is not a readable .npz ({e})") from None
 
 
 def config_text(resolved: dict) -> str:
@@ -62,6 +119,13 @@ def config_digest(resolved: dict, stage: str | None = None) -> str:
     return hashlib.sha256(config_text(identity).encode()).hexdigest()[:16]
 
 
+def _lock_info(text: str) -> dict | None:
+    try:
+        return json.loads(text) if text.strip() else None
+    except json.JSONDecodeError:
+        return None
+
+
 class RunDir:
     """A run directory for one resolved config.
 
@@ -69,20 +133,33 @@ class RunDir:
       path: the folder (created if needed; must be writable).
       resolved: the resolved config as a plain mapping (config.to_dict).
       force: reuse a folder that holds another config's run (its stages are deleted).
+      lock: become its one writer first (``lock``): what runs stages does; a reader (a
+        sweep checking what it can reuse) does not.
     """
 
-    def __init__(self, path: str | os.PathLike, resolved: dict, *, force: bool = False):
+    def __init__(self, path: str | os.PathLike, resolved: dict, *, force: bool = False,
+                 lock: bool = False):  # fmt: skip
         try:
             self.path = ensure_writable_dir(path)
         except ValueError as e:
             raise RunDirError(str(e)) from None
         self.resolved = resolved
         self.digest = config_digest(resolved)
+        self._lock = None
+        self.cleared_lock: dict | None = None  # what a killed run's lock said, if one was
+        if lock:
+            self.lock()
         cfg_file = self.path / CONFIG_NAME
         if cfg_file.exists():
-            old = yaml.safe_load(cfg_file.read_text()) or {}
+            try:
+                old = yaml.safe_load(cfg_file.read_text()) or {}
+            except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+                self.unlock()
+                raise RunDirError(f"{cfg_file}: cannot be read ({e}); --force replaces the "
+                                  "run directory") from None  # fmt: skip
             if config_digest(old) != self.digest:
                 if not force:
+                    self.unlock()
                     raise RunDirError(
                         f"{str(self.path)!r} holds the run of another config; choose another "
                         "--out, or --force to replace it"
@@ -92,9 +169,63 @@ class RunDir:
                         shutil.rmtree(child)
                     elif child.name == "recording.rrd":
                         child.unlink()
-        for stale in self.path.glob(".stage*.partial-*"):
-            shutil.rmtree(stale, ignore_errors=True)
         self._write_text(cfg_file, config_text(resolved))
+
+    @classmethod
+    def existing(cls, path: str | os.PathLike) -> RunDir:
+        """The run directory at ``path`` as it is, to read or verify: its config.yaml read,
+        nothing written, no lock taken. RunDirError when it is not one."""
+        path = Path(path)
+        cfg_file = path / CONFIG_NAME
+        if not cfg_file.is_file():
+            raise RunDirError(f"{str(path)!r} is not a run directory (no {CONFIG_NAME})")
+        try:
+            resolved = yaml.safe_load(cfg_file.read_text()) or {}
+        except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+            raise RunDirError(f"{cfg_file}: cannot be read ({e})") from None
+        rd = cls.__new__(cls)
+        rd.path, rd.resolved, rd.digest = path, resolved, config_digest(resolved)
+        rd._lock, rd.cleared_lock = None, None
+        return rd
+
+    def lock(self) -> None:
+        """Become the one writer of this run directory (until ``unlock`` or exit), and
+        clear what an earlier writer left half-done. RunDirError at once if another live
+        process holds it."""
+        f = open(self.path / LOCK_NAME, "a+")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.seek(0)
+            held = _lock_info(f.read())
+            f.close()
+            who = (f"pid {held.get('pid')} on {held.get('host')}, since {held.get('since')}"
+                   if held else "another process")  # fmt: skip
+            raise RunDirError(
+                f"{str(self.path)!r} is being written by another devjax run ({who}); wait "
+                "for it to end, or choose another --out"
+            ) from None
+        f.seek(0)
+        old = _lock_info(f.read())
+        if old and old.get("pid") != os.getpid():
+            self.cleared_lock = old  # its process is gone: the kernel let go of its flock
+        f.seek(0)
+        f.truncate()
+        f.write(json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
+                            "since": time.strftime("%Y-%m-%d %H:%M:%S")}) + "\n")  # fmt: skip
+        f.flush()
+        self._lock = f
+        for stale in self.path.glob(".*.partial-*"):  # only the lock holder may clear them
+            shutil.rmtree(stale, ignore_errors=True)
+
+    def unlock(self) -> None:
+        """Let another run write this directory (the lock file stays, emptied)."""
+        if self._lock is not None:
+            self._lock.seek(0)
+            self._lock.truncate()
+            fcntl.flock(self._lock, fcntl.LOCK_UN)
+            self._lock.close()
+            self._lock = None
 
     def stage_dir(self, name: str) -> Path:
         return self.path / name
@@ -104,14 +235,28 @@ class RunDir:
         return config_digest(self.resolved, name) if name in STAGE_ONLY else self.digest
 
     def is_complete(self, name: str) -> bool:
-        """The stage's folder exists, is complete and was made for this config."""
-        done = self.stage_dir(name) / "done.json"
+        """The stage's folder exists, is complete, was made for this config and holds its
+        artifacts as it wrote them."""
+        return self.stage_state(name)[0]
+
+    def stage_state(self, name: str) -> tuple[bool, str | None]:
+        """(complete, why not): why is None for a stage never completed, else a sentence
+        naming what is wrong (another config's, a damaged file); complete with a why for a
+        stage whose record lists no artifacts (written before the lists: trusted)."""
+        folder = self.stage_dir(name)
+        done = folder / integrity.DONE
         if not done.exists():
-            return False
+            return False, None
         try:
-            return json.loads(done.read_text()).get("config") == self.stage_digest(name)
-        except (OSError, json.JSONDecodeError):
-            return False
+            record = json.loads(done.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            return False, f"its done.json cannot be read ({e})"
+        if record.get("config") != self.stage_digest(name):
+            return False, "it was made for another config"
+        if "artifacts" not in record:
+            return True, "its done.json lists no artifacts (written before they were listed)"
+        damaged = integrity.damage(folder, record["artifacts"])
+        return (False, "; ".join(damaged)) if damaged else (True, None)
 
     def begin(self, name: str) -> Path:
         """A fresh partial folder for the stage to write into."""
@@ -122,9 +267,9 @@ class RunDir:
 
     def commit(self, name: str, tmp: Path, info: dict | None = None) -> Path:
         """Mark the partial folder complete and move it into place atomically."""
-        (tmp / "done.json").write_text(
-            json.dumps({"config": self.stage_digest(name), **(info or {})}, indent=2) + "\n"
-        )
+        record = {"config": self.stage_digest(name), **(info or {}),
+                  "artifacts": integrity.manifest(tmp)}  # fmt: skip
+        (tmp / integrity.DONE).write_text(json.dumps(record, indent=2) + "\n")
         final = self.stage_dir(name)
         if final.exists():
             shutil.rmtree(final)

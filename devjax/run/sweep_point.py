@@ -18,7 +18,8 @@ import uuid
 from collections.abc import Callable
 from pathlib import Path
 
-from devjax.run import config, pipeline
+from devjax.run import config, integrity, pipeline
+from devjax.run.rundir import RunDir
 from devjax.stages.config import RunConfig
 from devjax.stages.stage1 import Stage1Summary
 from devjax.stages.stage2 import Stage2Summary
@@ -76,24 +77,31 @@ def metrics(summaries: dict[int, object]) -> dict[str, object]:
 
 
 def reuse_stages(src: Path, cfg: RunConfig, dest: Path, stages, log) -> None:
-    """Copy ``src``'s complete stages that ``dest`` (a run of ``cfg``) lacks and would
-    compute the same, in order, stopping at the first that differs (later stages read it)."""
-    from devjax.run.rundir import RunDir
-
-    rd = RunDir(dest, config.to_dict(cfg))
-    for s in sorted(set(stages)):
-        step = pipeline.STAGES[s]
-        if rd.is_complete(step.name):
-            continue
-        done = src / step.name / "done.json"
-        try:
-            same = json.loads(done.read_text()).get("config") == rd.stage_digest(step.name)
-        except (OSError, ValueError):
-            same = False
-        if not same:
-            return
-        shutil.copytree(src / step.name, rd.stage_dir(step.name))
-        log(f"sweep: {step.name} reused from {src}")
+    """Copy ``src``'s complete, intact stages that ``dest`` (a run of ``cfg``) lacks and
+    would compute the same, in order, stopping at the first that differs (later stages read
+    it). ``dest`` is locked meanwhile, as a run that writes it is."""
+    rd = RunDir(dest, config.to_dict(cfg), lock=True)
+    try:
+        for s in sorted(set(stages)):
+            step = pipeline.STAGES[s]
+            if rd.is_complete(step.name):
+                continue
+            folder = src / step.name
+            try:
+                record = json.loads((folder / integrity.DONE).read_text())
+            except (OSError, ValueError):
+                return
+            if record.get("config") != rd.stage_digest(step.name):
+                return
+            damaged = integrity.damage(folder, record.get("artifacts", {}))
+            if damaged:
+                log(f"sweep: {step.name} of {src} not reused: {'; '.join(damaged)}")
+                return
+            shutil.rmtree(rd.stage_dir(step.name), ignore_errors=True)  # a damaged copy
+            shutil.copytree(folder, rd.stage_dir(step.name))
+            log(f"sweep: {step.name} reused from {src}")
+    finally:
+        rd.unlock()
 
 
 # The marker a point leaves in its run directory (which sweep invocation, which worker).

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -88,9 +89,16 @@ def save(out_dir: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict) 
 
 
 def load(out_dir: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:
-    """(arrays, sidecar) of the dataset in ``out_dir``."""
+    """(arrays, sidecar) of the dataset in ``out_dir``; ValueError naming the file that
+    cannot be read."""
     out = Path(out_dir)
-    with np.load(out / ARRAY_NAME) as z:
-        arrays = {k: z[k] for k in z.files}
-    meta = json.loads((out / SIDECAR_NAME).read_text())
+    try:
+        with np.load(out / ARRAY_NAME) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
+        raise ValueError(f"{out / ARRAY_NAME}: not a readable dataset ({e})") from None
+    try:
+        meta = json.loads((out / SIDECAR_NAME).read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"{out / SIDECAR_NAME}: not a readable sidecar ({e})") from None
     return arrays, meta

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import zipfile
 from pathlib import Path
 from typing import NamedTuple
 
@@ -142,9 +143,13 @@ def load_predictors(run_dir: str | Path) -> Predictors:
         d = d / "stage2"
     if not (d / MODELS_NAME).exists():
         raise FileNotFoundError(f"no Stage II models in {str(run_dir)!r} (run stage 2 first)")
-    index = json.loads((d / INDEX_NAME).read_text())
-    with np.load(d / MODELS_NAME) as z:
-        arrays = {k: z[k] for k in z.files}
+    try:
+        index = json.loads((d / INDEX_NAME).read_text())
+        with np.load(d / MODELS_NAME) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
+        raise ValueError(f"the Stage II models in {str(d)!r} cannot be read: {e} (a damaged "
+                         f"{INDEX_NAME} or {MODELS_NAME}: `devjax check`)") from None  # fmt: skip
 
     def table(kind: str, names: list[str]) -> dict[str, SVMModel]:
         return {

@@ -1,0 +1,59 @@
+"""``devjax check RUN_DIR``: verify a whole run directory against its own records.
+
+Every stage folder's artifacts against the sizes and sha256 its done.json lists
+(integrity.py), its done.json against the run's config.yaml, and what a killed run left
+(partial folders, which the next run deletes: not damage). One line a stage; the exit
+status is 0 when every stage present is intact, 1 when one is damaged, 2 when the folder
+is not a run directory.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from devjax.run import integrity
+from devjax.run.rundir import CONFIG_NAME, RunDir, RunDirError
+
+STAGE_DIRS = ("stage1", "stage2", "stage3", "teaching")
+
+
+def check(path: str | Path) -> tuple[list[str], bool]:
+    """(one line a stage and leftover, intact?) of the run directory ``path``; RunDirError
+    when it is not one (no readable config.yaml)."""
+    path = Path(path)
+    if not (path / CONFIG_NAME).is_file():
+        raise RunDirError(f"{str(path)!r} is not a run directory (no {CONFIG_NAME})")
+    try:
+        rd = RunDir.existing(path)
+    except RunDirError as e:
+        return [f"{CONFIG_NAME}: DAMAGED: {e}"], False
+    lines, ok = [], True
+    for name in STAGE_DIRS:
+        folder = path / name
+        if not folder.exists():
+            continue
+        complete, why = rd.stage_state(name)
+        if complete:
+            listed = _listed(folder)
+            size = sum(a["bytes"] for a in listed.values())
+            note = f" ({why})" if why else ""
+            lines.append(f"{name}: ok, {len(listed)} artifacts, {size / 1e6:.1f} MB{note}")
+        elif why is None:
+            ok = False
+            lines.append(f"{name}: DAMAGED: no done.json (a stage folder is complete or absent)")
+        else:
+            ok = False
+            lines.append(f"{name}: DAMAGED: {why}")
+    for partial in sorted(path.glob(".*.partial-*")):
+        lines.append(f"{partial.name}: left by a run killed mid-stage (the next run deletes it)")
+    if not lines:
+        lines.append("no stage complete yet")
+    return lines, ok
+
+
+def _listed(folder: Path) -> dict:
+    try:
+        return json.loads((folder / integrity.DONE).read_text()).get("artifacts", {})
+    except (OSError, ValueError):
+        return {}
