@@ -31,6 +31,37 @@ def check_data(X, weights=None, *, name: str = "X") -> None:
             raise ValueError("weights must be finite, >= 0 and not all zero")
 
 
+def check_finite(**arrays) -> None:
+    """Every concrete array given (by name) is finite; ValueError naming the first that is
+    not (``check_finite(K=K, y=y)``)."""
+    for name, a in arrays.items():
+        if _concrete(a) and not np.isfinite(np.asarray(a, np.float64)).all():
+            raise ValueError(f"{name} contains NaN or inf")
+
+
+def finite(*names):
+    """A decorator: ``fn``'s arguments ``names`` (by position or keyword) must be finite
+    (``check_finite``) before it runs; the wrapped function stays reachable as
+    ``__wrapped__``, and a jitted one's cache with it."""
+    import inspect
+
+    def wrap(fn):
+        sig = inspect.signature(fn)
+
+        @functools.wraps(fn)
+        def wrapper(*args, **kwargs):
+            bound = sig.bind_partial(*args, **kwargs).arguments
+            check_finite(**{n: bound[n] for n in names if bound.get(n) is not None})
+            return fn(*args, **kwargs)
+
+        for attr in ("_cache_size", "lower", "trace"):  # a jitted function's, kept
+            if hasattr(fn, attr):
+                setattr(wrapper, attr, getattr(fn, attr))
+        return wrapper
+
+    return wrap
+
+
 def checked(fn):
     """``fn(X, ..., weights=None, ...)`` preceded by ``check_data`` (same signature and
     docstring; the jitted function stays reachable as ``__wrapped__``)."""

@@ -26,9 +26,11 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
+from kernels.checks import finite
 from kernels.precision import matmul
 
 
+@finite("a", "b")
 def dtw_distance(a: Array, b: Array, band: int | None = None) -> Array:
     """DTW distance between two sequences.
 
@@ -82,6 +84,7 @@ def dtw_block(n: int, m: int, t: int, u: int, memory: int = MEMORY_PER_BLOCK) ->
     return int(max(1, min(n, memory // max(1, m * t * u * 4))))
 
 
+@finite("X", "Y")
 @partial(jax.jit, static_argnames=("band", "block"))
 def dtw_matrix(
     X: Array, Y: Array | None = None, band: int | None = None, block: int | None = None
@@ -110,6 +113,7 @@ class KMedoidsResult(NamedTuple):
     cost: Array
 
 
+@finite("D")
 @partial(jax.jit, static_argnames=("k", "max_iter"))
 def kmedoids(D: Array, k: int, key: Array, max_iter: int = 100) -> KMedoidsResult:
     """k-medoids over a (N, N) distance matrix: seeds drawn k-means++-style (probability
@@ -176,6 +180,7 @@ class DTWClusters(NamedTuple):
     silhouettes: Array
 
 
+@finite("D")
 def dtw_cluster(D: Array, key: Array, kmax: int = 10) -> DTWClusters:
     """Cluster sequences from their (N, N) DTW matrix: k-medoids for every k in 2..kmax,
     the k with the largest mean silhouette kept (module docstring)."""

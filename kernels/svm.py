@@ -44,6 +44,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from kernels._smo import TAU, violations
+from kernels.checks import finite
 from kernels.precision import matmul
 
 
@@ -194,6 +195,7 @@ def _smo(K, y, p, C, mask, tol, max_iter, steps_per_loop=None, solver="xla") -> 
     return SVCSolution(jnp.where(mask, alpha, 0.0), rho, it, gap)
 
 
+@finite("K", "y", "C")
 @partial(jax.jit, static_argnames=("max_iter", "steps_per_loop", "solver"))
 def smo_svc(
     K: Array,
@@ -231,6 +233,7 @@ def class_pairs(n_classes: int) -> tuple[tuple[int, int], ...]:
     return tuple((a, b) for a in range(n_classes) for b in range(a + 1, n_classes))
 
 
+@finite("K", "labels", "C")
 @partial(jax.jit, static_argnames=("n_classes", "max_iter", "steps_per_loop", "solver"))
 def smo_svc_ovo(
     K: Array,
@@ -299,6 +302,7 @@ class SVRSolution(NamedTuple):
     gap: Array
 
 
+@finite("K", "z", "C", "epsilon")
 @partial(jax.jit, static_argnames=("max_iter", "steps_per_loop", "solver"))
 def smo_svr(
     K: Array,

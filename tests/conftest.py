@@ -53,6 +53,20 @@ def box_engine(world_cfg):
 
 
 @pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory):
+    """The tiny run's Stage I (canonical.TINY_RUN: 8 swipes of 1 s on the CPU engine):
+    (its directory, its log lines). Tests read it or copy it; none writes into it."""
+    from canonical import TINY_RUN
+    from devjax.run import config, pipeline
+    from devjax.stages import RunConfig
+
+    out = tmp_path_factory.mktemp("run1")
+    logs = []
+    pipeline.run(config.load(RunConfig, None, TINY_RUN), out, stages=[1], log=logs.append)
+    return out, logs
+
+
+@pytest.fixture(scope="session")
 def stage2_dir(tmp_path_factory):
     """Stages I and II of the tiny three-stage run (canonical.TINY_STAGE3)."""
     from canonical import tiny_stage3

@@ -24,11 +24,9 @@ def tiny():
 
 
 @pytest.fixture(scope="module")
-def run1(tmp_path_factory):
-    """The tiny run's Stage I (8 swipes of 1 s on the CPU engine)."""
-    out = tmp_path_factory.mktemp("run")
-    pipeline.run(tiny(), out, stages=[1], log=lambda s: None)
-    return out
+def run1(tiny_run):
+    """The tiny run's Stage I (conftest.py; read or copied here, never written)."""
+    return tiny_run[0]
 
 
 def _copy(run, tmp_path):
@@ -146,3 +144,83 @@ def test_a_write_that_fails_mid_stage_leaves_nothing_complete_and_resume_complet
     for name in ("primitives.json", "table1.json", "channels.json"):
         assert (d / "stage1" / name).read_text() == (run1 / "stage1" / name).read_text()
     assert json.loads((d / "stage1" / "done.json").read_text())["artifacts"]
+
+
+def _run_cli(out, stages, over):
+    import os
+
+    import jax
+
+    cmd = [sys.executable, "-m", "devjax.cli", "run", "--out", str(out), "--stages", stages,
+           "--resume", "--quiet", *over]  # fmt: skip
+    # The tests' compilation cache: the run compiles nothing the suite has not.
+    env = {**os.environ, "DEVJAX_JAX_CACHE": str(jax.config.jax_compilation_cache_dir)}
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env)  # fmt: skip
+
+
+def _killed_at(out, stages, over, seconds):
+    """Start a run, SIGKILL it ``seconds`` later (no cleanup of any kind), then resume it
+    to the end; returns the resume's output."""
+    import time
+
+    p = _run_cli(out, stages, over)
+    time.sleep(seconds)
+    p.kill()
+    p.communicate()
+    resumed = _run_cli(out, stages, over)
+    text = resumed.communicate(timeout=1800)[0]
+    assert resumed.returncode == 0, text
+    return text
+
+
+DETERMINISTIC = {
+    "stage1": ("primitives.json", "channels.json", "table1.json"),
+    "stage2": ("executed.json", "objects.json"),
+    "stage3": ("imitations.json",),
+}
+
+
+def test_a_run_killed_mid_stage_resumes_to_the_same_artifacts(run1, tmp_path):
+    """SIGKILLed while its Stage I runs (a few seconds in: the swipes or the clustering),
+    the resumed run clears the dead run's lock and gives the uninterrupted run's result."""
+    out = tmp_path / "killed"
+    text = _killed_at(out, "1", TINY_RUN, 6.0)
+    for name in DETERMINISTIC["stage1"]:
+        assert (out / "stage1" / name).read_text() == (run1 / "stage1" / name).read_text()
+    assert main(["check", str(out)]) == 0
+    assert "cleared the lock" in text or "complete, skipped" in text, text
+
+
+@pytest.fixture(scope="module")
+def whole3(tmp_path_factory):
+    """The tiny three-stage run by the command line, never interrupted: (dir, wall s)."""
+    import time
+
+    from canonical import TINY_STAGE3
+
+    out = tmp_path_factory.mktemp("whole3")
+    t0 = time.perf_counter()
+    p = _run_cli(out, "1,2,3", TINY_STAGE3)
+    text = p.communicate(timeout=1800)[0]
+    assert p.returncode == 0, text
+    return out, time.perf_counter() - t0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fraction", [0.1, 0.3, 0.5, 0.7, 0.9])
+def test_a_three_stage_run_killed_anywhere_resumes_to_the_same_artifacts(fraction, whole3,
+                                                                         tmp_path):  # fmt: skip
+    """The tiny three-stage run SIGKILLed at a fraction of its uninterrupted wall time (so
+    in each stage, at a different point each time), resumed: the uninterrupted run's
+    artifacts, and a directory ``devjax check`` finds intact."""
+    from canonical import TINY_STAGE3
+
+    whole, wall = whole3
+    out = tmp_path / "killed"
+    _killed_at(out, "1,2,3", TINY_STAGE3, fraction * wall)
+    for stage, names in DETERMINISTIC.items():
+        for name in names:
+            a = (out / stage / name).read_text()
+            assert a == (whole / stage / name).read_text(), (fraction, stage, name)
+    assert main(["check", str(out)]) == 0

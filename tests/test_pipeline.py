@@ -19,11 +19,8 @@ def tiny(*more):
 
 
 @pytest.fixture(scope="module")
-def first_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("run")
-    logs = []
-    pipeline.run(tiny(), out, stages=[1], log=logs.append)
-    return out, logs
+def first_run(tiny_run):
+    return tiny_run
 
 
 def _read(d, name):

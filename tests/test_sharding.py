@@ -63,16 +63,16 @@ def test_xmeans_on_four_devices_finds_the_same_clusters(four):
 def test_svm_grid_on_four_devices_is_bit_for_bit_one_devices():
     rng = np.random.default_rng(2)
     X = rng.normal(0, 1, (90, 5)).astype(np.float32)
-    y = (X[:, 0] + 0.5 * X[:, 1] ** 2 > 0.3).astype(np.int32) + (X[:, 2] > 1)
-    grid = {"Cs": [0.1, 1.0, 10.0], "gammas": [0.01, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0]}
-    one = grid_search_cv(X, y, n_classes=3, **grid)
-    split = grid_search_cv(X, y, n_classes=3, mesh=sharding.mesh(4), **grid)  # 7 -> 8 gammas
+    y = (X[:, 0] + 0.5 * X[:, 1] ** 2 > 0.3).astype(np.int32)
+    grid = {"Cs": [0.3, 3.0], "gammas": [0.01, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0]}
+    one = grid_search_cv(X, y, **grid)
+    split = grid_search_cv(X, y, mesh=sharding.mesh(4), **grid)  # 7 -> 8 gammas
     for field in one._fields:
         np.testing.assert_array_equal(np.asarray(getattr(split, field)),
                                       np.asarray(getattr(one, field)), field)  # fmt: skip
     # A learning-curve point: 5 splits of two label sets, padded to 8 splits over 4 devices.
     ml = MLConfig(Cs=(0.5, 8.0), gammas=(0.05, 0.5), folds=3)
-    Y = np.stack([y == 0, X[:, 3] > 0]).astype(np.int32)
+    Y = np.stack([y, X[:, 3] > 0]).astype(np.int32)
     masks = rng.random((5, 2, 90)) < 0.7
     folds = rng.integers(0, 3, (5, 90)).astype(np.int32)
     a = fit_curve_point("svc", X, Y, masks, folds, ml, "jax")

@@ -167,7 +167,11 @@ def check_sees_table(cfg: CameraConfig, world: WorldConfig) -> None:
     tx, ty = world.table_half
     sees = (t > 0) & (np.abs(hit[:, 0]) < tx) & (np.abs(hit[:, 1]) < ty)
     if not sees.any():
+        # The keys that decide it, by their config paths (stages/config.py nests these
+        # sections as camera and world).
         raise ValueError(
+            "camera.position, camera.look_at, camera.resolution_deg, camera.width, "
+            "camera.height, world.table_top and world.table_half together: "
             f"the camera at {cfg.position} looking at {cfg.look_at} sees no part of the table "
             f"top (half extents {world.table_half} at z = {world.table_top})"
         )

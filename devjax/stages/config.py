@@ -207,7 +207,9 @@ class Stage2Config:
         if self.self_padding is not None and not self.self_padding >= 0:
             raise ValueError("self_padding must be null or >= 0")
         if self.study_directions < 3 or not self.study_reaches:
-            raise ValueError("the study needs study_directions >= 3 and one reach at least")
+            raise ValueError(
+                "the study needs study_directions >= 3 and one of study_reaches at least"
+            )
         if not all(0 < r <= 0.3 for r in self.study_reaches):
             raise ValueError("study_reaches must lie in (0, 0.3] m")
         if self.batch is not None and self.batch < 1:
