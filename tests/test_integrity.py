@@ -10,6 +10,7 @@ import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from canonical import TINY_RUN
@@ -224,3 +225,21 @@ def test_a_three_stage_run_killed_anywhere_resumes_to_the_same_artifacts(fractio
             a = (out / stage / name).read_text()
             assert a == (whole / stage / name).read_text(), (fraction, stage, name)
     assert main(["check", str(out)]) == 0
+
+
+def test_a_diverged_execution_is_counted_and_left_out_of_the_clusters(run1):
+    """What the engines flag (tests/test_engine_cpu.py, test_engine_mjx.py: a world driven
+    to diverge among others, the others bit for bit) Stage I counts and leaves out of
+    every channel's clustering."""
+    from devjax.stages import exploration
+    from devjax.stages.stage1 import cluster_channels
+
+    arrays = load_npz(run1 / "stage1" / "explore" / "explore.npz")
+    n = len(arrays["diverged"])
+    assert not arrays["diverged"].any()
+    arrays["diverged"][2] = True
+    arrays["obj_traj"][2] = np.nan  # as an engine leaves a diverged world
+    counts = exploration.summary(arrays)
+    assert (counts["executions"], counts["diverged"]) == (n - 1, 1)
+    for name, c in cluster_channels(arrays, tiny()).items():
+        assert 2 not in c.rows and len(c.labels) == len(c.rows), name

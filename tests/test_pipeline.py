@@ -50,11 +50,17 @@ def test_run_directory_holds_every_artifact(first_run):
     assert any("stage 1: done" in line for line in logs)
 
 
-def test_same_config_same_primitives(first_run, tmp_path):
+def test_same_config_same_primitives_on_one_device_or_four(first_run, tmp_path):
+    """The same config again, with X-means' points split over four devices this time (the
+    CPU engine, which JAX's devices do not concern): the same artifacts; and the devices
+    are not the run's identity, so a resume on one device runs nothing again."""
     out, _ = first_run
-    pipeline.run(tiny(), tmp_path, stages=[1], log=lambda s: None)
+    pipeline.run(tiny("devices=4"), tmp_path, stages=[1], log=lambda s: None)
     for name in ("primitives.json", "channels.json", "table1.json"):
         assert _read(tmp_path, name) == _read(out, name), name
+    logs = []
+    pipeline.run(tiny("devices=1"), tmp_path, stages=[1], resume=True, log=logs.append)
+    assert "stage 1: complete, skipped (--resume)" in logs
 
 
 def test_killed_stage_resumes_to_the_same_result(first_run, tmp_path, monkeypatch):
@@ -114,18 +120,6 @@ def test_cli_run(first_run, tmp_path, capsys):
     assert "stage1.n: expected an integer" in capsys.readouterr().err
     assert main(["run", "--out", str(tmp_path / "x"), "--stages", "one"]) == 2
     assert "--stages must be like 1,2,3" in capsys.readouterr().err
-
-
-def test_stage1_on_four_devices_finds_the_same_primitives(first_run, tmp_path):
-    """X-means' points split over four devices (the CPU engine, which JAX's devices do not
-    concern): the same primitives as the first run's one device; and the devices are not
-    the run's identity, so a resume on one device runs nothing again."""
-    out, _ = first_run
-    pipeline.run(tiny("devices=4"), tmp_path, stages=[1], log=lambda s: None)
-    assert _read(tmp_path, "primitives.json") == _read(out, "primitives.json")
-    logs = []
-    pipeline.run(tiny("devices=1"), tmp_path, stages=[1], resume=True, log=logs.append)
-    assert "stage 1: complete, skipped (--resume)" in logs
 
 
 @pytest.fixture(scope="module")

@@ -1,8 +1,8 @@
 """The batched kernels split over four CPU devices (conftest.py starts JAX with four) give
 what one device gives: the SVM grid and a learning-curve point bit for bit, X-means the
 same labels and its centres to float32 rounding; a run's ``devices`` is checked and is not
-part of its identity (a tiny run's Stage I on four devices: test_pipeline.py). The
-engine's and the perception's split are tested beside their one-device tests
+part of its identity (a tiny run's Stage I on four devices: test_pipeline.py's same-config
+test). The engine's and the perception's split are tested beside their one-device tests
 (test_engine_mjx.py, test_observe.py); that two and four devices give the same rollouts bit
 for bit is the slow test at the end."""
 
