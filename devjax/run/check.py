@@ -34,11 +34,12 @@ def check(path: str | Path) -> tuple[list[str], bool]:
         if not folder.exists():
             continue
         complete, why = rd.stage_state(name)
-        if complete:
+        if complete and why:  # a record from before the artifact lists
+            lines.append(f"{name}: complete, not verified: {why}")
+        elif complete:
             listed = _listed(folder)
             size = sum(a["bytes"] for a in listed.values())
-            note = f" ({why})" if why else ""
-            lines.append(f"{name}: ok, {len(listed)} artifacts, {size / 1e6:.1f} MB{note}")
+            lines.append(f"{name}: ok, {len(listed)} artifacts, {size / 1e6:.1f} MB")
         elif why is None:
             ok = False
             lines.append(f"{name}: DAMAGED: no done.json (a stage folder is complete or absent)")
@@ -46,10 +47,27 @@ def check(path: str | Path) -> tuple[list[str], bool]:
             ok = False
             lines.append(f"{name}: DAMAGED: {why}")
     for partial in sorted(path.glob(".*.partial-*")):
-        lines.append(f"{partial.name}: left by a run killed mid-stage (the next run deletes it)")
+        if _alive(partial.name.rsplit("-", 1)[-1]):
+            lines.append(f"{partial.name}: being written now (its process is running here)")
+        else:
+            lines.append(f"{partial.name}: left by a run killed mid-stage (the next run "
+                         "deletes it)")  # fmt: skip
     if not lines:
         lines.append("no stage complete yet")
     return lines, ok
+
+
+def _alive(pid: str) -> bool:
+    """Whether the process of that pid (a partial folder's suffix) runs on this host."""
+    import os
+
+    try:
+        os.kill(int(pid), 0)
+    except (ValueError, ProcessLookupError):
+        return False
+    except PermissionError:  # another user's: alive
+        return True
+    return True
 
 
 def _listed(folder: Path) -> dict:
