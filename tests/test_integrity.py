@@ -168,7 +168,9 @@ def _killed_at(out, stages, over, seconds):
     p = _run_cli(out, stages, over)
     time.sleep(seconds)
     p.kill()
-    p.communicate()
+    # Its output pipe closes only when every process it started is gone too: a perception
+    # worker outliving the run would hold it (and time this out).
+    p.communicate(timeout=60)
     resumed = _run_cli(out, stages, over)
     text = resumed.communicate(timeout=1800)[0]
     assert resumed.returncode == 0, text

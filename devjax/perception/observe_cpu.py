@@ -22,6 +22,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import threading
+import time
 from collections.abc import Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from functools import partial
@@ -153,6 +154,21 @@ _PERCEIVERS: dict[tuple, _Perceiver] = {}  # in a worker: by configuration
 _KEEP = 4  # configurations a worker keeps
 
 
+def _exit_with_parent() -> None:
+    """A worker's initializer: end when the process that started it is gone. A run killed
+    outright (SIGKILL, the OOM killer) cannot shut its pool down, and its workers, waiting
+    on a queue nobody writes, would live on, holding its output pipes open
+    (tests/test_integrity.py's kill tests found them)."""
+    parent = os.getppid()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(0)
+
+    threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
+
+
 def _worker_pool(workers: int) -> ProcessPoolExecutor:
     """The shared pool, (re)started with ``workers`` processes."""
     global _POOL, _POOL_SIZE
@@ -161,7 +177,8 @@ def _worker_pool(workers: int) -> ProcessPoolExecutor:
             if _POOL is not None:
                 _POOL.shutdown()
             # spawn: JAX's threads and fork do not mix
-            _POOL = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+            _POOL = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                        initializer=_exit_with_parent)  # fmt: skip
             _POOL_SIZE = workers
         return _POOL
 
