@@ -49,7 +49,8 @@ class Stage1Config:
       dtw_max_samples: DTW clusters at most this many executions (the first ones): its
         distance matrix grows as N^2 T^2.
       settle_steps: control intervals the scene settles after a swipe.
-      batch: worlds per engine call (None: the engine's default).
+      batch: worlds per engine call and device (None: the engine's default; a call takes
+        batch x devices worlds on the MJX engine, docs/scale.md).
       perceive: run the camera (False leaves out the visibility and position channels and
         the features; on the CPU engine the camera costs less than the physics,
         docs/measured-choices.md, "Perception").
@@ -134,7 +135,8 @@ class Stage2Config:
       study_directions, study_reaches: the study's end directions and lengths (m).
       study_heights: the study's end heights above the object's centre (m; None: the
         primitive's own end height).
-      batch: worlds per engine call (None: the engine's default).
+      batch: worlds per engine call and device (None: the engine's default; a call takes
+        batch x devices worlds on the MJX engine, docs/scale.md).
     """
 
     objects: tuple[str, ...] = STAGE2_OBJECTS
@@ -341,7 +343,8 @@ class Stage3Config:
       sweep_demos: motionese demonstrations per (noise, tremor) of the sweep (0: none).
       plan_batch: imitations planned at once (each holds its beam search's kernel values:
         0.7 GB with a large Stage II's models; more on a card).
-      batch: worlds per engine call (None: the engine's default).
+      batch: worlds per engine call and device (None: the engine's default; a call takes
+        batch x devices worlds on the MJX engine, docs/scale.md).
     """
 
     tasks: tuple[TaskConfig, ...] = PAPER_TASKS
