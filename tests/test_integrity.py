@@ -232,16 +232,21 @@ def test_a_three_stage_run_killed_anywhere_resumes_to_the_same_artifacts(fractio
 def test_a_diverged_execution_is_counted_and_left_out_of_the_clusters(run1):
     """What the engines flag (tests/test_engine_cpu.py, test_engine_mjx.py: a world driven
     to diverge among others, the others bit for bit) Stage I counts and leaves out of
-    every channel's clustering."""
+    every channel's clustering: the run's executions plus a diverged one give the run's
+    clusters."""
     from devjax.stages import exploration
     from devjax.stages.stage1 import cluster_channels
 
     arrays = load_npz(run1 / "stage1" / "explore" / "explore.npz")
     n = len(arrays["diverged"])
     assert not arrays["diverged"].any()
-    arrays["diverged"][2] = True
-    arrays["obj_traj"][2] = np.nan  # as an engine leaves a diverged world
-    counts = exploration.summary(arrays)
-    assert (counts["executions"], counts["diverged"]) == (n - 1, 1)
-    for name, c in cluster_channels(arrays, tiny()).items():
-        assert 2 not in c.rows and len(c.labels) == len(c.rows), name
+    more = {k: np.concatenate([v, v[:1]]) for k, v in arrays.items()}
+    more["diverged"][n] = True
+    more["obj_traj"][n] = np.nan  # as an engine leaves a diverged world
+    counts = exploration.summary(more)
+    assert (counts["executions"], counts["diverged"]) == (n, 1)
+    before, after = cluster_channels(arrays, tiny()), cluster_channels(more, tiny())
+    for name, c in after.items():
+        assert n not in c.rows, name
+        np.testing.assert_array_equal(c.rows, before[name].rows)
+        np.testing.assert_array_equal(c.labels, before[name].labels)
