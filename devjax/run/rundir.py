@@ -52,21 +52,23 @@ class ArtifactError(RunDirError):
     """An artifact that cannot be read: the message names the file and its stage."""
 
 
-def _stage_of(path: Path) -> str:
-    """The stage folder an artifact lies in (``stage1``, ``teaching``, ...), by its path."""
-    for part in reversed(Path(path).resolve().parts[:-1]):
-        if part.startswith(("stage", "teaching", ".stage", ".teaching")):
-            return part.lstrip(".").split(".partial")[0]
-    return "no stage"
+def _stage_of(path: Path) -> tuple[str, Path | None]:
+    """The stage folder an artifact lies in (``stage1``, ``teaching``, ...) and the run
+    directory holding it, by its path (``("no stage", None)`` outside one)."""
+    p = Path(path).resolve()
+    for folder in p.parents:
+        if folder.name.startswith(("stage", "teaching", ".stage", ".teaching")):
+            return folder.name.lstrip(".").split(".partial")[0], folder.parent
+    return "no stage", None
 
 
 def unreadable(path: Path, why: str) -> ArtifactError:
     """The error of an artifact that could not be read: the file, its stage, the remedy."""
-    stage = _stage_of(path)
+    stage, run = _stage_of(path)
+    where = f"`devjax check {run}` says what else; " if run is not None else ""
     return ArtifactError(
-        f"{path}: {why} (an artifact of {stage}). The run directory is damaged: "
-        f"`devjax check {Path(path).resolve().parents[1] if stage != 'no stage' else '.'}` "
-        "says what else; --resume runs a damaged stage again"
+        f"{path}: {why} (an artifact of {stage}). The run directory is damaged: {where}"
+        "--resume runs a damaged stage again"
     )
 
 
