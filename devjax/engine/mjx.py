@@ -311,11 +311,7 @@ class MjxEngine(Engine):
         self._object_shapes = scene_shapes([scene_objects(o) for o in self.objects])
         if self.mesh is not None:  # the model on every device once, not at every call
             self._zones = sharding.replicated_tree(self._zones, self.mesh)
-            self._table.groups = [
-                dataclasses.replace(g, **{f: sharding.replicated_tree(getattr(g, f), self.mesh)
-                                          for f in ("shared", "stacked", "data")})
-                for g in self._table.groups
-            ]  # fmt: skip
+            self._table.replicate(self.mesh)
         self._compiled: dict = {}
 
     @property

@@ -246,11 +246,7 @@ class Observer:
         self.mesh = mesh if sharding.split(mesh) else None
         self.batch = per_device * mesh.size
         if self.mesh is not None:  # the models on every device once
-            self._table.groups = [
-                dataclasses.replace(g, **{f: sharding.replicated_tree(getattr(g, f), self.mesh)
-                                          for f in ("shared", "stacked", "data")})
-                for g in self._table.groups
-            ]  # fmt: skip
+            self._table.replicate(self.mesh)
         idx = self.index
         self._static = _ObserveStatic(
             camera=self.camera.cfg,

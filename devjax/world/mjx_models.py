@@ -125,3 +125,14 @@ class ModelTable:
 
     def __len__(self) -> int:
         return len(self.groups)
+
+    def replicate(self, mesh) -> None:
+        """Put every group's model leaves and data whole on each device of ``mesh``
+        (kernels/sharding.py), once, so that a split call sends none of them."""
+        from kernels import sharding
+
+        self.groups = [
+            dataclasses.replace(g, **{f: sharding.replicated_tree(getattr(g, f), mesh)
+                                      for f in ("shared", "stacked", "data")})
+            for g in self.groups
+        ]  # fmt: skip
