@@ -160,12 +160,18 @@ def _run_cli(out, stages, over):
                             env=env)  # fmt: skip
 
 
-def _killed_at(out, stages, over, seconds):
+def _killed_at(out, stages, over, seconds, once=None):
     """Start a run, SIGKILL it ``seconds`` later (no cleanup of any kind), then resume it
-    to the end; returns the resume's output."""
+    to the end; returns the resume's output. ``once``: a glob in ``out`` to wait for
+    before the clock starts (a stage's partial folder: the run holds its lock then, however
+    slowly a loaded machine started it)."""
     import time
 
     p = _run_cli(out, stages, over)
+    deadline = time.monotonic() + 600
+    while once and not list(out.glob(once)) and p.poll() is None:
+        assert time.monotonic() < deadline, f"{once} never appeared in {out}"
+        time.sleep(0.05)
     time.sleep(seconds)
     p.kill()
     # Its output pipe closes only when every process it started is gone too: a perception
@@ -185,10 +191,11 @@ DETERMINISTIC = {
 
 
 def test_a_run_killed_mid_stage_resumes_to_the_same_artifacts(run1, tmp_path):
-    """SIGKILLed while its Stage I runs (a few seconds in: the swipes or the clustering),
-    the resumed run clears the dead run's lock and gives the uninterrupted run's result."""
+    """SIGKILLed while its Stage I runs (two seconds into the stage: the swipes or the
+    clustering), the resumed run clears the dead run's lock and gives the uninterrupted
+    run's result."""
     out = tmp_path / "killed"
-    text = _killed_at(out, "1", TINY_RUN, 6.0)
+    text = _killed_at(out, "1", TINY_RUN, 2.0, once=".stage1.partial-*")
     for name in DETERMINISTIC["stage1"]:
         assert (out / "stage1" / name).read_text() == (run1 / "stage1" / name).read_text()
     assert main(["check", str(out)]) == 0
