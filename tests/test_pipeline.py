@@ -150,13 +150,15 @@ def test_sweep_runs_every_point_and_writes_one_csv(first_run, zones_sweep):
     assert {p["name"].split("-")[0] for p in merged} <= {"no", "touch", "hold"}
 
 
+@pytest.mark.slow  # Ray's start and its workers' imports: a minute of CI (pyproject.toml)
 @pytest.mark.filterwarnings("ignore:os.fork:RuntimeWarning")  # Ray starts its processes
 def test_a_sweep_on_ray_gives_the_same_csv_and_a_killed_worker_loses_no_point(
     zones_sweep, tmp_path
 ):
     """The same sweep as Ray tasks on a local instance of 2 workers, the worker of the
     first point killed as soon as the point starts: Ray runs it again on another worker,
-    and summary.csv is the local executor's, byte for byte."""
+    and summary.csv is the local executor's, byte for byte (needs the ``ray`` extra)."""
+    pytest.importorskip("ray")
     import os
     import signal
     import threading
@@ -192,7 +194,9 @@ def test_a_sweep_on_ray_gives_the_same_csv_and_a_killed_worker_loses_no_point(
     assert sum("done:" in line for line in logs) == 2
 
 
-def test_bad_executor_options(zones_sweep, tmp_path):
+def test_bad_executor_options(zones_sweep, tmp_path, monkeypatch):
+    import sys
+
     from devjax.run import sweep
 
     spec, _, _ = zones_sweep
@@ -201,6 +205,9 @@ def test_bad_executor_options(zones_sweep, tmp_path):
                       ({"executor": "ray", "workers": 0}, "--workers must be >= 1")):  # fmt: skip
         with pytest.raises(ValueError, match=match):
             sweep.sweep(spec, tmp_path / "x", stages=(1,), progress=False, **kw)
+    monkeypatch.setitem(sys.modules, "ray", None)  # Ray not installed: `import ray` fails
+    with pytest.raises(ValueError, match=r"needs Ray: pip install 'devjax\[ray\]'"):
+        sweep.sweep(spec, tmp_path / "x", stages=(1,), progress=False, executor="ray")
     assert not (tmp_path / "x").exists()
 
 

@@ -63,16 +63,23 @@ def run_local(points: Sequence[Point], log: Callable[[str], None], progress: boo
     return rows
 
 
-def run_ray(points: Sequence[Point], log: Callable[[str], None], progress: bool,
-            address: str | None = None, workers: int | None = None) -> list[dict]:  # fmt: skip
-    """Every point as a Ray task, on a local instance of ``workers`` CPUs (None: every
-    core) or on the cluster at ``address``; the rows in the points' order."""
+def import_ray():
+    """Ray, or a ValueError saying how to install it (the ``ray`` extra). A sweep calls it
+    before it writes anything."""
     try:
         import ray
     except ImportError:
         raise ValueError(
             "--executor ray needs Ray: pip install 'devjax[ray]' (or ray==2.60.0)"
         ) from None
+    return ray
+
+
+def run_ray(points: Sequence[Point], log: Callable[[str], None], progress: bool,
+            address: str | None = None, workers: int | None = None) -> list[dict]:  # fmt: skip
+    """Every point as a Ray task, on a local instance of ``workers`` CPUs (None: every
+    core) or on the cluster at ``address``; the rows in the points' order."""
+    ray = import_ray()
     started = not ray.is_initialized()
     if started:
         env = {"env_vars": _worker_env()}

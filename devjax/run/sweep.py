@@ -92,6 +92,8 @@ def sweep(
         raise ConfigError("--address and --workers are for --executor ray")
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
+    if executor == "ray":
+        executors.import_ray()
     spec_path = Path(spec_path)
     spec = config.read_yaml(spec_path)
     pts = points(spec, str(spec_path))
