@@ -12,6 +12,7 @@ import pytest
 
 from canonical import tiny_stage3 as tiny
 from devjax.run import config, pipeline, sweep, sweep_point
+from devjax.run.check import check
 from devjax.stages.stage3 import stage as stage3
 from devjax.stages.stage3 import teaching, tutors
 from devjax.stages.stage3.tutor import DemoStyle
@@ -163,12 +164,16 @@ def test_a_population_killed_mid_way_resumes_to_the_same_result(taught, run_dir,
         pipeline.run(tiny(*TEACH), tmp_path, stages=[4], resume=True, log=lambda s: None)
     saved = json.loads((tmp_path / ".teaching.rounds.json").read_text())
     assert saved["state"]["round"] == 1
+    lines, intact = check(tmp_path)  # devjax check says how far the study got
+    assert intact and any(line.startswith("teaching: under way, 1 of ") for line in lines), lines
     monkeypatch.setattr(teaching, "imitate_all", real)
     logs = []
     pipeline.run(tiny(*TEACH), tmp_path, stages=[4], resume=True, log=logs.append)
     assert any("resuming after round 1" in line for line in logs)
     for name in ("attempts.json", "tutors.json"):
         assert (tmp_path / "teaching" / name).read_text() == (out / "teaching" / name).read_text()
+    lines, intact = check(tmp_path)
+    assert intact and "teaching: ok" in " ".join(lines) and "under way" not in " ".join(lines)
 
 
 def test_teaching_errors_name_what_is_wrong(tmp_path, run_dir):

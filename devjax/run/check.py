@@ -46,6 +46,7 @@ def check(path: str | Path) -> tuple[list[str], bool]:
         else:
             ok = False
             lines.append(f"{name}: DAMAGED: {why}")
+    lines += _teaching_progress(rd)
     for partial in sorted(path.glob(".*.partial-*")):
         if _alive(partial.name.rsplit("-", 1)[-1]):
             lines.append(f"{partial.name}: being written now (its process is running here)")
@@ -55,6 +56,33 @@ def check(path: str | Path) -> tuple[list[str], bool]:
     if not lines:
         lines.append("no stage complete yet")
     return lines, ok
+
+
+def _teaching_progress(rd: RunDir) -> list[str]:
+    """A line on the teaching study's checkpoint, where a study is under way (hours at
+    scale: docs/teaching.md): the rounds done, the tutors who succeeded so far, and whether
+    the run's teaching section is still the one it was made for (else the next run starts
+    the study over)."""
+    from devjax.run.teaching import CHECKPOINT, NAME
+
+    file = rd.path / CHECKPOINT
+    if not file.exists():
+        return []
+    try:
+        saved = json.loads(file.read_text())
+        state = saved["state"]
+        done, tutors = state["round"], state["tutors"]
+        succeeded = sum(t["success_at"] is not None for t in tutors)
+    except (OSError, ValueError, KeyError, TypeError):
+        return [f"{CHECKPOINT}: unreadable (the next run of stage 4 starts the study over)"]
+    budget = rd.resolved.get("teaching", {}).get("budget", "?")
+    if saved.get("config") != rd.stage_digest(NAME):
+        return [f"{CHECKPOINT}: {done} rounds of another teaching config (the next run of "
+                "stage 4 starts the study over)"]  # fmt: skip
+    return [
+        f"{NAME}: under way, {done} of {budget} rounds done, {succeeded} of {len(tutors)} "
+        f"tutors succeeded so far ({CHECKPOINT}; --stages 4 --resume continues it)"
+    ]
 
 
 def _alive(pid: str) -> bool:
