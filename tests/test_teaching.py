@@ -134,9 +134,19 @@ def test_the_teaching_stage_writes_its_study(taught):
     summary = json.loads((d / "summary.json").read_text())
     assert set(summary["rules"]) == {"heuristic", "cem", "infer"}
     assert summary["paper_attempts"] == [14, 20, 18]
-    for r in summary["rules"].values():
+    for name, r in summary["rules"].items():
         assert r["tutors"] == 1 and len(r["understood_at"]) <= 1
         assert r["succeeded"] == len(r["attempts_to_success"])
+        shown = [a["outcome"]["success"] for a in attempts if a["rule"] == name and
+                 a["appropriate"]]  # fmt: skip
+        assert (r["appropriate_attempts"], r["appropriate_successes"]) == (len(shown), sum(shown))
+    # Every attempt appropriate, one of them a success: the robot imitated 1 of them.
+    cfg = tiny(*TEACH)
+    made = [{**a, "appropriate": True, "outcome": {**a["outcome"], "success": i == 0}}
+            for i, a in enumerate(x for x in attempts if x["rule"] == "heuristic")]  # fmt: skip
+    again = teaching.summarize(cfg, {"tutors": people, "attempts": made})["rules"]["heuristic"]
+    assert again["appropriate_attempts"] == len(made) and again["appropriate_successes"] == 1
+    assert again["appropriate_success"] == pytest.approx(1 / len(made))
     for a in attempts:
         assert a["duration_s"] > 0 and a["curvature"] >= 0 and a["pauses"] >= 0
     assert not (out / ".teaching.rounds.json").exists()
@@ -144,6 +154,8 @@ def test_the_teaching_stage_writes_its_study(taught):
     row = sweep_point.metrics({4: summary})
     assert "teaching.heuristic.succeeded" in row and "teaching.cem.median_attempts" in row
     assert "teaching.infer.median_understood" in row
+    assert "teaching.heuristic.appropriate_success" in row
+    assert "appropriate attempts imitated" in (out / "report.md").read_text()
 
 
 def test_a_population_killed_mid_way_resumes_to_the_same_result(taught, run_dir, tmp_path,

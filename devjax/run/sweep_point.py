@@ -70,6 +70,8 @@ def metrics(summaries: dict[int, object]) -> dict[str, object]:
             out[f"teaching.{name}.succeeded"] = round(r["succeeded"] / max(r["tutors"], 1), 4)
             out[f"teaching.{name}.median_attempts"] = r["median_attempts"]
             out[f"teaching.{name}.median_appropriate"] = r["median_appropriate"]
+            rate = r.get("appropriate_success")  # (absent in a study summarized before it)
+            out[f"teaching.{name}.appropriate_success"] = None if rate is None else round(rate, 4)
             out[f"teaching.{name}.understood"] = round(len(r["understood_at"]) /
                                                        max(r["tutors"], 1), 4)  # fmt: skip
             out[f"teaching.{name}.median_understood"] = r["median_understood"]

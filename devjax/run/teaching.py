@@ -89,6 +89,12 @@ def _fmt(v) -> str:
     return "-" if v is None else f"{v:g}"
 
 
+def _imitated(r: dict) -> str:
+    if not r.get("appropriate_attempts"):  # none, or a study summarized before the count
+        return "-"
+    return f"{r['appropriate_successes']} of {r['appropriate_attempts']}"
+
+
 def report(d: Path) -> list[str]:
     """The teaching study's section of report.md."""
     s = load_summary(d)
@@ -103,9 +109,9 @@ def report(d: Path) -> list[str]:
         f"paused rectangle) from the {', '.join(map(str, s['paper_appropriate']))}th.",
         "",
         "| rule | tutors | succeeded | median attempts (all; successes) | appropriate from "
-        "(median) | understood (tutors; median attempt) | duration trend | curvature trend "
-        "| pauses trend |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "(median) | appropriate attempts imitated | understood (tutors; median attempt) | "
+        "duration trend | curvature trend | pauses trend |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, r in s["rules"].items():
         tr = r["trends"]
@@ -115,15 +121,17 @@ def report(d: Path) -> list[str]:
             f"| {name} ({r['rule']}) | {r['tutors']} | {r['succeeded']} | "
             f"{_fmt(r['median_attempts']) if r['median_attempts'] else '> budget'}; "
             f"{_fmt(r['median_attempts_of_successes'])} | {_fmt(r['median_appropriate'])} | "
-            f"{len(r['understood_at'])}; {_fmt(r['median_understood'])} | "
+            f"{_imitated(r)} | {len(r['understood_at'])}; {_fmt(r['median_understood'])} | "
             + " | ".join(cells)
             + " |"
         )
     lines += [
         "",
         "Trends: Spearman's rho of each metric against the attempt number over all the "
-        "rule's attempts (the paper's: duration up, curvature down, pauses up). Understood: "
-        "the robot's object passed through every place a paused demonstration stopped at.",
+        "rule's attempts (the paper's: duration up, curvature down, pauses up). Appropriate "
+        "attempts imitated: the robot's successes among the paused rectangles it was shown. "
+        "Understood: the robot's object passed through every place a paused demonstration "
+        "stopped at.",
         "",
         "![Figs. 17-20 analogues](teaching/fig17_20.png)",
         "",

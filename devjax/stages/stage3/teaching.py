@@ -219,6 +219,9 @@ def summarize(cfg: RunConfig, state: dict) -> dict:
         # The median of all tutors' attempts to success, counting those that never
         # succeeded as beyond the budget: defined while at least half succeeded.
         ranked = sorted(won) + [None] * (len(tutors) - len(won))
+        # How often the robot imitated an appropriate demonstration: what a tutor who
+        # already teaches well still waits on (attempts to success ~ 1 / this).
+        shown = [bool(a["outcome"]["success"]) for a in rows if a["appropriate"]]
         mid = ranked[(len(ranked) - 1) // 2] if ranked else None
         per_attempt = {}
         for k in range(1, tc.budget + 1):
@@ -243,6 +246,9 @@ def summarize(cfg: RunConfig, state: dict) -> dict:
             "median_attempts_of_successes": _median(won),
             "appropriate_at": [a for a in appropriate if a is not None],
             "median_appropriate": _median([a for a in appropriate if a is not None]),
+            "appropriate_attempts": len(shown),
+            "appropriate_successes": sum(shown),
+            "appropriate_success": float(np.mean(shown)) if shown else None,
             "understood_at": [a for a in understood if a is not None],
             "median_understood": _median([a for a in understood if a is not None]),
             "per_attempt": per_attempt,
