@@ -6,7 +6,8 @@ teaching/attempts.json   one row per attempt: rule, tutor, attempt, the style, w
 teaching/tutors.json     each tutor: its rule, the attempt it succeeded at (or null), its
                          learner's final state
 teaching/summary.json    per rule: attempts to success beside the paper's 14/20/18, the
-                         attempt teaching became appropriate beside 9/14/13, the medians per
+                         attempt teaching became appropriate beside 9/14/13, how often the
+                         robot imitated an appropriate demonstration, the medians per
                          attempt, the trends
 teaching/fig17_20.png, fig_attempts.png, timings.json
 

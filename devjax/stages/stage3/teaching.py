@@ -219,10 +219,10 @@ def summarize(cfg: RunConfig, state: dict) -> dict:
         # The median of all tutors' attempts to success, counting those that never
         # succeeded as beyond the budget: defined while at least half succeeded.
         ranked = sorted(won) + [None] * (len(tutors) - len(won))
+        mid = ranked[(len(ranked) - 1) // 2] if ranked else None
         # How often the robot imitated an appropriate demonstration: what a tutor who
         # already teaches well still waits on (attempts to success ~ 1 / this).
         shown = [bool(a["outcome"]["success"]) for a in rows if a["appropriate"]]
-        mid = ranked[(len(ranked) - 1) // 2] if ranked else None
         per_attempt = {}
         for k in range(1, tc.budget + 1):
             at = [a for a in rows if a["attempt"] == k]
