@@ -13,13 +13,13 @@ nor MuJoCo, so the command line answers at once)::
 
     import devjax
     cfg = devjax.load_config("configs/paper.yaml", ["stage1.n=512"])
-    devjax.run(cfg, "runs/paper")
+    devjax.run_stages(cfg, "runs/paper")
     pred = devjax.load_predictors("runs/paper")
 """
 
 from __future__ import annotations
 
-import importlib
+from devjax._lazy import exports
 
 # public name -> the module that defines it
 _EXPORTS = {
@@ -30,7 +30,9 @@ _EXPORTS = {
     "run_stage1": "devjax.stages.stage1",
     "run_stage2": "devjax.stages.stage2",
     "simulate": "devjax.stages.simulation",
-    "run": "devjax.run.pipeline",
+    # Not "run": that name is the devjax.run subpackage, which any import of it (such as
+    # load_config's) sets as this package's attribute.
+    "run_stages": "devjax.run.pipeline:run",
     "sweep": "devjax.run.sweep",
     "Swipes": "devjax.engine.batch",
     "Batch": "devjax.engine.batch",
@@ -49,11 +51,4 @@ def load_config(path=None, overrides=()):
     return load(RunConfig, path, overrides)
 
 
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'devjax' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = exports("devjax", _EXPORTS, globals())

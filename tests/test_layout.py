@@ -146,10 +146,22 @@ def test_help_imports_neither_jax_nor_mujoco(argv):
     assert "jax" not in heavy.split(",") and "mujoco" not in heavy.split(","), heavy
 
 
+def test_check_imports_neither_jax_nor_mujoco(tiny_run):
+    """``devjax check`` reads JSON and hashes files: it answers without JAX or MuJoCo (the
+    packages' public names load on first use, devjax/_lazy.py)."""
+    run = str(tiny_run[0])
+    done = subprocess.run([sys.executable, "-c", _PROBE.format(argv=["check", run])],
+                          capture_output=True, text=True, cwd=ROOT, timeout=60)  # fmt: skip
+    assert f"{run}: intact" in done.stdout, done.stdout + done.stderr
+    heavy = done.stdout.rsplit("HEAVY=", 1)[1].strip()
+    assert "jax" not in heavy.split(",") and "mujoco" not in heavy.split(","), heavy
+
+
 def test_the_public_surface_loads_on_first_use():
     probe = (
-        "import sys, devjax; assert 'jax' not in sys.modules; "
-        "missing = [n for n in devjax.__all__ if getattr(devjax, n, None) is None]; "
+        "import sys, devjax, devjax.run, devjax.stages; assert 'jax' not in sys.modules; "
+        "missing = [f'{p.__name__}.{n}' for p in (devjax, devjax.run, devjax.stages) "
+        "for n in p.__all__ if getattr(p, n, None) is None]; "
         "print('MISSING=' + ','.join(missing))"
     )
     done = subprocess.run(
@@ -157,3 +169,12 @@ def test_the_public_surface_loads_on_first_use():
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().endswith("MISSING="), done.stdout
+
+
+def test_the_readme_calls_work_in_its_order():
+    """README: load_config (which imports the devjax.run subpackage), then the stages."""
+    import devjax
+    from devjax.run.pipeline import run
+
+    cfg = devjax.load_config(None, ["seed=3"])
+    assert cfg.seed == 3 and devjax.run_stages is run

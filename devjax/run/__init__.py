@@ -8,9 +8,20 @@
 - sweep.py: ``sweep``, one run per point of a grid of overrides.
 """
 
-from devjax.run.config import ConfigError, from_dict, load, to_dict
-from devjax.run.pipeline import STAGES, Step, run
-from devjax.run.rundir import RunDir, RunDirError
+from devjax._lazy import exports
+
+# public name -> the module that defines it (loaded on first use: devjax/_lazy.py)
+_EXPORTS = {
+    "ConfigError": "devjax.run.config",
+    "from_dict": "devjax.run.config",
+    "load": "devjax.run.config",
+    "to_dict": "devjax.run.config",
+    "STAGES": "devjax.run.pipeline",
+    "Step": "devjax.run.pipeline",
+    "run": "devjax.run.pipeline",
+    "RunDir": "devjax.run.rundir",
+    "RunDirError": "devjax.run.rundir",
+}
 
 __all__ = [
     "STAGES",
@@ -23,3 +34,5 @@ __all__ = [
     "run",
     "to_dict",
 ]
+
+__getattr__, __dir__ = exports("devjax.run", _EXPORTS, globals())

@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 
 from devjax.run import integrity
-from devjax.run.rundir import CONFIG_NAME, RunDir, RunDirError
+from devjax.run.rundir import CONFIG_NAME, TEACHING_CHECKPOINT, RunDir, RunDirError
 
 STAGE_DIRS = ("stage1", "stage2", "stage3", "teaching")
 
@@ -63,9 +63,7 @@ def _teaching_progress(rd: RunDir) -> list[str]:
     scale: docs/teaching.md): the rounds done, the tutors who succeeded so far, and whether
     the run's teaching section is still the one it was made for (else the next run starts
     the study over)."""
-    from devjax.run.teaching import CHECKPOINT, NAME
-
-    file = rd.path / CHECKPOINT
+    file, over = rd.path / TEACHING_CHECKPOINT, "the next run of stage 4 starts the study over"
     if not file.exists():
         return []
     try:
@@ -74,14 +72,13 @@ def _teaching_progress(rd: RunDir) -> list[str]:
         done, tutors = state["round"], state["tutors"]
         succeeded = sum(t["success_at"] is not None for t in tutors)
     except (OSError, ValueError, KeyError, TypeError):
-        return [f"{CHECKPOINT}: unreadable (the next run of stage 4 starts the study over)"]
+        return [f"{TEACHING_CHECKPOINT}: unreadable ({over})"]
     budget = rd.resolved.get("teaching", {}).get("budget", "?")
-    if saved.get("config") != rd.stage_digest(NAME):
-        return [f"{CHECKPOINT}: {done} rounds of another teaching config (the next run of "
-                "stage 4 starts the study over)"]  # fmt: skip
+    if saved.get("config") != rd.stage_digest("teaching"):
+        return [f"{TEACHING_CHECKPOINT}: {done} rounds of another teaching config ({over})"]
     return [
-        f"{NAME}: under way, {done} of {budget} rounds done, {succeeded} of {len(tutors)} "
-        f"tutors succeeded so far ({CHECKPOINT}; --stages 4 --resume continues it)"
+        f"teaching: under way, {done} of {budget} rounds done, {succeeded} of {len(tutors)} "
+        f"tutors succeeded so far ({TEACHING_CHECKPOINT}; --stages 4 --resume continues it)"
     ]
 
 

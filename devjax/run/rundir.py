@@ -4,6 +4,8 @@ atomically, resumable.
   DIR/config.yaml        the resolved config (every value, defaults included)
   DIR/stage1/...         one folder per stage, complete or absent
   DIR/report.md          what the stages found
+  DIR/.teaching.rounds.json  the teaching study's state after its last complete round,
+                         until its stage is complete (run/teaching.py; hours at scale)
 
 A stage writes into ``DIR/.stage1.partial-<pid>`` and, once everything is there, renames
 it to ``DIR/stage1`` with a ``done.json`` inside (one ``os.replace``, atomic on a POSIX
@@ -34,6 +36,8 @@ import yaml
 
 from devjax.run import integrity
 from devjax.stages.dataset import ensure_writable_dir
+
+TEACHING_CHECKPOINT = ".teaching.rounds.json"
 
 CONFIG_NAME = "config.yaml"
 LOCK_NAME = ".lock"

@@ -24,7 +24,7 @@ import os
 from pathlib import Path
 
 from devjax.run import figures
-from devjax.run.rundir import RunDir, read_json, write_json
+from devjax.run.rundir import TEACHING_CHECKPOINT, RunDir, read_json, write_json
 from devjax.run.stage2 import NAME as STAGE2
 from devjax.stages.config import RunConfig
 from devjax.stages.predictors import load_predictors
@@ -32,11 +32,10 @@ from devjax.stages.stage3.stage import robot_of
 from devjax.stages.stage3.teaching import summarize, teach
 
 NAME = "teaching"
-CHECKPOINT = ".teaching.rounds.json"
 
 
 def _checkpoint(run: RunDir):
-    path = run.path / CHECKPOINT
+    path = run.path / TEACHING_CHECKPOINT
 
     def save(state: dict) -> None:
         tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")

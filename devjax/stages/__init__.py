@@ -12,13 +12,33 @@
   imitation; stage3/stage.py runs it).
 """
 
-from devjax.stages.config import MLConfig, RunConfig, Stage1Config, Stage2Config, Stage3Config
-from devjax.stages.predictors import Predictors, apply_effect, load_predictors
-from devjax.stages.sequences import SceneRunner, SceneState, StepResult
-from devjax.stages.simulation import Simulated
-from devjax.stages.stage1 import Stage1Result, Stage1Summary, kind_of, run_stage1
-from devjax.stages.stage2 import Stage2Result, Stage2Summary, run_stage2
-from devjax.stages.stage3.stage import Stage3Result, Stage3Summary, run_stage3
+from devjax._lazy import exports
+
+# public name -> the module that defines it (loaded on first use: devjax/_lazy.py)
+_EXPORTS = {
+    "MLConfig": "devjax.stages.config",
+    "RunConfig": "devjax.stages.config",
+    "Stage1Config": "devjax.stages.config",
+    "Stage2Config": "devjax.stages.config",
+    "Stage3Config": "devjax.stages.config",
+    "Predictors": "devjax.stages.predictors",
+    "apply_effect": "devjax.stages.predictors",
+    "load_predictors": "devjax.stages.predictors",
+    "SceneRunner": "devjax.stages.sequences",
+    "SceneState": "devjax.stages.sequences",
+    "StepResult": "devjax.stages.sequences",
+    "Simulated": "devjax.stages.simulation",
+    "Stage1Result": "devjax.stages.stage1",
+    "Stage1Summary": "devjax.stages.stage1",
+    "kind_of": "devjax.stages.stage1",
+    "run_stage1": "devjax.stages.stage1",
+    "Stage2Result": "devjax.stages.stage2",
+    "Stage2Summary": "devjax.stages.stage2",
+    "run_stage2": "devjax.stages.stage2",
+    "Stage3Result": "devjax.stages.stage3.stage",
+    "Stage3Summary": "devjax.stages.stage3.stage",
+    "run_stage3": "devjax.stages.stage3.stage",
+}
 
 __all__ = [
     "MLConfig",
@@ -44,3 +64,5 @@ __all__ = [
     "run_stage2",
     "run_stage3",
 ]
+
+__getattr__, __dir__ = exports("devjax.stages", _EXPORTS, globals())
