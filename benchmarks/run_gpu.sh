@@ -189,6 +189,12 @@ for s in "${steps[@]}"; do
       --tutors 32 --rounds 2 --peer-max 8 --backend mjx
       step teaching-host 230 python3 benchmarks/bench_teaching.py --run runs/bench-teaching \
       --tutors 32 --rounds 2 --peer-max 8 --backend cpu ;;
+    # The same, small enough for a call with under 8 minutes of device time left: 16
+    # tutors a rule (rounds of ~48 attempts), one timed round, the peer on 6 attempts.
+    teaching-short) step teaching 270 python3 benchmarks/bench_teaching.py \
+      --run runs/bench-teaching --tutors 16 --rounds 1 --peer-max 6 --backend mjx
+      step teaching-host 110 python3 benchmarks/bench_teaching.py --run runs/bench-teaching \
+      --tutors 16 --rounds 1 --peer-max 6 --backend cpu ;;
     # Issue 36/37: throughput against card count on a host of several GPUs (every card
     # seen; the same total work and per-card batch at every count).
     scaling) step scaling 560 python3 benchmarks/bench_scaling.py --swipes 65536 \
