@@ -4,6 +4,7 @@ Every function here works on one world or one dataset; batch with ``jax.vmap`` i
 """
 
 from kernels.dtw import dtw_cluster, dtw_distance, dtw_matrix, kmedoids
+from kernels.em import em
 from kernels.kmeans import kmeans
 from kernels.minjerk import minjerk, minjerk_via
 from kernels.svm import (
@@ -27,6 +28,7 @@ __all__ = [
     "dtw_cluster",
     "dtw_distance",
     "dtw_matrix",
+    "em",
     "grid_search_cv",
     "kernel_matrix",
     "kmeans",

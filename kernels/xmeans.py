@@ -74,7 +74,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-from kernels.checks import check_data, checked
+from kernels.checks import check_data
 from kernels.kmeans import (
     absolute_tol,
     draw,
@@ -85,7 +85,10 @@ from kernels.kmeans import (
 )
 from kernels.precision import matmul
 
-CRITERIA = ("bic", "mndl", "bic_pyclustering")
+CRITERIA = ("bic", "mndl", "bic_pyclustering", "weka")
+# Weka's XMeans defaults (-L 2 -H 4 -I 1 -C 0 -M/-J 1000), taken where a weka call leaves
+# them out: the paper clustered with these (kernels/xmeans_weka.py).
+WEKA_DEFAULTS = {"kmin": 2, "kmax": 4, "max_rounds": 1, "cutoff": 0.0, "max_iter": 1000}
 
 
 class XMeansResult(NamedTuple):
@@ -98,6 +101,8 @@ class XMeansResult(NamedTuple):
       n_clusters: () int32 number of active centres.
       inertia: () weighted squared error of the final clustering.
       n_rounds: () int32 improve-structure rounds run.
+      score: () the whole model's criterion, higher is better (MNDL negated; Weka's BIC for
+        ``weka``): what ``n_init`` restarts are ranked by.
     """
 
     centers: Array
@@ -106,6 +111,7 @@ class XMeansResult(NamedTuple):
     n_clusters: Array
     inertia: Array
     n_rounds: Array
+    score: Array
 
 
 def bic_score(sse: Array, counts: Array, dim: int, mask: Array | None = None) -> Array:
@@ -324,6 +330,8 @@ def _xmeans(
     """
     if criterion not in CRITERIA:
         raise ValueError(f"criterion must be one of {CRITERIA}, got {criterion!r}")
+    if criterion == "weka":
+        raise ValueError("criterion 'weka' runs through xmeans(), not _xmeans")
     if not 1 <= kmin <= kmax:
         raise ValueError(f"need 1 <= kmin <= kmax, got kmin={kmin}, kmax={kmax}")
     X = jnp.asarray(X)
@@ -402,24 +410,45 @@ def _xmeans(
         n_clusters=active.sum().astype(jnp.int32),
         inertia=sol.inertia,
         n_rounds=rounds,
+        score=model_score(sol, active),
     )
 
 
-def xmeans(X, key: Array, *, mesh=None, **kwargs) -> XMeansResult:
+def xmeans(X, key: Array, *, mesh=None, n_init: int = 1, **kwargs) -> XMeansResult:
     """X-means of one dataset: ``_xmeans``'s arguments (the same docstring, below), checked
-    (kernels/checks.py), and ``mesh``: None (JAX's default device), or a mesh of devices
-    (kernels/sharding.py) over which the N points are split. Split, the points are padded
-    to a multiple of the device count with points of weight 0 (which change no sum, count
-    or draw) and the computation follows the data: each device assigns its own points, the
-    per-cluster sums are all-reduced (XLA's partitioner places the collectives). The result
-    is that of one device up to the order of those sums: the same labels, centres within
-    float32 rounding (tests/test_sharding.py).
+    (kernels/checks.py), and:
+
+    - ``mesh``: None (JAX's default device), or a mesh of devices (kernels/sharding.py)
+      over which the N points are split. Split, the points are padded to a multiple of the
+      device count with points of weight 0 (which change no sum, count or draw) and the
+      computation follows the data: each device assigns its own points, the per-cluster
+      sums are all-reduced (XLA's partitioner places the collectives). The result is that
+      of one device up to the order of those sums: the same labels, centres within float32
+      rounding (tests/test_sharding.py).
+    - ``n_init``: restarts from ``n_init`` keys split from ``key``, run as one vmapped
+      batch; the one of the highest ``score`` is returned (ties: the first).
+    - ``criterion="weka"``: Weka's XMeans (kernels/xmeans_weka.py), with its own arguments
+      ``max_rounds`` (Weka's -I), ``cutoff`` (-C) and ``weka_seed`` (None: draw from
+      ``key``; an int: replay the draws of Weka's ``java.util.Random(weka_seed)``, restart
+      i from ``weka_seed + i``, which reproduces Weka's run: tests/test_xmeans_weka.py);
+      ``kmin``, ``kmax``, ``max_iter`` and the others it takes default to Weka's
+      (``WEKA_DEFAULTS``); ``tol``, ``alpha``, ``beta``, ``full_search`` and ``patience``
+      are not Weka's and are not used. A centre Weka keeps although no point is nearest
+      to it is left out (``active`` False), so ``n_clusters`` counts the clusters the
+      labels name.
     """
     from kernels import sharding
 
-    if not sharding.split(mesh):
-        return _checked(X, key, **kwargs)
+    if not isinstance(n_init, int) or isinstance(n_init, bool) or n_init < 1:
+        raise ValueError(f"n_init must be a positive integer, got {n_init!r}")
     check_data(X, kwargs.get("weights"))
+    if kwargs.get("criterion") == "weka":
+        return _weka(X, key, mesh, n_init, **kwargs)
+    if not sharding.split(mesh):
+        if n_init == 1:
+            return _xmeans(X, key, **kwargs)
+        runs = jax.vmap(lambda k: _xmeans(X, k, **kwargs))(jax.random.split(key, n_init))
+        return _best(runs)
     X = np.asarray(X)
     n = X.shape[0]
     w = kwargs.pop("weights", None)
@@ -427,11 +456,77 @@ def xmeans(X, key: Array, *, mesh=None, **kwargs) -> XMeansResult:
     size = sharding.padded(n, mesh)
     Xs = sharding.rows(sharding.pad_rows(X, size), mesh)
     ws = sharding.rows(sharding.pad_rows(w, size, fill=0), mesh)
-    res = _xmeans(Xs, key, weights=ws, **kwargs)
+    if n_init == 1:
+        res = _xmeans(Xs, key, weights=ws, **kwargs)
+    else:
+        keys = jax.random.split(key, n_init)
+        res = _best(jax.vmap(lambda k: _xmeans(Xs, k, weights=ws, **kwargs))(keys))
     return res._replace(labels=res.labels[:n])
 
 
-# The jitted function behind a check of X and weights (the one-device path).
-_checked = checked(_xmeans)
+def _best(runs: XMeansResult) -> XMeansResult:
+    """The restart (leading axis of ``runs``) of the highest score; NaN never wins."""
+    score = jnp.where(jnp.isnan(runs.score), -jnp.inf, runs.score)
+    best = jnp.argmax(score)
+    return jax.tree_util.tree_map(lambda a: a[best], runs)
+
+
+_WEKA_UNUSED = ("tol", "alpha", "beta", "full_search", "patience")
+
+
+def _weka(X, key, mesh, n_init, *, weka_seed=None, weights=None, criterion="weka", **kwargs):
+    """``xmeans`` with ``criterion="weka"`` (its docstring)."""
+    from kernels import sharding
+    from kernels.java_random import weka_xmeans_draws
+    from kernels.xmeans_weka import weka_xmeans
+
+    for name in _WEKA_UNUSED:
+        kwargs.pop(name, None)
+    unknown = set(kwargs) - set(WEKA_DEFAULTS)
+    if unknown:
+        raise TypeError(f"xmeans(criterion='weka') got unexpected arguments {sorted(unknown)}")
+    opts = {**WEKA_DEFAULTS, **kwargs}
+    kmin, kmax = opts.pop("kmin"), opts["kmax"]
+    if not 1 <= kmin <= kmax:
+        raise ValueError(f"need 1 <= kmin <= kmax, got kmin={kmin}, kmax={kmax}")
+    n, dim = np.shape(X)
+    size = opts["max_rounds"] * kmax  # split directions any run can use
+    if weka_seed is None:
+        keys = jax.random.split(key, n_init)
+        starts = jax.vmap(lambda k: jax.random.randint(k, (kmin,), 0, n))(keys)
+        streams = jax.vmap(lambda k: jax.random.uniform(jax.random.fold_in(k, 1), (size, dim)))(
+            keys
+        )
+    else:
+        draws = [weka_xmeans_draws(weka_seed + i, n, kmin, size, dim) for i in range(n_init)]
+        starts = jnp.asarray(np.stack([d[0] for d in draws]))
+        streams = jnp.asarray(np.stack([d[1] for d in draws]), jnp.float32)
+    X = jnp.asarray(X)
+    X = X if jnp.issubdtype(X.dtype, jnp.floating) else X.astype(jnp.float32)
+    w = jnp.ones(n, X.dtype) if weights is None else jnp.asarray(weights, X.dtype)
+    if sharding.split(mesh):
+        size_p = sharding.padded(n, mesh)
+        X = sharding.rows(sharding.pad_rows(np.asarray(X), size_p), mesh)
+        w = sharding.rows(sharding.pad_rows(np.asarray(w), size_p, fill=0), mesh)
+
+    def one(start, stream):
+        centers, active, labels, bic, rounds = weka_xmeans(X, w, start, stream, **opts)
+        hit = jax.nn.one_hot(labels, kmax, dtype=X.dtype) * w[:, None]
+        holds = active & (hit.sum(0) > 0)
+        sq = ((X - centers[labels]) ** 2).sum(1)
+        return XMeansResult(
+            centers=centers,
+            active=holds,
+            labels=labels,
+            n_clusters=holds.sum().astype(jnp.int32),
+            inertia=(w * sq).sum(),
+            n_rounds=rounds,
+            score=bic,
+        )
+
+    res = _best(jax.vmap(one)(starts, streams))
+    return res._replace(labels=res.labels[:n])
+
+
 xmeans.__doc__ += _xmeans.__doc__
-xmeans.__wrapped__ = _xmeans  # as ``checked`` leaves it (tests read the jit cache there)
+xmeans.__wrapped__ = _xmeans  # tests read the jit cache there

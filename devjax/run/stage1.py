@@ -2,7 +2,8 @@
 
 stage1/explore/      the exploration dataset (explore.npz + explore.json)
 stage1/primitives.json, table1.json, channels.json, clusters.npz (each channel's rows and
-labels), fig7.png, fig8.png, summary.json (``Stage1Summary``)
+labels), criteria.json (with ``stage1.compare``: each channel by the uncapped criteria),
+fig7.png, fig8.png, summary.json (``Stage1Summary``)
 """
 
 from __future__ import annotations
@@ -32,6 +33,9 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> Stag
     write_json(out / "table1.json", res.table1)
     channels = {k: v.to_json() for k, v in res.channels.items()}
     write_json(out / "channels.json", {"primitive_channel": res.primitive_channel, **channels})
+    if res.criteria:
+        criteria = {ch: {c: v.to_json() for c, v in cs.items()} for ch, cs in res.criteria.items()}
+        write_json(out / "criteria.json", criteria)
     np.savez_compressed(
         out / "clusters.npz",
         **{f"{k}_rows": np.asarray(c.rows, np.int32) for k, c in res.clusters.items()},
@@ -47,6 +51,14 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> Stag
     summary = res.summary
     write_json(out / "summary.json", summary.to_json())
     return summary
+
+
+def _run_config(d: Path) -> dict:
+    """The resolved config of the run whose Stage I folder is ``d`` ({} if not there)."""
+    import yaml
+
+    path = d.parent / "config.yaml"
+    return yaml.safe_load(path.read_text()) if path.exists() else {}
 
 
 def load_summary(d: Path) -> Stage1Summary:
@@ -94,6 +106,69 @@ def fmt_param(v) -> str:
     return f"{v:+.2f}" if v != -1 else "-1"
 
 
+# What the paper reports (Section IV-A, Table I): clusters per channel, and the primitives'
+# parameters (offsets from the object centre in m; open and close as the paper prints them).
+PAPER_CLUSTERS = {"visibility": 4, "position": 3, "compact": 4}
+PAPER_TABLE1 = [
+    ("push", "[-0.01, +0.01, -0.10]", "[+0.30, +0.07, +0.23]", "-1", "-1"),
+    ("no-touch", "[-0.05, +0.08, -0.02]", "[-0.25, +0.19, -0.15]", "-1", "-1"),
+    ("release", "[-0.03, +0.03, -0.02]", "[+0.04, +0.07, +0.05]", "[+0.03, +0.07, -0.01]",
+     "[+0.07, +0.07, +0.01]"),
+    ("grasp", "[-0.02, +0.02, -0.01]", "[-0.05, +0.06, +0.01]", "-1", "[+0.05, +0.07, -0.00]"),
+]  # fmt: skip
+COMPARED_NAMES = {
+    "weka_i10_h20": "Weka, 10 rounds, at most 20",
+    "bic_k20": "BIC, at most 20",
+    "em": "EM, k by 10-fold CV",
+}
+
+
+def _clustering_sentence(stage1: dict) -> str:
+    """One sentence: how the X-means channels were clustered (from the resolved config)."""
+    crit, kmax = stage1.get("criterion", "bic"), stage1.get("kmax", 20)
+    if crit == "weka":
+        kmin = stage1.get("kmin") or 2
+        rounds = stage1.get("max_rounds", 1)
+        seed = stage1.get("weka_seed")
+        start = f"Weka's seed {seed}" if seed is not None else "draws from the run's seed"
+        text = (
+            f"X-means is Weka's XMeans (the paper's tool; kernels/xmeans_weka.py): {kmin} "
+            f"start centres, {rounds} improve-structure round{'s' if rounds != 1 else ''}, "
+            f"at most {kmax} clusters, {start}."
+        )
+        if (kmin, rounds, kmax) == (2, 1, 4):
+            text += (
+                " These are Weka's defaults, and the four primitives rest on them: four is "
+                "Weka's cap, not a criterion's choice (the uncapped criteria below answer "
+                "otherwise)."
+            )
+        return text
+    return f"X-means with the `{crit}` criterion, at most {kmax} clusters."
+
+
+def _criteria_lines(d: Path, channels: dict) -> list[str]:
+    """The uncapped criteria beside the run's own clusters, per channel (criteria.json)."""
+    if not (d / "criteria.json").exists():
+        return []
+    criteria = read_json(d / "criteria.json")
+    names = [c for c in COMPARED_NAMES if any(c in v for v in criteria.values())]
+    head = " | ".join(COMPARED_NAMES[c] for c in names)
+    lines = [
+        "What the uncapped criteria answer on the same vectors (clusters / ARI; the paper's "
+        "counts beside them):",
+        "",
+        f"| channel | this run | {head} | paper |",
+        "| --- | --- | " + "--- | " * len(names) + "--- |",
+    ]
+    for ch, scores in criteria.items():
+        own = channels.get(ch, {})
+        cells = [f"{scores[c]['n_clusters']} / {scores[c]['ari']:.2f}" for c in names]
+        own_cell = f"{own['n_clusters']} / {own['ari']:.2f}" if own else "-"
+        paper = PAPER_CLUSTERS.get(ch, "-")
+        lines.append(f"| {ch} | {own_cell} | {' | '.join(cells)} | {paper} |")
+    return [*lines, ""]
+
+
 def report(d: Path) -> list[str]:
     """Stage I's section of report.md, from its complete folder ``d``."""
     summary = load_summary(d)
@@ -112,7 +187,9 @@ def report(d: Path) -> list[str]:
         "",
         *_motion_lines(ex),
         *_grasp_lines(ex),
-        "Clusters per channel (X-means, BIC; DTW: k-medoids, k by silhouette) and the "
+        _clustering_sentence(_run_config(d).get("stage1", {})),
+        "",
+        "Clusters per channel (X-means; DTW: k-medoids, k by silhouette) and the "
         "adjusted Rand index and purity (the share of executions in a cluster whose most "
         "common pattern is theirs) against the physics' contact pattern:",
         "",
@@ -127,8 +204,8 @@ def report(d: Path) -> list[str]:
         lines.append(
             f"| {name} | {c['n']} | {c['n_clusters']} | {c['ari']:.3f} | {c['purity']:.3f} |"
         )
+    lines += ["", *_criteria_lines(d, channels)]
     lines += [
-        "",
         f"Primitives from the `{channels['primitive_channel']}` clusters (Table I analogue; "
         "offsets in m from the object centre, close/open as trajectory fractions, -1 never; "
         "names read from each signature; the physics' patterns of the members beside them):",
@@ -148,6 +225,12 @@ def report(d: Path) -> list[str]:
         "",
         f"{len(prims)} primitives; the distinct kinds their signatures name: "
         f"{', '.join(distinct)}.",
+        "",
+        "The paper's Table I, beside it (offsets in m; its open and close as printed):",
+        "",
+        "| name | target | end | open | close |",
+        "| --- | --- | --- | --- | --- |",
+        *(f"| {' | '.join(row)} |" for row in PAPER_TABLE1),
         "",
         "![Fig. 7 analogue: object paths](stage1/fig7.png)",
         "",

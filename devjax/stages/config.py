@@ -39,11 +39,22 @@ class Stage1Config:
       channel: the channel whose clusters become the primitives (the paper: compact).
       zones: ``separate`` palm and finger contact bits (the paper), or ``merged`` into one
         bit (the Discussion's test: one tactile zone).
-      kmax: X-means' largest number of clusters; criterion: ``bic``, ``mndl`` or
-        ``bic_pyclustering`` (kernels/xmeans.py: the BIC as pyclustering scores it).
+      kmax: X-means' largest number of clusters; criterion: ``bic``, ``mndl``,
+        ``bic_pyclustering`` (kernels/xmeans.py: the BIC as pyclustering scores it) or
+        ``weka`` (Weka's XMeans, the paper's tool: kernels/xmeans_weka.py).
+      kmin: clusters X-means starts from (None: 1, or Weka's 2 for ``weka``).
       full_search: X-means goes on splitting past the first round without a split and
         keeps the best model met (Pelleg & Moore); false stops at that round, as
-        pyclustering does.
+        pyclustering does (not used by ``weka``).
+      max_rounds: ``weka``: improve-structure rounds at most (Weka's -I; 1, its default,
+        takes 2 start centres to at most 4).
+      weka_seed: ``weka``: replay the draws of Weka's own ``java.util.Random(weka_seed)``
+        (10 is Weka's default seed: the run then clusters as Weka at its defaults does);
+        null draws from the run's seed.
+      n_init: X-means restarts, the best whole-model score kept (kernels/xmeans.py).
+      compare: also cluster every channel with the uncapped criteria (Weka with 10 rounds
+        and at most 20 clusters, the BIC to 20, EM with k by cross-validation) for the
+        report (``stage1/criteria.json``); they change nothing downstream.
       dtw_kmax: DTW clustering tries k = 2..dtw_kmax (silhouette).
       dtw_band: Sakoe-Chiba half-width in control steps (None: unconstrained).
       dtw_max_samples: DTW clusters at most this many executions (the first ones): its
@@ -62,7 +73,12 @@ class Stage1Config:
     zones: str = "separate"
     kmax: int = 20
     criterion: str = "bic"
+    kmin: int | None = None
     full_search: bool = True
+    max_rounds: int = 1
+    weka_seed: int | None = 10
+    n_init: int = 1
+    compare: bool = True
     dtw_kmax: int = 10
     dtw_band: int | None = None
     dtw_max_samples: int = 512
@@ -87,6 +103,10 @@ class Stage1Config:
             raise ValueError(
                 f"criterion must be one of {list(XMEANS_CRITERIA)}, got {self.criterion!r}"
             )
+        if self.kmin is not None and not 1 <= self.kmin <= self.kmax:
+            raise ValueError(f"kmin must be null or in 1..kmax ({self.kmax}), got {self.kmin}")
+        if self.max_rounds < 1 or self.n_init < 1:
+            raise ValueError("max_rounds and n_init must be >= 1")
         if self.dtw_band is not None and self.dtw_band < 0:
             raise ValueError("dtw_band must be null or >= 0")
         if self.dtw_max_samples < 2:

@@ -2,8 +2,9 @@
 
 1. **Explore**: ``stage1.n`` swipes of the Stage I sampler on one object, every grasp re-run
    opening the hand, with the camera (exploration.py).
-2. **Cluster** each channel the paper compares with X-means (kernels.xmeans, BIC by
-   default), and DTW on the raw tactile trajectories (kernels.dtw_cluster):
+2. **Cluster** each channel the paper compares with X-means (kernels.xmeans:
+   ``stage1.criterion``; the paper configuration runs Weka's XMeans at Weka's defaults, the
+   paper's tool), and DTW on the raw tactile trajectories (kernels.dtw_cluster):
    - ``visibility``: the object's visibility at each of the T control steps (0/1), which
      is what the paper describes its visibility clusters by (how long the object was out
      of view);
@@ -16,7 +17,10 @@
      first ``dtw_max_samples`` executions).
    Each channel's clusters are scored by the adjusted Rand index (and the purity) against
    the contact pattern the physics produced (no touch, push, grasp, release:
-   perception/tactile.contact_pattern).
+   perception/tactile.contact_pattern). With ``stage1.compare`` every X-means channel is
+   also clustered by the uncapped criteria (``COMPARED``: Weka with 10 rounds and at most
+   20 clusters, the BIC to 20, EM with k by cross-validation), scored the same way, for
+   the report only.
    Diverged executions are left out of everything.
 3. **Primitives** from the clusters of ``stage1.channel`` (compact by default), largest
    first: the signature of eq. (2), the mean raw tactile trajectory of the members (and
@@ -42,7 +46,15 @@ from devjax.stages.config import RunConfig
 from devjax.stages.exploration import explore, summary
 
 TAIL = 5  # control steps at the end over which a contact "lasts to the end"
-_STREAM_XMEANS, _STREAM_DTW = 11, 12
+_STREAM_XMEANS, _STREAM_DTW, _STREAM_COMPARE = 11, 12, 13
+
+# The uncapped criteria Stage I reports beside its own (``stage1.compare``): name ->
+# xmeans options, or "em" (kernels.em, k by Weka's cross-validation).
+COMPARED = {
+    "weka_i10_h20": {"criterion": "weka", "kmin": 2, "kmax": 20, "max_rounds": 10},
+    "bic_k20": {"criterion": "bic", "kmax": 20},
+    "em": "em",
+}
 
 
 def kind_of(name: str) -> str:
@@ -146,6 +158,8 @@ class Stage1Result:
       clusters: every channel's clusters.
       primitive_channel: the channel the primitives were formed from.
       primitives: the primitives, largest first, as JSON-ready records (``form_primitives``).
+      criteria: per channel, the scores of the uncapped criteria (``COMPARED``; empty
+        without ``stage1.compare``).
     """
 
     arrays: dict[str, np.ndarray]
@@ -153,6 +167,7 @@ class Stage1Result:
     clusters: dict[str, Clusters]
     primitive_channel: str
     primitives: list[dict]
+    criteria: dict[str, dict[str, ChannelScore]] = dataclasses.field(default_factory=dict)
 
     @property
     def table1(self) -> list[dict]:
@@ -226,6 +241,16 @@ def purity(truth: np.ndarray, labels: np.ndarray) -> float:
     return float(hit / max(len(labels), 1))
 
 
+def xmeans_options(s) -> dict:
+    """The ``kernels.xmeans`` arguments of a Stage I config (``Stage1Config``)."""
+    opts = {"criterion": s.criterion, "kmax": s.kmax, "n_init": s.n_init}
+    if s.kmin is not None:
+        opts["kmin"] = s.kmin
+    if s.criterion == "weka":
+        return {**opts, "max_rounds": s.max_rounds, "weka_seed": s.weka_seed}
+    return {**opts, "full_search": s.full_search}
+
+
 def cluster_channels(
     arrays: dict[str, np.ndarray], cfg: RunConfig, log: Callable[[str], None] = lambda s: None
 ) -> dict[str, Clusters]:
@@ -239,14 +264,8 @@ def cluster_channels(
     mesh = sharding.mesh(cfg.devices)  # X-means' points split over the devices
     out = {}
     for name, X in channels(arrays, s.zones).items():
-        res = xmeans(
-            X[ok],
-            jax.random.fold_in(key, _STREAM_XMEANS),
-            mesh=mesh,
-            kmax=s.kmax,
-            criterion=s.criterion,
-            full_search=s.full_search,
-        )
+        key_x = jax.random.fold_in(key, _STREAM_XMEANS)
+        res = xmeans(X[ok], key_x, mesh=mesh, **xmeans_options(s))
         out[name] = _scored(ok, _dense(np.asarray(res.labels)), truth)
         log(_score_line(name, out[name].score))
     sub = ok[: s.dtw_max_samples]
@@ -255,6 +274,35 @@ def cluster_channels(
     res = dtw_cluster(D, jax.random.fold_in(key, _STREAM_DTW), kmax=min(s.dtw_kmax, len(sub) - 1))
     out["dtw"] = _scored(sub, _dense(np.asarray(res.labels)), truth)
     log(_score_line("dtw", out["dtw"].score))
+    return out
+
+
+def compare_criteria(
+    arrays: dict[str, np.ndarray], cfg: RunConfig, log: Callable[[str], None] = lambda s: None
+) -> dict[str, dict[str, ChannelScore]]:
+    """Every X-means channel clustered by each of ``COMPARED``, scored as the channels are:
+    {channel: {criterion: ChannelScore}}."""
+    from kernels import em, sharding, xmeans
+
+    s = cfg.stage1
+    ok = np.flatnonzero(~arrays["diverged"])
+    truth = arrays["pattern"]
+    key = jax.random.fold_in(jax.random.key(cfg.seed), _STREAM_COMPARE)
+    mesh = sharding.mesh(cfg.devices)
+    out = {}
+    for name, X in channels(arrays, s.zones).items():
+        out[name] = {}
+        for crit, opts in COMPARED.items():
+            if opts == "em":
+                labels = em(X[ok], key).labels
+            else:
+                seed = {"weka_seed": s.weka_seed} if opts["criterion"] == "weka" else {}
+                labels = xmeans(X[ok], key, mesh=mesh, **opts, **seed).labels
+            out[name][crit] = _scored(ok, _dense(np.asarray(labels)), truth).score
+        log(
+            f"stage 1: {name:10s} uncapped: "
+            + ", ".join(f"{c} {v.n_clusters}" for c, v in out[name].items())
+        )
     return out
 
 
@@ -349,4 +397,5 @@ def run_stage1(
     clusters = cluster_channels(arrays, cfg, log)
     channel = cfg.stage1.channel
     prims = form_primitives(arrays, clusters[channel], cfg.stage1.zones)
-    return Stage1Result(arrays, meta, clusters, channel, prims)
+    criteria = compare_criteria(arrays, cfg, log) if cfg.stage1.compare else {}
+    return Stage1Result(arrays, meta, clusters, channel, prims, criteria)
