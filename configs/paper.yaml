@@ -14,7 +14,6 @@ stage1:
   object: box5
   channel: compact
   criterion: weka
-  kmin: 2
   kmax: 4
   max_rounds: 1
   weka_seed: 10

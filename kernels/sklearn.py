@@ -1,10 +1,10 @@
-"""scikit-learn estimators over the JAX kernels: ``XMeans``, ``SVC``, ``SVR``.
+"""scikit-learn estimators over the JAX kernels: ``XMeans``, ``EM``, ``SVC``, ``SVR``.
 
 They follow the estimator API (``get_params``/``set_params`` from the constructor's
 arguments, validation with ``sklearn.utils.validation``, fitted attributes ending in ``_``,
 ``random_state``) so that pipelines, ``clone`` and ``check_estimator`` work. Work is done
-on JAX's default device, in float32 for XMeans and in ``dtype`` (float64 by default) for SVC
-and SVR; attributes are NumPy arrays.
+on JAX's default device, in float32 for XMeans, float64 for EM (as Weka) and in ``dtype``
+(float64 by default) for SVC and SVR; attributes are NumPy arrays.
 """
 
 from __future__ import annotations
@@ -44,10 +44,15 @@ class XMeans(ClusterMixin, TransformerMixin, BaseEstimator):
     Parameters:
       kmax: the largest number of clusters.
       kmin: clusters to start from.
-      criterion: "bic" (higher is better) or "mndl" (lower is better).
+      criterion: "bic", "bic_pyclustering" (higher is better), "mndl" (lower is better)
+        or "weka" (Weka's XMeans, kernels/xmeans_weka.py).
       tol: Lloyd tolerance relative to the mean feature variance (as in KMeans).
       max_iter: Lloyd iterations per k-means run.
       full_search: go on splitting to kmax and keep the best-scoring model (see xmeans).
+      n_init: restarts, the best whole-model score kept.
+      max_rounds: "weka" only: improve-structure rounds at most (Weka's -I).
+      weka_seed: "weka" only: replay Weka's java.util.Random(weka_seed) draws (None: draw
+        from random_state).
       random_state: int, RandomState or None, as everywhere in scikit-learn.
 
     Attributes:
@@ -66,6 +71,9 @@ class XMeans(ClusterMixin, TransformerMixin, BaseEstimator):
         tol: float = 1e-4,
         max_iter: int = 300,
         full_search: bool = True,
+        n_init: int = 1,
+        max_rounds: int = 1,
+        weka_seed: int | None = None,
         random_state=None,
     ):
         self.kmax = kmax
@@ -74,6 +82,9 @@ class XMeans(ClusterMixin, TransformerMixin, BaseEstimator):
         self.tol = tol
         self.max_iter = max_iter
         self.full_search = full_search
+        self.n_init = n_init
+        self.max_rounds = max_rounds
+        self.weka_seed = weka_seed
         self.random_state = random_state
 
     def __sklearn_tags__(self):
@@ -82,7 +93,7 @@ class XMeans(ClusterMixin, TransformerMixin, BaseEstimator):
         return tags
 
     def _check_params(self) -> None:
-        for name in ("kmax", "kmin", "max_iter"):
+        for name in ("kmax", "kmin", "max_iter", "n_init", "max_rounds"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
@@ -98,6 +109,11 @@ class XMeans(ClusterMixin, TransformerMixin, BaseEstimator):
         self._check_params()
         X = validate_data(self, X, dtype=[np.float64, np.float32])
         w = _check_sample_weight(sample_weight, X, dtype=np.float32)
+        weka = (
+            {"max_rounds": int(self.max_rounds), "weka_seed": self.weka_seed}
+            if self.criterion == "weka"
+            else {}
+        )
         r = xmeans(
             X.astype(np.float32),
             _key(self.random_state),
@@ -108,6 +124,8 @@ class XMeans(ClusterMixin, TransformerMixin, BaseEstimator):
             tol=float(self.tol),
             max_iter=int(self.max_iter),
             full_search=bool(self.full_search),
+            n_init=int(self.n_init),
+            **weka,
         )
         active = np.asarray(r.active)
         slots = np.flatnonzero(active)
@@ -136,6 +154,100 @@ class XMeans(ClusterMixin, TransformerMixin, BaseEstimator):
         """(n_samples, n_clusters_) Euclidean distances to the centres, as KMeans gives."""
         d, dtype = self._sq_distances(X)
         return np.sqrt(d).astype(dtype)
+
+
+class EM(ClusterMixin, BaseEstimator):
+    """A mixture of diagonal Gaussians by EM, k by Weka's cross-validation (kernels.em).
+
+    Parameters:
+      n_clusters: None (k by 10-fold cross-validation, Weka's -N -1) or k.
+      kmax: the largest k tried.
+      max_iter: EM iterations at most; min_std: the floor of a standard deviation.
+      random_state: int, RandomState or None.
+
+    Attributes:
+      means_, stds_: (n_clusters_, n_features); weights_: (n_clusters_,) priors.
+      labels_: (n_samples,) most probable component of each training point.
+      n_clusters_: components; cv_loglik_: (kmax,) held-out log-likelihood per point of
+        each k tried (NaN where not tried); n_iter_: EM iterations of the final fit.
+    """
+
+    def __init__(
+        self,
+        n_clusters: int | None = None,
+        kmax: int = 20,
+        max_iter: int = 100,
+        min_std: float = 1e-6,
+        random_state=None,
+    ):
+        self.n_clusters = n_clusters
+        self.kmax = kmax
+        self.max_iter = max_iter
+        self.min_std = min_std
+        self.random_state = random_state
+
+    def _check_params(self) -> None:
+        for name in ("kmax", "max_iter"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        k = self.n_clusters
+        if k is not None and (
+            isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= self.kmax
+        ):
+            raise ValueError(f"n_clusters must be None or in 1..kmax ({self.kmax}), got {k!r}")
+        if not self.min_std > 0:
+            raise ValueError(f"min_std must be > 0, got {self.min_std!r}")
+
+    def fit(self, X, y=None, sample_weight=None):
+        """Fit on X (n_samples, n_features); y is ignored."""
+        from kernels.em import em
+
+        self._check_params()
+        X = validate_data(self, X, dtype=[np.float64, np.float32])
+        w = _check_sample_weight(sample_weight, X, dtype=np.float64)
+        k = None if self.n_clusters is None else int(self.n_clusters)
+        n = int((w > 0).sum())
+        r = em(X, _key(self.random_state), n_clusters=k if k is None else min(k, n),
+               kmax=int(self.kmax), weights=w, max_iter=int(self.max_iter),
+               min_std=float(self.min_std))  # fmt: skip
+        slots = np.flatnonzero(np.asarray(r.active))
+        self.means_ = np.asarray(r.means, np.float64)[slots]
+        self.stds_ = np.asarray(r.stds, np.float64)[slots]
+        self.weights_ = np.asarray(r.priors, np.float64)[slots]
+        self.n_clusters_ = len(slots)
+        self.labels_ = np.asarray(r.labels, np.int64)
+        self.cv_loglik_ = np.asarray(r.cv_loglik, np.float64)
+        self.n_iter_ = int(r.n_iter)
+        return self
+
+    def _log_joint(self, X) -> np.ndarray:
+        check_is_fitted(self)
+        X = validate_data(self, X, dtype=[np.float64, np.float32], reset=False).astype(np.float64)
+        z = (X[:, None, :] - self.means_[None]) / self.stds_[None]
+        logp = (-0.5 * z**2 - 0.5 * np.log(2 * np.pi) - np.log(self.stds_)[None]).sum(-1)
+        return logp + np.log(np.maximum(self.weights_, 1e-300))[None]
+
+    def predict(self, X):
+        """The most probable component of each row of X."""
+        return np.argmax(self._log_joint(X), axis=1)
+
+    def predict_proba(self, X):
+        """(n_samples, n_clusters_) posterior of each component."""
+        lj = self._log_joint(X)
+        lj -= lj.max(1, keepdims=True)
+        p = np.exp(lj)
+        return p / p.sum(1, keepdims=True)
+
+    def score_samples(self, X):
+        """(n_samples,) log-likelihood of each row."""
+        lj = self._log_joint(X)
+        m = lj.max(1, keepdims=True)
+        return (m + np.log(np.exp(lj - m).sum(1, keepdims=True)))[:, 0]
+
+    def score(self, X, y=None):
+        """Mean log-likelihood per row (what the cross-validation compares)."""
+        return float(self.score_samples(X).mean())
 
 
 # ----------------------------------------------------------------------------------------

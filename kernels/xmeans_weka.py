@@ -146,10 +146,19 @@ def weka_xmeans(
         return _norm_dist(Xn, norm(centers))[jnp.arange(n), labels]
 
     def means(labels, k):
-        """(k, D) weighted means of each label's points; 0 where a label has none."""
+        """(k, D) weighted means of each label's points; 0 where a label has none.
+
+        Where a label's points share an attribute's value, the mean is that value exactly:
+        XLA's vectorized division on the CPU is off by an ulp (6000 / 30 = 200.00002),
+        which would give a cluster of identical points a distortion above 0 where Weka's
+        double arithmetic gives 0 on Stage I's integer vectors, and so a finite BIC
+        where Weka's is +inf (which decides whether Weka takes a split)."""
         hit = jax.nn.one_hot(labels, k, dtype=X.dtype) * w[:, None]
         mass = hit.sum(0)
-        return matmul(hit.T, X) / jnp.where(mass > 0, mass, 1.0)[:, None], mass
+        mean = matmul(hit.T, X) / jnp.where(mass > 0, mass, 1.0)[:, None]
+        low = jax.ops.segment_min(jnp.where(valid[:, None], X, jnp.inf), labels, k)
+        high = jax.ops.segment_max(jnp.where(valid[:, None], X, -jnp.inf), labels, k)
+        return jnp.where((low == high) & (mass[:, None] > 0), low, mean), mass
 
     def clusters(labels, dist):
         """(kmax,) points and distortion (sum of distances) of each label."""

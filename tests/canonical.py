@@ -57,13 +57,15 @@ def poison_object_z(object_qpos, world):
     return hook
 
 
-# The tiny run of the orchestrator tests: 8 swipes of 1 s on the CPU engine, small k.
+# The tiny run of the orchestrator tests: 8 swipes of 1 s on the CPU engine, small k, no
+# uncapped criteria beside X-means (tests/test_stage1.py runs those on its dataset).
 TINY_RUN = [
     "backend=cpu",
     "world.duration=1.0",
     "stage1.n=8",
     "stage1.kmax=4",
     "stage1.dtw_kmax=3",
+    "stage1.compare=false",
 ]
 
 # The tiny Stage II of the orchestrator tests (4 boxes, few trials and splits).

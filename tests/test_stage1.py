@@ -121,3 +121,42 @@ def test_channels_shapes_and_merged_zones():
     np.testing.assert_array_equal(zone_tactile(a["tactile"], "merged")[:, :, 0],
                                   a["tactile"].any(-1))  # fmt: skip
     assert TAIL < T
+
+
+def test_uncapped_criteria_beside_the_run_and_in_the_report(tiny_run, tmp_path):
+    import shutil
+
+    from canonical import TINY_RUN
+    from devjax.run import config
+    from devjax.run import stage1 as run_stage1
+    from devjax.run.rundir import write_json
+    from devjax.stages import RunConfig, dataset
+    from devjax.stages.stage1 import COMPARED, compare_criteria
+
+    out, _ = tiny_run
+    arrays, _ = dataset.load(out / "stage1" / "explore")
+    cfg = config.load(RunConfig, None, [*TINY_RUN, "stage1.compare=true"])
+    scores = compare_criteria(arrays, cfg)
+    assert set(scores) == {"raw", "compact"} | ({"visibility", "position"} & set(scores))
+    for per in scores.values():
+        assert set(per) == set(COMPARED)
+        for s in per.values():
+            assert 1 <= s.n_clusters <= 20 and -1.0 <= s.ari <= 1.0
+    d = tmp_path / "stage1"
+    shutil.copytree(out / "stage1", d)
+    write_json(d / "criteria.json", {c: {k: v.to_json() for k, v in p.items()}
+                                     for c, p in scores.items()})  # fmt: skip
+    text = "\n".join(run_stage1.report(d))
+    assert "EM, k by 10-fold CV" in text and "The paper's Table I" in text
+
+
+def test_weka_options_reach_xmeans():
+    from devjax.stages.config import Stage1Config
+    from devjax.stages.stage1 import xmeans_options
+
+    s = Stage1Config(criterion="weka", kmin=2, kmax=4, weka_seed=10, n_init=3)
+    assert xmeans_options(s) == {"criterion": "weka", "kmax": 4, "n_init": 3, "kmin": 2,
+                                 "max_rounds": 1, "weka_seed": 10}  # fmt: skip
+    assert "full_search" in xmeans_options(Stage1Config(criterion="bic", kmax=20))
+    with pytest.raises(ValueError, match="kmin"):
+        Stage1Config(kmin=5, kmax=4)

@@ -71,8 +71,8 @@ class Stage1Config:
     object: str = "box5"
     channel: str = "compact"
     zones: str = "separate"
-    kmax: int = 20
-    criterion: str = "bic"
+    kmax: int = 4
+    criterion: str = "weka"
     kmin: int | None = None
     full_search: bool = True
     max_rounds: int = 1
