@@ -207,6 +207,14 @@ def _xmeans(p: dict, others: list[dict]) -> list[Row]:
     return out
 
 
+def _xmeans_weka(p: dict, others: list[dict]) -> list[Row]:
+    return [
+        _timed(f"Weka X-means s, N = {r['n']:,} compact vectors, Weka's defaults",
+               r["jax"]["wall_s"], "Weka 3.6 (Java) build", r["weka"]["wall_s"], ".4f")
+        for r in p["runs"]
+    ]  # fmt: skip
+
+
 def _svm(p: dict, others: list[dict]) -> list[Row]:
     out = []
     for g in p["grid_search"]:
@@ -385,6 +393,7 @@ HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_mjx_step": _mjx_step,
     "bench_perception": _perception,
     "bench_xmeans": _xmeans,
+    "bench_xmeans_weka": _xmeans_weka,
     "bench_svm": _svm,
     "bench_pipeline": _pipeline,
     "bench_planning": _planning,

@@ -60,6 +60,16 @@ def test_xmeans_on_four_devices_finds_the_same_clusters(four):
         xmeans(np.r_[X[:7], [[np.nan] * 16]], jax.random.key(0), mesh=four)
 
 
+def test_weka_xmeans_on_four_devices_replays_the_same_run(four):
+    from pathlib import Path
+
+    X = np.load(Path(__file__).parent / "data/weka/000_seed0.npz")["X"]  # 79 rows: pad to 80
+    one = xmeans(X, jax.random.key(0), criterion="weka", weka_seed=10)
+    split = xmeans(X, jax.random.key(0), criterion="weka", weka_seed=10, mesh=four)
+    assert int(split.n_clusters) == int(one.n_clusters) == 4
+    np.testing.assert_array_equal(np.asarray(split.labels), np.asarray(one.labels))
+
+
 def test_svm_grid_on_four_devices_is_bit_for_bit_one_devices():
     rng = np.random.default_rng(2)
     X = rng.normal(0, 1, (90, 5)).astype(np.float32)
