@@ -25,10 +25,10 @@ from pathlib import Path
 
 import jax
 import numpy as np
+from weka_reference import WEKA_JAR, resampled, write_arff
 
 import _results
 from kernels import xmeans
-from weka_reference import WEKA_JAR, resampled, write_arff
 
 HERE = Path(__file__).parent
 
