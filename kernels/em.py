@@ -169,7 +169,7 @@ def _fit(
 
 
 @partial(jax.jit, static_argnames=("kmax", "folds", "max_iter", "n_kmeans"))
-def cv_loglik(
+def cv_fit(
     X: Array,
     w: Array,
     k: Array,
@@ -180,26 +180,26 @@ def cv_loglik(
     max_iter: int = 100,
     min_std: float = 1e-6,
     n_kmeans: int = 10,
-) -> Array:
-    """() mean over ``folds`` folds of the held-out mean log-likelihood per point of EM
-    with k components fitted on the other folds (the folds one vmapped batch)."""
+) -> tuple[Array, EMResult]:
+    """EM with k components, cross-validated and fitted: (() the mean over ``folds`` folds
+    of the held-out mean log-likelihood per point, each fold fitted on the others as one
+    vmapped batch; the fit on all points). One compilation per data shape serves every k
+    (the full fit rides along: one function to compile instead of two)."""
     n = X.shape[0]
-    perm_key, fit_key = jax.random.split(key)
-    fold = (
-        jnp.zeros(n, jnp.int32)
-        .at[jax.random.permutation(perm_key, n)]
-        .set(jnp.arange(n, dtype=jnp.int32) % folds)
+    perm_key, fit_key, full_key = jax.random.split(key, 3)
+    fold = jnp.zeros(n, jnp.int32).at[jax.random.permutation(perm_key, n)].set(
+        jnp.arange(n, dtype=jnp.int32) % folds
     )
+    opts = {"kmax": kmax, "max_iter": max_iter, "min_std": min_std, "n_kmeans": n_kmeans}
 
     def one(f):
         train = jnp.where(fold != f, w, 0.0)
         test = jnp.where(fold == f, w, 0.0)
-        m = _fit(X, train, k, fit_key, kmax=kmax, max_iter=max_iter, min_std=min_std,
-                 n_kmeans=n_kmeans)  # fmt: skip
+        m = _fit(X, train, k, fit_key, **opts)
         lse = jax.nn.logsumexp(log_density(X, m.means, m.stds, m.priors, m.active), axis=1)
         return (test * lse).sum() / jnp.maximum(test.sum(), 1e-30)
 
-    return jax.vmap(one)(jnp.arange(folds)).mean()
+    return jax.vmap(one)(jnp.arange(folds)).mean(), _fit(X, w, k, full_key, **opts)
 
 
 def em(
@@ -238,16 +238,17 @@ def _em(X, key, n_clusters, kmax, weights, max_iter, min_std, n_kmeans) -> EMRes
     if n_clusters is not None and not 1 <= n_clusters <= kmax:
         raise ValueError(f"need 1 <= n_clusters <= kmax, got {n_clusters} and {kmax}")
     opts = {"kmax": kmax, "max_iter": max_iter, "min_std": min_std, "n_kmeans": n_kmeans}
-    cv_key, fit_key = jax.random.split(key)
     scores = np.full(kmax, np.nan)
-    if n_clusters is None:
-        folds = min(10, int((np.asarray(w) > 0).sum()))
-        best, n_clusters = -np.inf, 1
-        for k in range(1, kmax + 1):
-            score = float(cv_loglik(X, w, jnp.int32(k), cv_key, folds=folds, **opts))
-            scores[k - 1] = score
-            if not score > best:
-                break
-            best, n_clusters = score, k
-    res = _fit(X, w, jnp.int32(n_clusters), fit_key, **opts)
+    if n_clusters is not None:
+        return _fit(X, w, jnp.int32(n_clusters), key, **opts)._replace(
+            cv_loglik=jnp.asarray(scores, X.dtype)
+        )
+    folds = min(10, int((np.asarray(w) > 0).sum()))
+    best, res = -np.inf, None
+    for k in range(1, kmax + 1):
+        score, fit = cv_fit(X, w, jnp.int32(k), key, folds=folds, **opts)
+        scores[k - 1] = score = float(score)
+        if res is not None and not score > best:
+            break
+        best, res = score, fit
     return res._replace(cv_loglik=jnp.asarray(scores, X.dtype))
