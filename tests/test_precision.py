@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from kernels import grid_search_cv, kernel_matrix, kmeans, kmedoids, smo_svr, xmeans
+from kernels.em import _fit as em_fit
 from kernels.precision import PRECISION
+from kernels.xmeans_weka import weka_xmeans
 
 
 def _dot_precisions(jaxpr) -> list:
@@ -40,6 +42,8 @@ TRACED = {
     "smo_svr": lambda: smo_svr(kernel_matrix("rbf", X, X, 0.5), X[:, 0], 1.0, 0.1),
     "grid_search_cv": lambda: grid_search_cv(X, Y, Cs=(1.0, 10.0), gammas=(0.1, 1.0)),
     "kmedoids": lambda: kmedoids(jnp.abs(X[:, :1] - X[:, 0]), 3, KEY),
+    "xmeans_weka": lambda: weka_xmeans(X, jnp.ones(40), jnp.array([0, 1]), jnp.ones((4, 5))),
+    "em": lambda: em_fit(X, jnp.ones(40), jnp.int32(2), KEY, kmax=4),
 }
 
 
