@@ -36,6 +36,12 @@ def test_check_estimator_passes_what_kmeans_passes():
     assert not {n for n in kmeans_passes if ours.get(n) != "passed"}
 
 
+@pytest.mark.slow  # check_estimator fits new shapes: each a compilation (a minute on 2 cores)
+def test_check_estimator_passes_with_wekas_criterion():
+    results = _results(XMeans(criterion="weka", random_state=0))
+    assert not [name for name, status in results.items() if status == "failed"]
+
+
 def test_fit_predict_attributes_and_clone():
     rng = np.random.default_rng(0)
     X = np.r_[rng.normal(size=(50, 3)), rng.normal(size=(50, 3)) + 15]
