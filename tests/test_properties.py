@@ -99,8 +99,9 @@ def test_xmeans_of_one_point_or_equal_points_is_one_cluster(n, value):
     r = xmeans(X, jax.random.key(0), kmax=4)
     assert int(r.n_clusters) == 1
     assert (np.asarray(r.labels) == np.asarray(r.labels)[0]).all()
-    for leaf in r:
-        assert np.isfinite(np.asarray(leaf, np.float64)).all()
+    for field, leaf in r._asdict().items():  # (the BIC of equal points is -inf: undefined)
+        if field != "score":
+            assert np.isfinite(np.asarray(leaf, np.float64)).all()
 
 
 @given(seed=seeds, perm_seed=seeds)
