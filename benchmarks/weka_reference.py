@@ -15,17 +15,13 @@ iterations, at most 20 clusters; ``em_s<seed>``: EM with k by cross-validation),
 ``weka.json`` beside them listing every k. Labels are read back through Weka's
 ``AddCluster`` filter, which clusters each training instance with the built model.
 
-    python benchmarks/weka_reference.py time --n 10000 100000
-
-times Weka's XMeans build (its own "Time taken to build model") on compact vectors
-resampled from a run's, beside ``benchmarks/bench_xmeans.py --weka``, which calls this.
+benchmarks/bench_xmeans_weka.py times Weka's XMeans against the kernel with these helpers.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import re
 import shutil
 import subprocess
 import tempfile
@@ -70,20 +66,6 @@ def weka_labels(X: np.ndarray, clusterer: str) -> np.ndarray:
     return np.array([int(r.rsplit(",", 1)[1].removeprefix("cluster")) - 1 for r in rows])
 
 
-def weka_build_seconds(X: np.ndarray, clusterer: str) -> float:
-    """Weka's own time to build ``clusterer`` on X (its "Time taken to build model")."""
-    with tempfile.TemporaryDirectory() as tmp:
-        src = Path(tmp, "in.arff")
-        write_arff(X, src)
-        name, *opts = clusterer.split()
-        cmd = [java(), "-Xmx8g", "-cp", str(WEKA_JAR), name, "-t", str(src), *opts]
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
-    m = re.search(r"Time taken to build model.*?:\s*([0-9.]+)\s*seconds", out)
-    if m is None:
-        raise RuntimeError(f"no build time in Weka's output:\n{out[-2000:]}")
-    return float(m.group(1))
-
-
 def compact_rows(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """A run's Stage I compact vectors (non-diverged, float32) and their physics patterns."""
     z = np.load(run_dir / "stage1" / "explore" / "explore.npz")
@@ -124,17 +106,8 @@ def main(argv=None) -> None:
     f.add_argument("runs", nargs="+", type=Path)
     f.add_argument("--weka-seeds", nargs="+", type=int, default=[10, 1, 2, 3, 4])
     f.add_argument("--out", type=Path, default=Path("tests/data/weka"))
-    t = sub.add_parser("time", help="Weka's XMeans build time on resampled compact vectors")
-    t.add_argument("--run", type=Path, required=True, help="a run directory with Stage I")
-    t.add_argument("--n", nargs="+", type=int, default=[10_000, 100_000])
     a = ap.parse_args(argv)
-    if a.cmd == "fixtures":
-        fixtures(a.runs, a.weka_seeds, a.out)
-    else:
-        X, _ = compact_rows(a.run)
-        for n in a.n:
-            s = weka_build_seconds(resampled(X, n), XMEANS_DEFAULT.format(seed=10))
-            print(json.dumps({"n": n, "weka_build_s": s}))
+    fixtures(a.runs, a.weka_seeds, a.out)
 
 
 if __name__ == "__main__":

@@ -187,8 +187,10 @@ def cv_fit(
     (the full fit rides along: one function to compile instead of two)."""
     n = X.shape[0]
     perm_key, fit_key, full_key = jax.random.split(key, 3)
-    fold = jnp.zeros(n, jnp.int32).at[jax.random.permutation(perm_key, n)].set(
-        jnp.arange(n, dtype=jnp.int32) % folds
+    fold = (
+        jnp.zeros(n, jnp.int32)
+        .at[jax.random.permutation(perm_key, n)]
+        .set(jnp.arange(n, dtype=jnp.int32) % folds)
     )
     opts = {"kmax": kmax, "max_iter": max_iter, "min_std": min_std, "n_kmeans": n_kmeans}
 

@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
+from scipy.special import logsumexp
 from sklearn.base import (
     BaseEstimator,
     ClassifierMixin,
@@ -222,11 +223,15 @@ class EM(ClusterMixin, BaseEstimator):
         return self
 
     def _log_joint(self, X) -> np.ndarray:
+        """(n_samples, n_clusters_) log prior + log density (kernels.em.log_density)."""
+        from kernels.em import log_density
+
         check_is_fitted(self)
-        X = validate_data(self, X, dtype=[np.float64, np.float32], reset=False).astype(np.float64)
-        z = (X[:, None, :] - self.means_[None]) / self.stds_[None]
-        logp = (-0.5 * z**2 - 0.5 * np.log(2 * np.pi) - np.log(self.stds_)[None]).sum(-1)
-        return logp + np.log(np.maximum(self.weights_, 1e-300))[None]
+        X = validate_data(self, X, dtype=[np.float64, np.float32], reset=False)
+        with jax.enable_x64(True):
+            fitted = (jnp.asarray(a, jnp.float64) for a in (X, self.means_, self.stds_))
+            lj = log_density(*fitted, jnp.asarray(self.weights_), jnp.ones(self.n_clusters_, bool))
+            return np.asarray(lj)
 
     def predict(self, X):
         """The most probable component of each row of X."""
@@ -235,15 +240,11 @@ class EM(ClusterMixin, BaseEstimator):
     def predict_proba(self, X):
         """(n_samples, n_clusters_) posterior of each component."""
         lj = self._log_joint(X)
-        lj -= lj.max(1, keepdims=True)
-        p = np.exp(lj)
-        return p / p.sum(1, keepdims=True)
+        return np.exp(lj - logsumexp(lj, axis=1, keepdims=True))
 
     def score_samples(self, X):
         """(n_samples,) log-likelihood of each row."""
-        lj = self._log_joint(X)
-        m = lj.max(1, keepdims=True)
-        return (m + np.log(np.exp(lj - m).sum(1, keepdims=True)))[:, 0]
+        return logsumexp(self._log_joint(X), axis=1)
 
     def score(self, X, y=None):
         """Mean log-likelihood per row (what the cross-validation compares)."""

@@ -437,31 +437,33 @@ def xmeans(X, key: Array, *, mesh=None, n_init: int = 1, **kwargs) -> XMeansResu
       to it is left out (``active`` False), so ``n_clusters`` counts the clusters the
       labels name.
     """
-    from kernels import sharding
-
     if not isinstance(n_init, int) or isinstance(n_init, bool) or n_init < 1:
         raise ValueError(f"n_init must be a positive integer, got {n_init!r}")
     check_data(X, kwargs.get("weights"))
+    X, weights, n = _placed(X, kwargs.pop("weights", None), mesh)
     if kwargs.get("criterion") == "weka":
-        return _weka(X, key, mesh, n_init, **kwargs)
-    if not sharding.split(mesh):
-        if n_init == 1:
-            return _xmeans(X, key, **kwargs)
-        runs = jax.vmap(lambda k: _xmeans(X, k, **kwargs))(jax.random.split(key, n_init))
-        return _best(runs)
-    X = np.asarray(X)
-    n = X.shape[0]
-    w = kwargs.pop("weights", None)
-    w = np.ones(n, X.dtype) if w is None else np.asarray(w, X.dtype)
-    size = sharding.padded(n, mesh)
-    Xs = sharding.rows(sharding.pad_rows(X, size), mesh)
-    ws = sharding.rows(sharding.pad_rows(w, size, fill=0), mesh)
-    if n_init == 1:
-        res = _xmeans(Xs, key, weights=ws, **kwargs)
+        res = _weka(X, weights, n, key, n_init, **kwargs)
+    elif n_init == 1:
+        res = _xmeans(X, key, weights=weights, **kwargs)
     else:
         keys = jax.random.split(key, n_init)
-        res = _best(jax.vmap(lambda k: _xmeans(Xs, k, weights=ws, **kwargs))(keys))
+        res = _best(jax.vmap(lambda k: _xmeans(X, k, weights=weights, **kwargs))(keys))
     return res._replace(labels=res.labels[:n])
+
+
+def _placed(X, weights, mesh):
+    """(X, weights, n): as given on one device; split over ``mesh``, the N rows padded to a
+    multiple of the device count with rows of weight 0 and placed (kernels/sharding.py)."""
+    from kernels import sharding
+
+    n = np.shape(X)[0]
+    if not sharding.split(mesh):
+        return X, weights, n
+    X = np.asarray(X)
+    w = np.ones(n, X.dtype) if weights is None else np.asarray(weights, X.dtype)
+    size = sharding.padded(n, mesh)
+    X = sharding.rows(sharding.pad_rows(X, size), mesh)
+    return X, sharding.rows(sharding.pad_rows(w, size, fill=0), mesh), n
 
 
 def _best(runs: XMeansResult) -> XMeansResult:
@@ -474,9 +476,8 @@ def _best(runs: XMeansResult) -> XMeansResult:
 _WEKA_UNUSED = ("tol", "alpha", "beta", "full_search", "patience")
 
 
-def _weka(X, key, mesh, n_init, *, weka_seed=None, weights=None, criterion="weka", **kwargs):
-    """``xmeans`` with ``criterion="weka"`` (its docstring)."""
-    from kernels import sharding
+def _weka(X, weights, n, key, n_init, *, weka_seed=None, criterion="weka", **kwargs):
+    """``xmeans`` with ``criterion="weka"`` (its docstring) on placed rows, n of them real."""
     from kernels.java_random import weka_xmeans_draws
     from kernels.xmeans_weka import weka_xmeans
 
@@ -489,7 +490,7 @@ def _weka(X, key, mesh, n_init, *, weka_seed=None, weights=None, criterion="weka
     kmin, kmax = opts.pop("kmin"), opts["kmax"]
     if not 1 <= kmin <= kmax:
         raise ValueError(f"need 1 <= kmin <= kmax, got kmin={kmin}, kmax={kmax}")
-    n, dim = np.shape(X)
+    dim = np.shape(X)[1]
     size = opts["max_rounds"] * kmax  # split directions any run can use
     if weka_seed is None:
         keys = jax.random.split(key, n_init)
@@ -503,11 +504,7 @@ def _weka(X, key, mesh, n_init, *, weka_seed=None, weights=None, criterion="weka
         streams = jnp.asarray(np.stack([d[1] for d in draws]), jnp.float32)
     X = jnp.asarray(X)
     X = X if jnp.issubdtype(X.dtype, jnp.floating) else X.astype(jnp.float32)
-    w = jnp.ones(n, X.dtype) if weights is None else jnp.asarray(weights, X.dtype)
-    if sharding.split(mesh):
-        size_p = sharding.padded(n, mesh)
-        X = sharding.rows(sharding.pad_rows(np.asarray(X), size_p), mesh)
-        w = sharding.rows(sharding.pad_rows(np.asarray(w), size_p, fill=0), mesh)
+    w = jnp.ones(X.shape[0], X.dtype) if weights is None else jnp.asarray(weights, X.dtype)
 
     def one(start, stream):
         centers, active, labels, bic, rounds = weka_xmeans(X, w, start, stream, **opts)
@@ -524,8 +521,7 @@ def _weka(X, key, mesh, n_init, *, weka_seed=None, weights=None, criterion="weka
             score=bic,
         )
 
-    res = _best(jax.vmap(one)(starts, streams))
-    return res._replace(labels=res.labels[:n])
+    return _best(jax.vmap(one)(starts, streams))
 
 
 xmeans.__doc__ += _xmeans.__doc__

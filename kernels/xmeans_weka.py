@@ -48,12 +48,13 @@ from functools import partial
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
 from kernels.precision import matmul
 
 # Weka scores a cluster too small to split as +MAX_VALUE (parent) against 0 (children).
-_TOO_SMALL = jnp.finfo(jnp.float32).max
+_TOO_SMALL = float(np.finfo(np.float32).max)
 # Direct differences below this many attributes (exact, as Weka sums them), the
 # |a|^2 - 2 a.b + |b|^2 expansion above (memory N K D against N K).
 _DIRECT_MAX_DIM = 64
