@@ -17,7 +17,7 @@ from devjax.run import figures
 from devjax.run.rundir import RunDir, read_json, write_json
 from devjax.stages import dataset
 from devjax.stages.config import CHANNELS, RunConfig
-from devjax.stages.stage1 import Stage1Summary, kind_of, run_stage1
+from devjax.stages.stage1 import Stage1Summary, kind_of, run_stage1, xmeans_options
 
 NAME = "stage1"
 
@@ -32,7 +32,8 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> Stag
     write_json(out / "primitives.json", res.primitives)
     write_json(out / "table1.json", res.table1)
     channels = {k: v.to_json() for k, v in res.channels.items()}
-    write_json(out / "channels.json", {"primitive_channel": res.primitive_channel, **channels})
+    clustering = {"primitive_channel": res.primitive_channel, "xmeans": xmeans_options(cfg.stage1)}
+    write_json(out / "channels.json", {**clustering, **channels})
     if res.criteria:
         criteria = {ch: {c: v.to_json() for c, v in cs.items()} for ch, cs in res.criteria.items()}
         write_json(out / "criteria.json", criteria)
@@ -51,14 +52,6 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> Stag
     summary = res.summary
     write_json(out / "summary.json", summary.to_json())
     return summary
-
-
-def _run_config(d: Path) -> dict:
-    """The resolved config of the run whose Stage I folder is ``d`` ({} if not there)."""
-    import yaml
-
-    path = d.parent / "config.yaml"
-    return yaml.safe_load(path.read_text()) if path.exists() else {}
 
 
 def load_summary(d: Path) -> Stage1Summary:
@@ -123,13 +116,14 @@ COMPARED_NAMES = {
 }
 
 
-def _clustering_sentence(stage1: dict) -> str:
-    """One sentence: how the X-means channels were clustered (from the resolved config)."""
-    crit, kmax = stage1.get("criterion", "bic"), stage1.get("kmax", 20)
+def _clustering_sentence(opts: dict) -> str:
+    """One sentence: how the X-means channels were clustered (channels.json's ``xmeans``,
+    the ``kernels.xmeans`` options; a run from before it was written clustered by the BIC)."""
+    crit, kmax = opts.get("criterion", "bic"), opts.get("kmax", 20)
     if crit == "weka":
-        kmin = stage1.get("kmin") or 2
-        rounds = stage1.get("max_rounds", 1)
-        seed = stage1.get("weka_seed")
+        kmin = opts.get("kmin") or 2
+        rounds = opts.get("max_rounds", 1)
+        seed = opts.get("weka_seed")
         start = f"Weka's seed {seed}" if seed is not None else "draws from the run's seed"
         text = (
             f"X-means is Weka's XMeans (the paper's tool; kernels/xmeans_weka.py): {kmin} "
@@ -187,7 +181,7 @@ def report(d: Path) -> list[str]:
         "",
         *_motion_lines(ex),
         *_grasp_lines(ex),
-        _clustering_sentence(_run_config(d).get("stage1", {})),
+        _clustering_sentence(channels.get("xmeans", {})),
         "",
         "Clusters per channel (X-means; DTW: k-medoids, k by silhouette) and the "
         "adjusted Rand index and purity (the share of executions in a cluster whose most "
