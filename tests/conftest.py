@@ -15,6 +15,15 @@ import jax
 import pytest
 
 jax.config.update("jax_platforms", os.environ.get("DEVJAX_TEST_PLATFORMS", "cpu"))
+
+# CI draws the property tests' examples the same way every run (derandomized, no example
+# database), so a green or red CI is the code's and not the draw's; locally hypothesis
+# explores fresh examples each run (tests/test_properties.py).
+if os.environ.get("CI"):
+    from hypothesis import settings
+
+    settings.register_profile("ci", derandomize=True, database=None)
+    settings.load_profile("ci")
 # Four CPU devices, so that the sharded paths (tests/test_sharding.py) run in this process;
 # everything else asks for one device (the default of every ``devices`` argument).
 jax.config.update("jax_num_cpu_devices", 4)

@@ -72,7 +72,8 @@ class CameraConfig:
         if not 0.0 < self.resolution_deg < 180.0 / max(self.width, self.height):
             raise ValueError(
                 f"camera.resolution_deg must be in (0, {180.0 / max(self.width, self.height):.3g})"
-                f" for a {self.width} x {self.height} image, got {self.resolution_deg}"
+                f" for a {self.width} x {self.height} image (width x height), got"
+                f" {self.resolution_deg}"
             )
         if not self.depth_noise >= 0:
             raise ValueError(f"camera.depth_noise must be >= 0, got {self.depth_noise}")

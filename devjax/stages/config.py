@@ -182,8 +182,12 @@ class Stage2Config:
     def __post_init__(self) -> None:
         if len(set(self.objects)) != len(self.objects):
             raise ValueError("objects must not repeat a name")
-        for name in (*self.objects, self.study_object):
+        for name in self.objects:
             get_object(name)
+        try:
+            get_object(self.study_object)
+        except ValueError as e:
+            raise ValueError(f"study_object: {e}") from None
         if isinstance(self.random_objects, bool) or self.random_objects < 0:
             raise ValueError(f"random_objects must be >= 0, got {self.random_objects}")
         if self.test_objects < 1 or self.n_objects < self.test_objects + 2:

@@ -106,11 +106,17 @@ class HandConfig:
 
     def __post_init__(self) -> None:
         if len(self.finger_closed) != len(self.finger_lengths):
-            raise ValueError("hand.finger_closed needs one angle per finger phalanx")
+            raise ValueError(
+                "hand.finger_closed needs one angle per finger phalanx (one per "
+                f"finger_lengths entry: {len(self.finger_lengths)})"
+            )
         if len(self.thumb_open) != len(self.thumb_lengths) or len(self.thumb_closed) != len(
             self.thumb_lengths
         ):
-            raise ValueError("hand.thumb_open/thumb_closed need one angle per thumb phalanx")
+            raise ValueError(
+                "hand.thumb_open/thumb_closed need one angle per thumb phalanx (one per "
+                f"thumb_lengths entry: {len(self.thumb_lengths)})"
+            )
         if not -90.0 <= self.tilt_deg <= 90.0:
             raise ValueError(f"hand.tilt_deg must be in [-90, 90], got {self.tilt_deg}")
         if self.flex_time <= 0:
@@ -169,6 +175,9 @@ class WorldConfig:
     prism_sides: int = 16  # cylinders are convex prisms of this many sides
 
     def __post_init__(self) -> None:
+        for name in ("timestep", "control_dt", "duration"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"world.{name} must be finite and > 0, got {getattr(self, name)}")
         ratio = self.control_dt / self.timestep
         if abs(ratio - round(ratio)) > 1e-6 or ratio < 1:
             raise ValueError("world.control_dt must be a whole multiple of world.timestep")
