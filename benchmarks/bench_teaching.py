@@ -25,6 +25,7 @@ from devjax.run.rundir import read_json
 from devjax.stages.config import RunConfig
 from devjax.stages.predictors import load_predictors
 from devjax.stages.stage3 import stage as stage3
+from devjax.stages.stage3 import tasks as stage3_tasks
 from devjax.stages.stage3 import teaching
 
 
@@ -70,7 +71,7 @@ def main() -> int:
     key = teaching.round_key(cfg, last)
     t0 = time.perf_counter()
     for a in peer_attempts:
-        stage3.imitate_all(robot, t, planner, names, kinds, swipes, [a], key)
+        stage3_tasks.imitate_all(robot, t, planner, names, kinds, swipes, [a], key)
     one_s = time.perf_counter() - t0
     batched = attempts / sum(timed) if timed else None
     sequential = len(peer_attempts) / one_s

@@ -31,6 +31,7 @@ stage3:
       centres: [[0.0, -0.05]]
       goal: [0.0, 0.05]
       seeds: 25
+      success: {min_progress: 0.5}  # and within one object width of the goal
       demos: &demos
         - name: naive
           style: {path: arc, duration: 4.0, height: 0.02, tremor: 0.002}
@@ -42,12 +43,14 @@ stage3:
       centres: [[0.0, -0.06], [0.0, 0.15]]
       goal: [0.0, 0.045]
       seeds: 25
+      success: {next_to: 1}  # within one width of the goal, next to box8, box8 kept
       demos: *demos
     - name: task3  # to the other side of a small object, which must stay put
       objects: [box5, box4]
       centres: [[0.0, -0.07], [0.0, 0.0]]
       goal: [0.0, 0.07]
       seeds: 100
+      success: {far_side_of: 1}  # past box4, within one width of the goal, box4 kept
       demos:
         - name: naive  # around the small object, on the tutor's side (Fig. 15a)
           style: {path: arc, duration: 4.0, height: 0.10, plane: horizontal, tremor: 0.002}

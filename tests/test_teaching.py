@@ -13,7 +13,7 @@ import pytest
 from canonical import tiny_stage3 as tiny
 from devjax.run import config, pipeline, sweep, sweep_point
 from devjax.run.check import check
-from devjax.stages.stage3 import stage as stage3
+from devjax.stages.stage3 import tasks as stage3_tasks
 from devjax.stages.stage3 import teaching, tutors
 from devjax.stages.stage3.tutor import DemoStyle
 from devjax.stages.stage3.tutors import Outcome, TutorRule
@@ -162,7 +162,7 @@ def test_a_population_killed_mid_way_resumes_to_the_same_result(taught, run_dir,
                                                                 monkeypatch):  # fmt: skip
     out, _ = taught
     shutil.copytree(run_dir[0], tmp_path, dirs_exist_ok=True)
-    real = stage3.imitate_all
+    real = stage3_tasks.imitate_all
     calls = []
 
     def killed(*args, **kwargs):

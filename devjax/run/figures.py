@@ -263,6 +263,25 @@ def pause_sweep(rows: list[dict], path: Path) -> Path:
     return _save(plt, fig, path)
 
 
+def tolerance_curves(tasks: dict, path: Path) -> Path:
+    """Per task (panels) and kind (lines): the rate at which the moved object ends within a
+    tolerance of 1-10 cm of the demonstrated goal, the other objects kept (the precise
+    view), with the task's outcome rate (the paper's judgement) as a dashed line."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(tasks), figsize=(3.4 * len(tasks), 3.0), squeeze=False)
+    for ax, (task, kinds) in zip(axes[0], tasks.items(), strict=True):
+        for kind, r in kinds.items():
+            (line,) = ax.plot(r["tolerances_cm"], r["rate_by_tolerance"], "o-", ms=3,
+                              label=f"{kind} (n {r['n']})")  # fmt: skip
+            ax.axhline(r["success_rate"], ls="--", lw=1, color=line.get_color())
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_title(f"{task} (dashed: the task's outcome)", fontsize=9)
+        ax.set_xlabel("goal tolerance (cm)")
+        ax.set_ylabel("success rate")
+        ax.legend(fontsize=7)
+    return _save(plt, fig, path)
+
+
 def teaching_trends(summary: dict, path: Path) -> Path:
     """Figs. 17-20 analogues: per attempt, the median duration, median curvature, mean
     number of detected pauses and their median length, one line per tutor rule."""

@@ -5,7 +5,8 @@ stage3/imitations.json   one record per demonstration: its segmentation, the pla
 stage3/examples.json     the first demonstration of each task and kind, for the figures
 stage3/emulation.json    the goal-emulation study, one row per goal
 stage3/sweep.json        the pause detector's sweep
-stage3/fig14-16.png, fig_sweep.png
+stage3/fig14-16.png, fig_sweep.png, fig_tolerance.png (success against the goal
+                         tolerance, beside the task's outcome)
 stage3/summary.json      ``Stage3Summary``: a function of config and seed
 stage3/timings.json      the wall time of each part (s)
 """
@@ -51,6 +52,7 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> Stag
     figures.imitation_steps(res.examples, out / "fig16.png")
     if res.sweep:
         figures.pause_sweep(res.sweep, out / "fig_sweep.png")
+    figures.tolerance_curves(res.summary.tasks, out / "fig_tolerance.png")
     write_json(out / "timings.json", res.seconds)
     write_json(out / "summary.json", res.summary.to_json())
     return res.summary
@@ -89,14 +91,28 @@ def report(d: Path) -> list[str]:
         + ", ".join(f"{k.removesuffix('_s').replace('_', ' ')} {v:.1f}" for k, v in timings.items())
         + ".",
         "",
-        "| task | demonstration | success | n | pause F1 | steps | why the failures failed |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "Success is the task's outcome as the paper judges it (the task config's "
+        "`success`: within one object width of the demonstrated goal, and moved left, next "
+        "to the other object or past it, the others kept; 95 % Wilson interval). The "
+        "precise rate asks for the goal within `stage3.goal_tolerance` instead; the "
+        "figure gives it at 1-10 cm.",
+        "",
+        "| task | demonstration | success | precise | median goal error | n | pause F1 | "
+        "steps | why the failures failed |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for task, kinds in summary.tasks.items():
         for kind, r in kinds.items():
             why = ", ".join(f"{k} ({v})" for k, v in sorted(r["failures"].items())) or "-"
-            lines.append(f"| {task} | {kind} | {100 * r['success_rate']:.0f} % | {r['n']} | "
-                         f"{r['f1']:.2f} | {r['steps']:.1f} | {why} |")  # fmt: skip
+            lo, hi = r.get("success_ci95", (0.0, 1.0))
+            med = r.get("goal_error_cm", {}).get("median", float("nan"))
+            lines.append(f"| {task} | {kind} | {100 * r['success_rate']:.0f} % "
+                         f"({100 * lo:.0f}-{100 * hi:.0f}) | "
+                         f"{100 * r.get('precise_rate', r['success_rate']):.0f} % | "
+                         f"{med:.1f} cm | {r['n']} | {r['f1']:.2f} | {r['steps']:.1f} | "
+                         f"{why} |")  # fmt: skip
+    if (d / "fig_tolerance.png").exists():
+        lines += ["", "![success against the goal tolerance](stage3/fig_tolerance.png)"]
     lines += ["", "![Fig. 14 analogue: the tasks](stage3/fig14.png)", "",
               "The plans of the first demonstration of each task and kind (primitive, object, "
               "end offset in m), as executed:", ""]  # fmt: skip

@@ -12,7 +12,9 @@ import dataclasses
 from devjax.engine.backend import BACKENDS
 from devjax.perception.camera import CameraConfig, check_sees_table
 from devjax.perception.features import PerceptionConfig
+from devjax.stages.sequences import IN_HAND_OFFSETS
 from devjax.stages.stage3.imitate import ImitationSettings
+from devjax.stages.stage3.success import TaskSuccess
 from devjax.stages.stage3.tutor import DemoStyle
 from devjax.stages.stage3.tutors import TutorRule
 from devjax.world.objects import STAGE2_OBJECTS, ObjectSpec, get_object, random_objects
@@ -139,9 +141,17 @@ class Stage2Config:
         object already in the hand (Stage II.b): the grasp primitive picks it up first,
         then the primitive runs from there with a random end (stages/sequences.py's rules
         for a held object); 0 for none. Needs a grasp primitive from Stage I.
-      in_hand_end_height: (min, max) the end's height above the held object's centre in
-        those executions (negative: lowered towards the table, a put-down); None: as
-        ``end_height``.
+      in_hand_end_height: (min, max) the end's height in those executions, above the
+        hand (``in_hand_offsets: hand``) or the held object's centre (``object``); negative:
+        lowered towards the table, a put-down. None: as ``end_height``.
+      in_hand_end_reach: (min, max) length (m) of those ends' horizontal offset from the
+        hand (``in_hand_offsets: hand``; ``object``: ``end_reach`` from the target).
+      in_hand_offsets: where a step on the object in the hand measures its offsets from,
+        in Stage II.b and Stage III alike (stages/sequences.py): ``hand``, the hand's
+        reference point, the path a straight carry to ``end`` (the contact the ``target``
+        makes is made); ``object``, the held object's perceived centre, by way of the
+        primitive's ``target`` (the rule before issue 49: the carry dips to the target,
+        and the camera's bias on the held object moves the end; docs/stage3.md).
       test_objects: objects held out of training in every learning-curve split.
       train_sizes: numbers of training objects of the curves (None: 2, 5, 10, 15, 20, then
         50, 100, 200, 500, ..., and every object that is not a test object).
@@ -168,6 +178,8 @@ class Stage2Config:
     end_height: tuple[float, float] | None = (0.0, 0.12)
     in_hand_trials: int = 4
     in_hand_end_height: tuple[float, float] | None = (-0.12, 0.06)
+    in_hand_end_reach: tuple[float, float] = (0.0, 0.15)
+    in_hand_offsets: str = "hand"
     test_objects: int = 6
     train_sizes: tuple[int, ...] | None = None
     splits: int = 50
@@ -214,6 +226,16 @@ class Stage2Config:
             raise ValueError(
                 "in_hand_end_height must be null or -0.3 <= min <= max <= 0.3 m, got "
                 f"{self.in_hand_end_height}"
+            )
+        lo, hi = self.in_hand_end_reach
+        if not 0 <= lo <= hi <= 0.3:
+            raise ValueError(
+                f"in_hand_end_reach must be 0 <= min <= max <= 0.3 m, got {self.in_hand_end_reach}"
+            )
+        if self.in_hand_offsets not in IN_HAND_OFFSETS:
+            raise ValueError(
+                f"in_hand_offsets must be one of {list(IN_HAND_OFFSETS)}, got "
+                f"{self.in_hand_offsets!r}"
             )
         if isinstance(self.in_hand_trials, bool) or self.in_hand_trials < 0:
             raise ValueError(f"in_hand_trials must be >= 0, got {self.in_hand_trials}")
@@ -283,6 +305,8 @@ class TaskConfig:
       goal: where the tutor puts object 0, (x, y).
       demos: the kinds of demonstration the task is taught with.
       seeds: demonstrations of each kind (None: stage3.seeds).
+      success: the task's outcome, when an imitation has done it (stage3/success.py;
+        beside it the summary gives the precise view, the rate within 1-10 cm).
     """
 
     name: str
@@ -291,6 +315,7 @@ class TaskConfig:
     goal: tuple[float, float]
     demos: tuple[DemoConfig, ...]
     seeds: int | None = None
+    success: TaskSuccess = dataclasses.field(default_factory=TaskSuccess)
 
     def __post_init__(self) -> None:
         if not 1 <= len(self.objects) <= 4:
@@ -303,6 +328,7 @@ class TaskConfig:
             raise ValueError(f"task {self.name}: demonstration kinds must be named uniquely")
         if self.seeds is not None and self.seeds < 1:
             raise ValueError(f"task {self.name}: seeds must be null or >= 1")
+        self.success.check_scene(len(self.objects), self.name)
 
 
 # The paper's first demonstrations (Section IV-C: fast, about 4 s, no pauses, a short low
@@ -313,17 +339,20 @@ NAIVE_AROUND = DemoStyle("arc", duration=4.0, height=0.10, plane="horizontal", t
 MOTIONESE = DemoStyle("rectangle", duration=7.0, height=0.08, pauses=2, pause_s=1.2,
                       rounding=0.1, tremor=0.002)  # fmt: skip
 PAPER_TASKS = (
-    # Task 1: move an object to the left.
+    # Task 1: move an object to the left (by at least half the demonstrated way).
     TaskConfig("task1", ("box5",), ((0.0, -0.05),), (0.0, 0.05),
-               (DemoConfig("naive", NAIVE), DemoConfig("motionese", MOTIONESE))),
+               (DemoConfig("naive", NAIVE), DemoConfig("motionese", MOTIONESE)),
+               success=TaskSuccess(min_progress=0.5)),
     # Task 2: to the left, next to a second object (4 cm short of it: closer, and the
     # range camera's segmentation may see the two as one, docs/stage3.md).
     TaskConfig("task2", ("box5", "box8"), ((0.0, -0.06), (0.0, 0.15)), (0.0, 0.045),
-               (DemoConfig("naive", NAIVE), DemoConfig("motionese", MOTIONESE))),
+               (DemoConfig("naive", NAIVE), DemoConfig("motionese", MOTIONESE)),
+               success=TaskSuccess(next_to=1)),
     # Task 3: to the other side of a small object, which must stay where it is. The naive
     # tutor goes around it (Fig. 15a); a push to the left would shove it away.
     TaskConfig("task3", ("box5", "box4"), ((0.0, -0.07), (0.0, 0.0)), (0.0, 0.07),
-               (DemoConfig("naive", NAIVE_AROUND), DemoConfig("motionese", MOTIONESE))),
+               (DemoConfig("naive", NAIVE_AROUND), DemoConfig("motionese", MOTIONESE)),
+               success=TaskSuccess(far_side_of=1)),
 )  # fmt: skip
 
 

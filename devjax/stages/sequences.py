@@ -5,14 +5,22 @@ from the state the previous step left, as the paper's robot chains its primitive
 A ``SceneRunner`` holds S worlds (sequences) of one scene structure and steps all of them
 at once: one engine batch per step, the S worlds in parallel.
 
-- **Where a step starts.** Offsets are measured from the acted-on object's centre as
-  perceived in the image before the step (tracked across steps: ``tracking.track``). With
-  the hand empty, the robot places its hand at ``centre + init`` first (the paper's
-  start position, reached in free space: here the hand is set there, open, at rest). With
-  the object in the hand, the start is where the hand is ("no need to re-position the
-  hand"), and the hand stays closed: a ``grasp`` carries the object to ``centre + end``; a
-  ``release`` carries it and opens at ``open``; a ``push`` wide-opens the hand at the start
-  (its ``open`` becomes 0: the object falls where it is held).
+- **Where a step starts.** With the hand empty, offsets are measured from the acted-on
+  object's centre as perceived in the image before the step (tracked across steps:
+  ``tracking.track``), and the robot places its hand at ``centre + init`` first (the
+  paper's start position, reached in free space: here the hand is set there, open, at
+  rest). With the object in the hand, the start is where the hand is ("no need to
+  re-position the hand"), and the hand stays closed: a ``grasp`` carries the object to
+  the end; a ``release`` carries it and opens at ``open``; a ``push`` wide-opens the hand
+  at the start (its ``open`` becomes 0: the object falls where it is held).
+- **Offsets of a held object's step** (``in_hand_offsets``). ``hand`` (the default):
+  measured from the hand's reference point, which the robot knows without its camera;
+  ``target`` is the start (the contact the target makes is made), so the path is a
+  straight carry to ``hand + end`` in the swipe's second half. ``object``: measured from
+  the held object's perceived centre, by way of ``centre + target``, as for an object on
+  the table (before issue 49: the carry dips to the target, 2 cm below the object's
+  centre, and shoves what lies beside the path; the camera's bias on a held object, a few
+  cm where the fingers hide it, moves every end; docs/stage3.md).
 - **What is in the hand.** After a step, the object in the hand is the one the closed hand
   touches (the world's touch sense, ``Rollouts.touching``), the acted-on object first,
   unless the camera sees it resting on the table (its perceived bottom within
@@ -58,6 +66,8 @@ MATCH_RADIUS = 0.05
 # An object is in the hand when the closed hand touches it and the camera does not see it
 # resting on the table: its perceived bottom at least this far (m) above the table top.
 HOLD_LIFT = 0.01
+# Where a step on the object in the hand measures its offsets from (module docstring).
+IN_HAND_OFFSETS = ("hand", "object")
 
 
 @jax.jit
@@ -148,7 +158,9 @@ class StepResult:
         engine ran them (executed parameters, start poses, rollouts).
       ran: (S,) bool the step ran (False: skipped).
       skipped: (S,) str why a step did not run ("" if it ran).
-      origin: (S, 3) float32 the perceived centre the offsets were measured from.
+      origin: (S, 3) float32 the point the offsets were measured from: the acted-on
+        object's perceived centre, or the hand's reference point for a held object's step
+        (``in_hand_offsets: hand``).
       held_before, held_after: (S,) int64 the object in the hand before / after, or -1.
       feat_before, feat_after: (S, K, 43) float32 each scene object's perceived features
         before and after the step (scene order; visibility 0 where not in view).
@@ -177,6 +189,8 @@ class SceneRunner:
       backend: ``auto``, ``cpu`` or ``mjx``; batch, nthread, devices: as ``simulate``.
       settle_steps: control intervals the scene settles after each step.
       key: PRNG key of the depth noise (each step's images draw from ``fold_in``).
+      in_hand_offsets: ``hand`` or ``object``, where a held object's step measures its
+        offsets from (module docstring).
 
     Use as a context manager (the engine is closed on exit).
     """
@@ -194,7 +208,13 @@ class SceneRunner:
         devices: int | None = 1,
         settle_steps: int = 25,
         key: jax.Array | None = None,
+        in_hand_offsets: str = "hand",
     ):
+        if in_hand_offsets not in IN_HAND_OFFSETS:
+            raise ValueError(
+                f"in_hand_offsets must be one of {list(IN_HAND_OFFSETS)}, got {in_hand_offsets!r}"
+            )
+        self.in_hand_offsets = in_hand_offsets
         self.world = world
         self.scenes = tuple(tuple(scene_objects(s)) for s in scenes)
         self.backend, self.backend_reason = resolve_backend(backend)
@@ -298,8 +318,9 @@ class SceneRunner:
           state: where the sequences stand.
           actor: (S,) the scene object each acts on.
           kind: (S,) ``push``, ``grasp`` or ``release`` each (the hand-state rule).
-          params: the swipes (S), offsets from the acted-on object's perceived centre
-            (``init`` is used only when the hand is empty).
+          params: the swipes (S), offsets from the acted-on object's perceived centre,
+            or from the hand for the object in it (``in_hand_offsets``; ``init``, and with
+            ``hand`` ``target``, are used only when the hand is empty).
 
         Returns:
           the new state and what happened.
@@ -334,9 +355,16 @@ class SceneRunner:
         hand_now = q[:, idx.mount_qpos]
         # A held object's step starts where the hand is (skipped rows keep theirs: they do
         # not run).
-        init = np.where((held & ran)[:, None], hand_now - origin, params.init).astype(np.float32)
+        carried = (held & ran)[:, None]
+        if self.in_hand_offsets == "hand":
+            origin = np.where(carried, hand_now, origin).astype(np.float32)
+            init = np.where(carried, 0.0, params.init).astype(np.float32)
+            target = np.where(carried, 0.0, params.target).astype(np.float32)
+        else:
+            init = np.where(carried, hand_now - origin, params.init).astype(np.float32)
+            target = params.target
         opened = np.where(held & (kind == "push"), 0.0, params.open).astype(np.float32)
-        run_params = params._replace(init=init, open=opened)
+        run_params = params._replace(init=init, target=target, open=opened)
         empty = ~held  # the hand is placed at the start position, open
         q[np.ix_(empty, idx.mount_qpos)] = (origin + params.init)[empty]
         q[np.ix_(empty, idx.flex_qpos)] = idx.flex_open

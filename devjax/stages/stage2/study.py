@@ -9,7 +9,8 @@ import numpy as np
 
 from devjax.stages.config import RunConfig
 from devjax.stages.predictors import Predictors
-from devjax.stages.stage2.trials import execute, primitive_params
+from devjax.stages.primitives import primitive_params
+from devjax.stages.stage2.trials import execute
 from devjax.world.objects import get_object
 
 

@@ -27,7 +27,6 @@ object).
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable
 
@@ -35,9 +34,9 @@ import jax
 import numpy as np
 
 from devjax.engine.batch import Swipes
-from devjax.perception.camera import CameraConfig
 from devjax.perception.tactile import contact_pattern
 from devjax.stages.config import RunConfig
+from devjax.stages.primitives import camera_of, primitive_params, random_ends
 from devjax.stages.simulation import simulate
 from devjax.stages.stage1 import kind_of, zone_tactile
 from devjax.world.objects import ObjectSpec
@@ -87,20 +86,6 @@ def judge_success(
     return nearest == np.asarray(executed)
 
 
-def primitive_params(p: dict, init, n: int) -> SwipeParams:
-    """n copies of primitive p's swipe (eq. 3), starting at ``init``."""
-    par = p["params"]
-
-    def rows(v, width=None):
-        a = np.asarray(v, np.float32)
-        return np.broadcast_to(a, (n, width) if width else (n,)).copy()
-
-    return SwipeParams(
-        rows(init, 3), rows(par["target"], 3), rows(par["end"], 3), rows(par["close"]),
-        rows(par["open"]),
-    )  # fmt: skip
-
-
 def placements(key, objects: list[ObjectSpec], object_index: np.ndarray, cfg: RunConfig):
     """(N, 3) float32 object centres: uniform in the placement area, resting on the table."""
     half = 0.5 * np.asarray(cfg.world.placement_area, np.float32)
@@ -125,24 +110,6 @@ def plan_trials(
     if random_end:
         params = params._replace(end=random_ends(k_end, params, cfg))
     return obj, prim, params, placements(k_place, objects, obj, cfg)
-
-
-def random_ends(key, params: SwipeParams, cfg: RunConfig) -> np.ndarray:
-    """(N, 3) float32 Stage II.b's ends: the target plus a horizontal offset of uniform
-    direction and length in ``end_reach``, at a height uniform in ``end_height`` above the
-    object's centre (or the primitive's own end height)."""
-    n = len(params.end)
-    k_dir, k_len, k_height = jax.random.split(key, 3)
-    theta = np.asarray(jax.random.uniform(k_dir, (n,), maxval=2 * np.pi))
-    lo, hi = cfg.stage2.end_reach
-    reach = np.asarray(jax.random.uniform(k_len, (n,), minval=lo, maxval=hi))
-    end = np.array(params.end, np.float32)
-    end[:, 0] = params.target[:, 0] + reach * np.cos(theta)
-    end[:, 1] = params.target[:, 1] + reach * np.sin(theta)
-    if cfg.stage2.end_height is not None:
-        lo, hi = cfg.stage2.end_height
-        end[:, 2] = np.asarray(jax.random.uniform(k_height, (n,), minval=lo, maxval=hi))
-    return end.astype(np.float32)
 
 
 def execute(
@@ -211,13 +178,6 @@ def label_success(
     arrays["success"] &= ~arrays["diverged"]
 
 
-def camera_of(cfg: RunConfig) -> CameraConfig:
-    """The camera Stage II perceives with."""
-    if cfg.stage2.self_padding is None:
-        return cfg.camera
-    return dataclasses.replace(cfg.camera, self_padding=cfg.stage2.self_padding)
-
-
 def execute_in_hand(
     cfg: RunConfig,
     objects: list[ObjectSpec],
@@ -231,8 +191,9 @@ def execute_in_hand(
     primitive on every object ``trials`` times, each a sequence of two steps in a world of
     that object (stages/sequences.py): the grasp primitive (its Table I parameters, the end
     at a random height of ``end_height``) at a random placement, then the primitive with a
-    random end (``random_ends``; its height in ``in_hand_end_height`` where the object is
-    held) from where the grasp left the object. The arrays of
+    random end (``random_ends``; where the object is held, about the hand, out to
+    ``in_hand_end_reach``, at a height in ``in_hand_end_height``: ``in_hand_offsets``)
+    from where the grasp left the object. The arrays of
     ``execute`` for the second steps, with ``in_hand`` (N,) bool: the object was in the hand
     at the second step's start (a grasp that did not hold leaves an ordinary execution from
     where the object lies, ``in_hand`` False). None when Stage I found no grasp."""
@@ -255,20 +216,27 @@ def execute_in_hand(
         grasp.end[:, 2] = np.asarray(lift)
     kinds = np.array([kind_of(names[b]) for b in prim])
     centres = origin[:, None].astype(np.float64)  # (N, 1, 3): one object a world
+    s2 = cfg.stage2
     with SceneRunner(cfg.world, objects, camera_of(cfg), cfg.perception, backend=cfg.backend,
-                     batch=cfg.stage2.batch, settle_steps=cfg.stage1.settle_steps,
-                     devices=cfg.devices,
-                     key=jax.random.fold_in(key, STREAM_PERCEPTION)) as run:  # fmt: skip
+                     batch=s2.batch, settle_steps=cfg.stage1.settle_steps,
+                     devices=cfg.devices, key=jax.random.fold_in(key, STREAM_PERCEPTION),
+                     in_hand_offsets=s2.in_hand_offsets) as run:  # fmt: skip
         # An object the camera misses at its placement is not acted on (its steps skip).
         state = run.reset(obj.astype(np.int64), centres, require_seen=False)
         state, _ = run.step(state, np.zeros(n, np.int64), ["grasp"] * n, grasp)
         start = state.qpos[:, run.index.objects_qpos[0] + np.arange(3)]
-        if cfg.stage2.in_hand_end_height is not None:
+        held = state.held == 0
+        if s2.in_hand_offsets == "hand":
+            # A held object's end is an offset from the hand (sequences.py): about the
+            # hand, not the target, and out to in_hand_end_reach (a put-down in place too).
+            zero = params._replace(target=np.zeros_like(params.target))
+            ends = random_ends(jax.random.fold_in(key, 3), zero, cfg, s2.in_hand_end_reach)
+            params.end[held] = ends[held]
+        if s2.in_hand_end_height is not None:
             # A held object's end may lie below it (a put-down); one on the table keeps
             # ends above its centre, as the hand cannot go through the table.
-            lo, hi = cfg.stage2.in_hand_end_height
+            lo, hi = s2.in_hand_end_height
             z = jax.random.uniform(jax.random.fold_in(key, 2), (n,), minval=lo, maxval=hi)
-            held = state.held == 0
             params.end[held, 2] = np.asarray(z)[held]
         state, res = run.step(state, np.zeros(n, np.int64), kinds, params)
     # A second step whose object the camera lost (a grasp that knocked it off the table)

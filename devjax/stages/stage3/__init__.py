@@ -10,10 +10,19 @@
 - planner.py: goal emulation with the learned predictors (eq. 7's grid search, optax
   refinement, eq. 8's forward chaining as a beam search);
 - imitate.py: the subgoals reached one by one in the scene world, re-planning every step;
-- stage.py: Stage III of a run (the tasks, the goal-emulation study, the pause sweep).
+- success.py: when an imitation has done its task (the task's outcome, as the paper
+  judges it) and the precise view beside it (the rate within 1-10 cm);
+- tasks.py: every demonstration of a task watched and imitated, and what came of each;
+- emulation.py: the goal-emulation study (one step to a reachable goal, against an
+  exhaustive simulation);
+- pause_sweep.py: the pause detector against depth noise, tremor and threshold;
+- stage.py: Stage III of a run (what the robot imitates with; the three above in turn);
+- tutors.py, teaching.py: tutors who learn to teach (stage 4, docs/teaching.md).
 
-stage.py reads the run's config (stages/config.py), which names the tutor's styles: it is
-imported by ``devjax.stages``, not here, so that the config can import tutor.py.
+stage.py, tasks.py, emulation.py and pause_sweep.py read the run's config
+(stages/config.py), which names the tutor's styles and the tasks' outcomes: they are
+imported by ``devjax.stages``, not here, so that the config can import tutor.py and
+success.py.
 """
 
 from devjax.stages.stage3.imitate import ImitationSettings, imitate, planning_state

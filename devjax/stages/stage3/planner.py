@@ -56,10 +56,13 @@ class Planner(NamedTuple):
       affordance: B affordance detectors.
       ends: (B, E, 3) float32 each primitive's grid of ends (offsets from the object).
       ends_held: (B, E, 3) the grid for the object in the hand (Stage II.b's in-hand
-        heights: below the held object too, to put it down).
+        heights: below the held object too, to put it down; about the hand, where a held
+        object's offsets are the hand's: sequences.py).
       lo, hi, lo_held, hi_held: (B, 3) the grids' bounds (the refinement stays inside).
-      reach: (B,) the largest horizontal offset of an end from the primitive's target.
-      target: (B, 3) each primitive's target (the centre of its ends' disc).
+      reach, reach_held: (B,) the largest horizontal offset of an end from the centre of
+        its grid's disc.
+      target, target_held: (B, 3) the centre of each grid's disc (the primitive's target;
+        for the held grid, 0 where the offsets are the hand's).
       weights: (4,) the error's weight of visibility, x, y, z.
     """
 
@@ -74,6 +77,8 @@ class Planner(NamedTuple):
     reach: Array
     target: Array
     weights: Array
+    reach_held: Array
+    target_held: Array
 
 
 def end_grid(
@@ -103,33 +108,37 @@ def make_planner(
     levels: int = 7,
     vis_weight: float = 0.1,
     held_heights: tuple[float, float] | None = None,
+    held_reach: tuple[float, float] | None = None,
 ) -> Planner:
     """The planner of the primitives in ``targets`` (name -> (3,) target; Stage II's
     executed primitives), each with its ``end_grid`` at ``heights`` and, for the object in
-    the hand, at ``held_heights`` (None: ``heights``)."""
+    the hand, at ``held_heights`` (None: ``heights``): about the target out to ``reach``,
+    or, given ``held_reach`` (the offsets of a held object's step are the hand's), about
+    the hand out to ``held_reach``."""
     names = list(targets)
     missing = [b for b in names if b not in predictors.effect or b not in predictors.affordance]
     if missing:
         raise ValueError(f"no Stage II models for primitive(s) {missing}")
     held_heights = heights if held_heights is None else held_heights
-
-    def grid(h):
-        return np.stack([end_grid(targets[b], reach, h, rings, directions, levels)
-                         for b in names])  # fmt: skip
-
     tgt = np.stack([np.asarray(targets[b], np.float32) for b in names])
+    tgt_held = tgt if held_reach is None else np.zeros_like(tgt)
+    held_reach = reach if held_reach is None else held_reach
 
-    def bounds(h):
-        lo = np.c_[tgt[:, :2] - reach[1], np.full(len(names), h[0])]
-        hi = np.c_[tgt[:, :2] + reach[1], np.full(len(names), h[1])]
+    def grid(centres, r, h):
+        return np.stack([end_grid(c, r, h, rings, directions, levels) for c in centres])
+
+    def bounds(centres, r, h):
+        lo = np.c_[centres[:, :2] - r[1], np.full(len(names), h[0])]
+        hi = np.c_[centres[:, :2] + r[1], np.full(len(names), h[1])]
         return jnp.asarray(lo, jnp.float32), jnp.asarray(hi, jnp.float32)
 
-    (lo, hi), (lo_h, hi_h) = bounds(heights), bounds(held_heights)
+    lo, hi = bounds(tgt, reach, heights)
+    lo_h, hi_h = bounds(tgt_held, held_reach, held_heights)
     return Planner(
         tuple(predictors.effect[b] for b in names),
         tuple(predictors.affordance[b] for b in names),
-        jnp.asarray(grid(heights)),
-        jnp.asarray(grid(held_heights)),
+        jnp.asarray(grid(tgt, reach, heights)),
+        jnp.asarray(grid(tgt_held, held_reach, held_heights)),
         lo,
         hi,
         lo_h,
@@ -137,6 +146,8 @@ def make_planner(
         jnp.full(len(names), reach[1], jnp.float32),
         jnp.asarray(tgt),
         jnp.array([vis_weight, 1.0, 1.0, 1.0], jnp.float32),
+        jnp.full(len(names), held_reach[1], jnp.float32),
+        jnp.asarray(tgt_held),
     )
 
 
@@ -239,14 +250,16 @@ def _effect_at(planner: Planner, b: int, f: Array, end: Array) -> Array:
 
 def _project(planner: Planner, b, end: Array, in_hand: Array) -> Array:
     """``end`` inside primitive b's grid bounds (the in-hand grid's where ``in_hand``):
-    the disc of its reach about the target, the heights."""
-    d = end[:2] - planner.target[b, :2]
+    the disc of its reach about its centre, the heights."""
+    centre = jnp.where(in_hand, planner.target_held[b, :2], planner.target[b, :2])
+    reach = jnp.where(in_hand, planner.reach_held[b], planner.reach[b])
+    d = end[:2] - centre
     n = jnp.linalg.norm(d)
-    d = jnp.where(n > planner.reach[b], d * planner.reach[b] / jnp.maximum(n, 1e-9), d)
+    d = jnp.where(n > reach, d * reach / jnp.maximum(n, 1e-9), d)
     lo = jnp.where(in_hand, planner.lo_held[b, 2], planner.lo[b, 2])
     hi = jnp.where(in_hand, planner.hi_held[b, 2], planner.hi[b, 2])
     z = jnp.clip(end[2], lo, hi)
-    return jnp.concatenate([planner.target[b, :2] + d, z[None]])
+    return jnp.concatenate([centre + d, z[None]])
 
 
 def refine(

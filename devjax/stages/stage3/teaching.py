@@ -35,7 +35,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from devjax.stages.config import RunConfig
 from devjax.stages.stage3.planner import Planner
-from devjax.stages.stage3.stage import Attempt, imitate_all, task_goal, task_placements
+from devjax.stages.stage3.tasks import Attempt, imitate_all, task_goal, task_placements
 from devjax.stages.stage3.tutor import Demonstration, demonstrate
 from devjax.stages.stage3.tutors import first, learn, outcome_of, stop_places, style_from_json
 
