@@ -97,6 +97,7 @@ TINY_STAGE3 = [
     "stage3.max_steps=1",
     "stage3.emulation_goals=1",
     "stage3.exhaustive=[2,3,1]",
+    "stage3.oracle_seeds=1",
     "stage3.sweep_demos=1",
     "stage3.sweep_noise=[0.01]",
     "stage3.sweep_tremor=[0.002]",

@@ -146,10 +146,12 @@ def _carry_sequence(world_cfg, names, backend):
         carry = _params(s, (0.0, 0.0, 0.0), (0.08, 0.05, 0.03), -1, -1)  # kept off the table
         steps = []
         for kind, p in (("grasp", lift), ("grasp", carry), ("release", None)):
-            if p is None:  # lower the object to the table as perceived, open, stay
+            if p is None:  # lower the object to the table as perceived, then open
                 f = state.remembered()[:, 0]
                 down = np.c_[np.zeros((s, 2)), -(f[:, 3] - 0.5 * f[:, 6]) + 0.005]
-                p = _params(s, down, down, -1, 0.5)
+                # From the hand (in_hand_offsets: hand): straight down to ``down``, opened
+                # there (a release opening midway, Stage I's 0.75, drops it from half way).
+                p = _params(s, (0.0, 0.0, 0.0), down, -1, 0.95)
             new, res = run.step(state, np.zeros(s, int), [kind] * s, p)
             steps.append((state, p, res, new))
             state = new
@@ -162,13 +164,13 @@ def carried(world_cfg):
     return _carry_sequence(world_cfg, GRASPABLE, "cpu")
 
 
-def _hand_put(index, before, p, res, kind):
+def _hand_put(index, before, p, res):
     """(S, 3) where the commanded hand point puts the object: its offset from the hand at
-    the step's start added to the commanded point (origin + end for a grasp, origin +
-    target, where the hand opens, for a release)."""
+    the step's start added to the commanded point (origin + end: the origin is the hand's,
+    and the release opens near the end)."""
     q0 = index.objects_qpos[0]
     offset = before.qpos[:, q0 : q0 + 3] - before.qpos[:, index.mount_qpos]
-    return res.origin + (p.end if kind == "grasp" else p.target) + offset
+    return res.origin + p.end + offset
 
 
 def test_a_grasp_lifts_and_the_object_stays_in_the_hand(carried):
@@ -198,12 +200,12 @@ def test_carry_and_put_down_go_where_the_commanded_ends_put_them(carried):
     def error(state, put):  # (S,) horizontal distance of object 0 from where it was put
         return np.linalg.norm(state.qpos[:, q0 : q0 + 2] - put[:, :2], axis=1)
 
-    err = error(after, _hand_put(index, before, p, carry, "grasp"))
+    err = error(after, _hand_put(index, before, p, carry))
     report = {str(n): round(100 * e, 2) for n, e in zip(names, err[held], strict=True)}
     print("carry error (cm):", report)
     # docs/sequences.md: a sphere rolls in the hand, and is lost or carried 2.5 cm off.
     assert (err[held] < CARRY_TOL).mean() >= 0.9 and err[held].max() < 1.5 * CARRY_TOL, report
-    err = error(end, _hand_put(index, b2, p2, down, "release"))
+    err = error(end, _hand_put(index, b2, p2, down))
     report = {str(n): round(100 * e, 2) for n, e in zip(names, err[held], strict=True)}
     print("put-down error (cm):", report)
     # docs/sequences.md: a misperceived held object is pressed into the table and springs
@@ -212,6 +214,27 @@ def test_carry_and_put_down_go_where_the_commanded_ends_put_them(carried):
     assert (down.held_after == -1).all()  # let go
     rest = np.array([LIBRARY[n].half_height for n in names])
     assert (np.abs(end.qpos[held, q0 + 2] - rest) < 0.02).mean() > 0.7  # on the table
+
+
+def test_a_held_objects_step_is_measured_from_the_hand(carried):
+    """in_hand_offsets "hand" (the default): a held object's step starts and turns at the
+    hand (init = target = 0) and its origin is the hand's reference point, not the held
+    object's perceived centre (sequences.py)."""
+    index, steps = carried
+    before, _, carry, _ = steps[1]
+    held = carry.held_before[carry.ran] == 0
+    assert held.any()
+    ran = np.flatnonzero(carry.ran)[held]
+    executed = carry.batch.swipes.params
+    np.testing.assert_array_equal(executed.init[held], 0.0)
+    np.testing.assert_array_equal(executed.target[held], 0.0)
+    hand = before.qpos[ran][:, index.mount_qpos]
+    np.testing.assert_allclose(carry.origin[ran], hand, atol=1e-6)
+
+
+def test_a_bad_in_hand_rule_is_refused(world_cfg):
+    with pytest.raises(ValueError, match="in_hand_offsets"):
+        SceneRunner(world_cfg, [(get_object("box5"),)], in_hand_offsets="palm")
 
 
 def test_the_second_object_stays_put(carried):
@@ -310,7 +333,7 @@ def test_mjx_carries_like_the_cpu_engine(world_cfg):
     (_, _, lift, _), (before, p, carry, after), _ = steps
     held = (lift.held_after == 0) & (carry.held_after == 0)
     assert held.mean() > 0.8, dict(zip(names, carry.held_after, strict=True))
-    put = _hand_put(index, before, p, carry, "grasp")
+    put = _hand_put(index, before, p, carry)
     err = np.linalg.norm(after.qpos[:, q0 : q0 + 2] - put[:, :2], axis=1)
     print("mjx carry error (cm):", dict(zip(names, (100 * err).round(2), strict=True)))
     assert (err[held] < CARRY_TOL).mean() >= 0.8

@@ -107,6 +107,28 @@ def test_stage3_artifacts_summary_and_report(run_dir):
     assert "## Stage III" in report and "stage3/fig16.png" in report
 
 
+def test_the_oracle_imitates_the_same_demonstrations(run_dir):
+    """stage3.oracle_seeds=1: each kind's first demonstration imitated again, every step
+    the grid's truly best (oracle.py): each step taken lowers the true error by at least
+    min_gain, and its record is scored as the robot's are."""
+    out, _ = run_dir
+    summary = _read(out, "summary.json")
+    assert set(summary["oracle"]["task3"]) == {"naive", "motionese"}
+    best = _read(out, "oracle.json")
+    robot = {r["kind"]: r for r in _read(out, "imitations.json")}
+    assert sorted(r["kind"] for r in best) == ["motionese", "naive"]
+    for r in best:
+        assert r["start"] == robot[r["kind"]]["start"] and r["goal"] == robot[r["kind"]]["goal"]
+        assert r["subgoals"] == robot[r["kind"]]["subgoals"]
+        assert r["success"] == (r["failure"] == "")
+        for st in r["steps"]:
+            assert st["error_after"] < st["error_before"] - tiny().stage3.min_gain + 1e-9
+        if r["steps"]:
+            final = np.array(r["final"])
+            np.testing.assert_allclose(final, r["steps"][-1]["truth_after"], atol=1e-3)
+    assert "The oracle" in (out / "report.md").read_text()
+
+
 def test_same_seed_same_plans(run_dir):
     out, _ = run_dir
     cfg = tiny()

@@ -5,6 +5,7 @@ stage3/imitations.json   one record per demonstration: its segmentation, the pla
 stage3/examples.json     the first demonstration of each task and kind, for the figures
 stage3/emulation.json    the goal-emulation study, one row per goal
 stage3/sweep.json        the pause detector's sweep
+stage3/oracle.json       the oracle's imitations (stage3.oracle_seeds > 0), as imitations.json
 stage3/fig14-16.png, fig_sweep.png, fig_tolerance.png (success against the goal
                          tolerance, beside the task's outcome)
 stage3/summary.json      ``Stage3Summary``: a function of config and seed
@@ -40,6 +41,8 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> Stag
     write_json(out / "examples.json", res.examples)
     write_json(out / "emulation.json", res.emulation)
     write_json(out / "sweep.json", res.sweep)
+    if res.oracle:
+        write_json(out / "oracle.json", res.oracle)
     scenes = []
     for task in cfg.stage3.tasks:
         ex = [e for e in res.examples if e["task"] == task.name]
@@ -111,6 +114,17 @@ def report(d: Path) -> list[str]:
                          f"{100 * r.get('precise_rate', r['success_rate']):.0f} % | "
                          f"{med:.1f} cm | {r['n']} | {r['f1']:.2f} | {r['steps']:.1f} | "
                          f"{why} |")  # fmt: skip
+    if summary.oracle:
+        lines += ["", "The oracle (the same subgoals, each step chosen by simulating every end "
+                  "of the exhaustive grid from the true state: what the physics and the "
+                  "primitives allow; stage3/oracle.json):", "",
+                  "| task | demonstration | oracle success | precise | median goal error | n |",
+                  "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+        for task, kinds in summary.oracle.items():
+            for kind, r in kinds.items():
+                lines.append(f"| {task} | {kind} | {100 * r['success_rate']:.0f} % | "
+                             f"{100 * r['precise_rate']:.0f} % | "
+                             f"{r['goal_error_cm']['median']:.1f} cm | {r['n']} |")  # fmt: skip
     if (d / "fig_tolerance.png").exists():
         lines += ["", "![success against the goal tolerance](stage3/fig_tolerance.png)"]
     lines += ["", "![Fig. 14 analogue: the tasks](stage3/fig14.png)", "",

@@ -390,6 +390,9 @@ class Stage3Config:
       contact_gap: a failure's report: another object displaced while the moved one's path
         came within this (m, centres) of it was shoved by it, else swept by the hand.
       emulation_goals: held-out single-step goals of the goal-emulation study (0: none).
+      oracle_seeds: the first this many demonstrations of each task and kind are imitated
+        again by the oracle (stage3/oracle.py: each step chosen by simulating every end of
+        the ``exhaustive`` grid from the true state; 0: none).
       exhaustive: (rings, directions, levels) of the study's exhaustive simulation.
       sweep_noise, sweep_tremor, sweep_threshold: the pause detector's sweep (the depth
         noise and the tremor rendered, the speed threshold applied).
@@ -427,6 +430,7 @@ class Stage3Config:
     keep_tolerance: float = 0.02
     contact_gap: float = 0.06
     emulation_goals: int = 6
+    oracle_seeds: int = 0
     exhaustive: tuple[int, int, int] = (3, 8, 3)
     sweep_noise: tuple[float, ...] = (0.0, 0.01, 0.02)
     sweep_tremor: tuple[float, ...] = (0.0, 0.002, 0.006)
@@ -456,8 +460,8 @@ class Stage3Config:
             raise ValueError("exhaustive needs rings >= 2, directions >= 3, levels >= 1")
         if self.plan_batch < 1:
             raise ValueError("plan_batch must be >= 1")
-        if self.emulation_goals < 0 or self.sweep_demos < 0:
-            raise ValueError("emulation_goals and sweep_demos must be >= 0")
+        if self.emulation_goals < 0 or self.sweep_demos < 0 or self.oracle_seeds < 0:
+            raise ValueError("emulation_goals, sweep_demos and oracle_seeds must be >= 0")
         if self.batch is not None and self.batch < 1:
             raise ValueError("batch must be null or >= 1")
 

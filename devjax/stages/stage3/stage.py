@@ -27,21 +27,26 @@ class Stage3Summary:
     """What Stage III found (``stage3/summary.json``): a function of config and seed.
 
     Attributes:
-      tasks: per task, per kind of demonstration: ``success_rate``, ``n``, ``f1`` (the
-        pause detector's mean boundary F1 against the tutor's pauses), ``steps`` (mean steps
-        executed), ``failures`` (reason -> count).
+      tasks: per task, per kind of demonstration (tasks.summarize): ``success_rate`` (the
+        task's outcome) and ``success_ci95``, ``precise_rate`` (within ``goal_tolerance``),
+        ``goal_error_cm`` quartiles, ``rate_by_tolerance`` at ``tolerances_cm``, ``n``,
+        ``f1`` (the pause detector's mean boundary F1 against the tutor's pauses),
+        ``steps`` (mean steps executed), ``failures`` (reason -> count).
       emulation: the goal-emulation study's medians (cm): executed error of the grid's
         choice, of the refined one, of the best end of the exhaustive simulation; their
         predicted errors; ``n``.
       sweep_f1: the pause detector's F1 at the default noise, tremor and threshold of the
         sweep (None without a sweep).
       primitives: the primitives planned with.
+      oracle: as ``tasks``, for the oracle's imitations (oracle.py; empty without:
+        ``stage3.oracle_seeds``).
     """
 
     tasks: dict[str, dict[str, dict]]
     emulation: dict
     sweep_f1: float | None
     primitives: tuple[str, ...]
+    oracle: dict = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> dict:
         d = dataclasses.asdict(self)
@@ -68,6 +73,7 @@ class Stage3Result:
       emulation: the goal-emulation study, one row per goal.
       sweep: the pause detector's sweep, one row per (noise, tremor, threshold).
       summary: the headline numbers; seconds: wall time of each part.
+      oracle: the oracle's records, as ``records`` (``stage3/oracle.json``).
     """
 
     records: list[dict]
@@ -76,6 +82,7 @@ class Stage3Result:
     sweep: list[dict]
     summary: Stage3Summary
     seconds: dict[str, float]
+    oracle: list[dict] = dataclasses.field(default_factory=list)
 
 
 def planner_of(cfg: RunConfig, executed: list[dict], predictors: Predictors, grid=None) -> Planner:
@@ -124,12 +131,14 @@ def run_stage3(
     s3 = cfg.stage3
     executed, names, kinds, planner, swipes = robot_of(cfg, executed, predictors, log)
     seconds: dict[str, float] = {}
-    records, examples = [], []
+    records, examples, best = [], [], []
+    coarse = planner_of(cfg, executed, predictors, s3.exhaustive)  # the exhaustive ends
     for t, task in enumerate(s3.tasks):
         t0 = time.perf_counter()
-        rec, ex, secs = run_task(cfg, t, planner, names, kinds, swipes, log)
+        rec, ex, secs, top = run_task(cfg, t, planner, names, kinds, swipes, log, coarse)
         records += rec
         examples += ex
+        best += top
         for k, v in secs.items():
             seconds[f"{task.name}_{k}"] = v
         rates = {
@@ -143,13 +152,18 @@ def run_stage3(
             f"stage 3: {task.name}: {len(rec)} imitations in {time.perf_counter() - t0:.1f} s; "
             + ", ".join(f"{k} {v:.2f} (precise {p:.2f})" for k, (v, p) in rates.items())
         )
+        if top:
+            won = {d.name: np.mean([r["success"] for r in top if r["kind"] == d.name])
+                   for d in task.demos}  # fmt: skip
+            log(f"stage 3: {task.name}: the oracle on {len(top)} demonstrations: "
+                + ", ".join(f"{k} {v:.2f}" for k, v in won.items()))  # fmt: skip
     t0 = time.perf_counter()
-    coarse = planner_of(cfg, executed, predictors, s3.exhaustive)  # the exhaustive ends
     emulation = emulation_study(cfg, planner, coarse, names, kinds, swipes, log)
     seconds["emulation_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     sweep = pause_sweep(cfg, log)
     seconds["sweep_s"] = time.perf_counter() - t0
+    oracle = summarize(best, s3.goal_tolerance) if best else {}
     summary = Stage3Summary(summarize(records, s3.goal_tolerance), emulation_summary(emulation),
-                            sweep_f1(sweep, s3), tuple(names))  # fmt: skip
-    return Stage3Result(records, examples, emulation, sweep, summary, seconds)
+                            sweep_f1(sweep, s3), tuple(names), oracle)  # fmt: skip
+    return Stage3Result(records, examples, emulation, sweep, summary, seconds, best)

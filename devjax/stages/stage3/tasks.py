@@ -31,6 +31,7 @@ from devjax.stages.config import RunConfig, Stage3Config, TaskConfig
 from devjax.stages.primitives import camera_of
 from devjax.stages.sequences import SceneRunner
 from devjax.stages.stage3.imitate import ImitationSettings, imitate
+from devjax.stages.stage3.oracle import oracle_imitate
 from devjax.stages.stage3.planner import Planner
 from devjax.stages.stage3.segmentation import boundary_f1
 from devjax.stages.stage3.subgoals import Segmentation, segment
@@ -142,9 +143,13 @@ class Attempt(NamedTuple):
     demo: Demonstration
 
 
-def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log: Log):
+def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log: Log,
+             oracle: Planner | None = None):  # fmt: skip
     """Every demonstration of task ``t`` (all kinds, all seeds) and its imitation; the
-    records, the examples and the wall times (watch, imitate)."""
+    records, the examples and the wall times (watch, imitate). With ``oracle`` (a planner
+    whose grids are the candidates: oracle.py), the first ``stage3.oracle_seeds``
+    demonstrations of each kind are imitated again by the oracle, and their records
+    follow as a fourth result (else an empty list)."""
     s3 = cfg.stage3
     task = s3.tasks[t]
     dt = 1.0 / s3.frame_rate
@@ -161,15 +166,24 @@ def run_task(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes, log
     examples = [_example(rec, a.demo, w, seg, dt)
                 for rec, a, (w, seg) in zip(records, attempts, seen, strict=True)
                 if a.seed == 0]  # fmt: skip
-    return records, examples, seconds
+    best: list[dict] = []
+    if oracle is not None and s3.oracle_seeds > 0:
+        chosen = [a for a in attempts if a.seed < s3.oracle_seeds]
+        best, _, secs = imitate_all(cfg, t, oracle, names, kinds, swipes, chosen, key,
+                                    by_simulation=True)  # fmt: skip
+        seconds["oracle_s"] = secs["imitate_s"]
+    return records, examples, seconds, best
 
 
 def imitate_all(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes,
-                attempts: list[Attempt], key) -> tuple[list[dict], list[tuple], dict]:  # fmt: skip
+                attempts: list[Attempt], key, by_simulation: bool = False,
+                ) -> tuple[list[dict], list[tuple], dict]:  # fmt: skip
     """Watch every attempt's demonstration of task ``t`` and imitate them all together in
     one scene runner (camera noise from ``key``). Returns one record per attempt (as in
     imitations.json), what the robot saw and made of each ((Watched, Segmentation), None
-    where it saw or parsed nothing) and the wall times (watch, imitate)."""
+    where it saw or parsed nothing) and the wall times (watch, imitate). With
+    ``by_simulation`` the steps are the oracle's (oracle.py: every end of the planner's
+    grids simulated from the true state), not the predictors'."""
     s3 = cfg.stage3
     task = s3.tasks[t]
     scene = tuple(get_object(n) for n in task.objects)
@@ -210,8 +224,9 @@ def imitate_all(cfg: RunConfig, t: int, planner: Planner, names, kinds, swipes,
         goals = [seg.states[1:] if seg is not None else np.zeros((0, len(scene), 43))
                  for seg, _ in segs]  # fmt: skip
         movers = [seg.movers if seg is not None else () for seg, _ in segs]
-        final, logs = imitate(runner, planner, names, kinds, swipes, state, goals,
-                              settings_of(s3), movers)  # fmt: skip
+        how = oracle_imitate if by_simulation else imitate
+        final, logs = how(runner, planner, names, kinds, swipes, state, goals, movers=movers,
+                          settings=settings_of(s3))  # fmt: skip
         seconds["imitate_s"] = time.perf_counter() - t0
         centre = runner.index.objects_qpos[:, None] + np.arange(3)
         truth = final.qpos[:, centre]  # (n, K, 3)
@@ -295,7 +310,7 @@ def summarize(records: list[dict], goal_tolerance: float) -> dict[str, dict[str,
             kept = np.array([r["kept"] for r in rs])
             table[task][kind] = {
                 "success_rate": won / len(rs),
-                "success_ci95": wilson(won, len(rs)),
+                "success_ci95": list(wilson(won, len(rs))),  # JSON's form
                 "precise_rate": float(np.mean([r["precise_success"] for r in rs])),
                 "precise_tolerance_cm": 100 * goal_tolerance,
                 "goal_error_cm": {
