@@ -38,9 +38,12 @@ def classifier(yes: bool):
                     jnp.ones(1))  # fmt: skip
 
 
-def planner_of(effects, affords=(True, True)):
+def planner_of(effects, affords=(True, True), held=None):
+    """The planner (and predictors) of ``effects`` on the table and ``held`` in the hand
+    (None: the table's models for both, as one eff_b learned from both)."""
     pred = Predictors(dict(zip(NAMES, map(classifier, affords), strict=True)),
-                      dict(zip(NAMES, effects, strict=True)))  # fmt: skip
+                      dict(zip(NAMES, effects, strict=True)), {},
+                      dict(zip(NAMES, held, strict=True)) if held else {})  # fmt: skip
     return make_planner(pred, TARGETS, REACH, HEIGHTS, rings=4, directions=8, levels=3,
                         held_heights=HELD), pred  # fmt: skip
 
@@ -56,7 +59,8 @@ def scene(rng, k=2):
 @pytest.fixture(scope="module")
 def random_planner():
     rng = np.random.default_rng(0)
-    return planner_of([random_model(rng, 4), random_model(rng, 4)])
+    table = [random_model(rng, 4), random_model(rng, 4)]
+    return planner_of(table, held=[random_model(rng, 4), random_model(rng, 4)])
 
 
 def brute_force(planner, pred, state, goal, held):
@@ -71,7 +75,8 @@ def brute_force(planner, pred, state, goal, held):
             ends = np.asarray(planner.ends_held[b] if k == held else planner.ends[b])
             for end in ends:
                 nxt = state.copy()
-                nxt[k, :4] += np.asarray(pred.eff(name, state[k], end))
+                eff = pred.eff_held if k == held else pred.eff
+                nxt[k, :4] += np.asarray(eff(name, state[k], end))
                 err = float(state_error(planner, jnp.asarray(nxt), jnp.asarray(goal)))
                 if err < best[3]:
                     best = (b, k, end, err)
@@ -161,10 +166,10 @@ def test_forward_chaining_chains_predictions_and_beats_one_step(random_planner):
         prev = nxt
 
 
-def interpolant(rng, f, s=150, gamma=0.5):
+def interpolant(rng, f, s=150, gamma=0.5, heights=HEIGHTS):
     """A kernel machine fitted (exact RBF interpolation) to ``f(end) -> (4,)`` on random
-    ends of the grid's region."""
-    ends = np.c_[rng.uniform(-0.17, 0.17, (s, 2)), rng.uniform(0.0, 0.12, s)]
+    ends of the grid's region (its ``heights``)."""
+    ends = np.c_[rng.uniform(-0.17, 0.17, (s, 2)), rng.uniform(*heights, s)]
     scale = 0.1
     z = ends / scale
     k = np.exp(-gamma * ((z[:, None] - z[None]) ** 2).sum(-1))
@@ -194,6 +199,28 @@ def test_known_answer_a_carry_of_half_the_end():
     fine = refine(planner, step, s, g, z, jnp.int32(-1), iterations=200)
     assert float(fine.error) < 0.002
     np.testing.assert_allclose(np.asarray(fine.end)[:2], [0.06, 0.08], atol=0.01)
+
+
+def test_known_answer_in_the_hand_the_in_hand_predictor_plans():
+    """On the table a grasp does nothing; in the hand it carries the object by its whole
+    end: holding the object, the planner finds the carry (the in-hand model's answer) and
+    refinement brings it within 2 mm; with the table's models alone there is no step."""
+    rng = np.random.default_rng(6)
+    still = interpolant(rng, lambda e: np.zeros(4), heights=HELD)
+    carry = interpolant(rng, lambda e: np.r_[0.0, e[0], e[1], 0.0], heights=HELD)
+    state = scene(rng, 1)
+    goal = state.copy()
+    goal[0, 1:3] += [0.05, -0.06]
+    s, g, z = jnp.asarray(state), jnp.asarray(goal), jnp.asarray(state[:, 3])
+    planner, _ = planner_of([still, still], held=[still, carry])
+    step = best_step(planner, s, g, jnp.int32(0), z)
+    assert NAMES[int(step.primitive)] == "grasp" and int(step.obj) == 0
+    fine = refine(planner, step, s, g, z, jnp.int32(0), iterations=200)
+    assert float(fine.error) < 0.002
+    np.testing.assert_allclose(np.asarray(fine.end)[:2], [0.05, -0.06], atol=0.01)
+    table_only, _ = planner_of([still, still])
+    step = best_step(table_only, s, g, jnp.int32(0), z)
+    assert float(step.error) > 0.07  # nothing moves it
 
 
 def test_batched_over_goals_with_vmap(random_planner):

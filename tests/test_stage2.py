@@ -12,12 +12,15 @@ from canonical import TINY_STAGE2
 from devjax.run import config, pipeline
 from devjax.run import stage2 as stage2_run
 from devjax.stages import RunConfig, apply_effect, kind_of, load_predictors
+from devjax.stages.predictors import save_predictors
 from devjax.stages.stage2 import (
     effect_curves,
     executed_primitives,
     judge_success,
     signature_set,
 )
+from devjax.stages.stage2.curves import effect_rows
+from devjax.stages.stage2.models import fit_predictors
 
 TINY = TINY_STAGE2
 
@@ -100,6 +103,50 @@ def test_predictors_load_and_predict_batched(run_dir):
         pred.aff("juggle", f)
     with pytest.raises(ValueError, match="shape"):
         pred.aff(pred.primitives[0], f[:, :40])
+
+
+def test_the_in_hand_effect_predictors_learn_from_every_in_hand_execution(run_dir, tmp_path):
+    """stage2.in_hand_effect own (the default): eff_b learns from the successful executions
+    that began on the table, each primitive's in-hand predictor from all that began in the
+    hand, and eff_held answers with it; shared: one eff_b. The tiny run's Stage I finds no
+    grasp (so no in-hand executions): the second execution of each object is flagged as
+    in-hand here."""
+    with np.load(run_dir / "stage2" / "effect.npz") as z:
+        eff = {k: z[k] for k in z.files}
+    with np.load(run_dir / "stage2" / "affordance.npz") as z:
+        aff = {k: z[k] for k in z.files}
+    executed = _read(run_dir, "executed.json")
+    curves, summary = _read(run_dir, "curves.json"), _read(run_dir, "summary.json")
+    assert set(summary["in_hand_effect_error_cm"]) == {
+        b for b, c in curves["in_hand"].items() if c["points"]
+    }
+    first = np.r_[True, eff["object"][1:] != eff["object"][:-1]]
+    eff["in_hand"] = ~first & (eff["primitive"] == 0)
+    eff["success"][eff["in_hand"]] = False  # an in-hand row learns whatever its outcome
+    for b in range(len(executed)):
+        table, held = effect_rows(eff, b, "table"), effect_rows(eff, b, "in_hand")
+        shared = effect_rows(eff, b, "shared")
+        assert eff["success"][table].all() and not eff["in_hand"][table].any()
+        assert eff["in_hand"][held].all() and (eff["primitive"][held] == b).all()
+        assert set(shared) == set(table) | set(held[eff["success"][held]])
+    with pytest.raises(ValueError, match="part must be one of"):
+        effect_rows(eff, 0, "palm")
+    name = executed[0]["name"]
+    rows = effect_rows(eff, 0, "in_hand")
+    assert len(rows) >= 2
+    f, end = np.nan_to_num(eff["feat_before"][rows]), eff["end"][rows]
+    pred, _ = fit_predictors(aff, eff, executed, tiny("ml.folds=2"))
+    assert set(pred.effect_held) == {name}
+    own = np.asarray(pred.eff_held(name, f, end))
+    assert own.shape == (len(rows), 4) and not np.allclose(own, pred.eff(name, f, end))
+    save_predictors(tmp_path, pred)
+    back = load_predictors(tmp_path)
+    assert set(back.effect_held) == {name}
+    np.testing.assert_allclose(back.eff_held(name, f, end), own, atol=1e-6)
+    shared, _ = fit_predictors(aff, eff, executed,
+                               tiny("ml.folds=2", "stage2.in_hand_effect=shared"))  # fmt: skip
+    assert not shared.effect_held
+    np.testing.assert_array_equal(shared.eff_held(name, f, end), shared.eff(name, f, end))
 
 
 def test_same_seed_same_curves_and_resume_across_the_stage_boundary(run_dir, tmp_path):
@@ -193,6 +240,7 @@ def test_result_rule_and_executed_primitives():
         ("stage2.in_hand_trials=-1", "in_hand_trials"),
         ("stage2.in_hand_offsets=palm", "in_hand_offsets"),
         ("stage2.in_hand_end_reach=[0.1,0.0]", "in_hand_end_reach"),
+        ("stage2.in_hand_effect=both", "in_hand_effect"),
         ("stage3.oracle_seeds=-1", "oracle_seeds"),
         ("stage2.study_heights=[0.5]", "study_heights"),
         ("stage2.random_objects=-1", "random_objects"),

@@ -1,7 +1,8 @@
 """Stage II in a run directory: what it writes, and its section of report.md.
 
 stage2/affordance.npz, effect.npz   the executions
-stage2/curves.json                  the learning curves (Figs. 11, 12)
+stage2/curves.json                  the learning curves (Figs. 11, 12; ``in_hand``: the
+                                    in-hand effect predictors', stage2.in_hand_effect own)
 stage2/models.npz, models.json      the predictors (``load_predictors``)
 stage2/study.json                   the Fig. 13 study
 stage2/objects.json, executed.json  per object; the executed primitives
@@ -40,7 +41,8 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> Stag
     res = run_stage2(cfg, primitives, log, progress)
     for name, arrays in res.data.items():
         np.savez_compressed(out / f"{name}.npz", **arrays)
-    curves = {"affordance": res.affordance_curves, "effect": res.effect_curves}
+    curves = {"affordance": res.affordance_curves, "effect": res.effect_curves,
+              "in_hand": res.in_hand_curves}  # fmt: skip
     write_json(out / "curves.json", curves)
     save_predictors(out, res.predictors)
     write_json(out / "study.json", res.study)
@@ -52,7 +54,8 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> Stag
         write_json(out / "ml_comparison.json", res.comparison)
     figures.learning_curves(res.affordance_curves, out / "fig11.png", "accuracy (%)",
                             "Affordance detection on unseen objects", percent=True)  # fmt: skip
-    figures.learning_curves(res.effect_curves, out / "fig12.png", "error (cm)",
+    held = {f"{b} (in the hand)": c for b, c in res.in_hand_curves.items()}
+    figures.learning_curves({**res.effect_curves, **held}, out / "fig12.png", "error (cm)",
                             "Effect prediction error on unseen objects", percent=False)  # fmt: skip
     if res.study:
         figures.effect_study(res.study, out / "fig13.png")
@@ -118,7 +121,10 @@ def report(d: Path) -> list[str]:
         e = curves["effect"].get(b, {}).get("points") or [{}]
         a, e = a[-1], e[-1]
         axes = ", ".join(f"{v:.2f}" for v in e.get("axis_error_cm", ())) or "-"
-        held = f"{e['in_hand_error_cm']:.2f}" if "in_hand_error_cm" in e else "-"
+        # The in-hand error: of b's own in-hand predictor, else of the shared eff_b.
+        own = (curves.get("in_hand", {}).get(b, {}).get("points") or [{}])[-1]
+        held = ("-" if "mean" not in own and "in_hand_error_cm" not in e
+                else f"{own.get('mean', e.get('in_hand_error_cm')):.2f}")  # fmt: skip
         lines.append(
             f"| {b} | {_pct(a.get('mean'))} | {_pct(a.get('base'))} | "
             f"{e['mean']:.2f} +- {e['std']:.2f} | {axes} | {held} | {e['no_motion_cm']:.2f} | "
@@ -127,18 +133,20 @@ def report(d: Path) -> list[str]:
             else f"| {b} | {_pct(a.get('mean'))} | {_pct(a.get('base'))} | - | - | - | - | - |"
         )
     lines += ["", "Learning curves (mean over the splits; training objects in brackets):", ""]
-    for kind, unit in (("affordance", "%"), ("effect", "cm")):
-        for b, c in curves[kind].items():
+    for kind, unit in (("affordance", "%"), ("effect", "cm"), ("in_hand", "cm")):
+        for b, c in curves.get(kind, {}).items():
             pts = ", ".join(
                 f"[{p['train_objects']}] {100 * p['mean'] if unit == '%' else p['mean']:.1f}"
                 for p in c["points"]
             )
             if not c["points"] and "objects" in c:
                 pts = (
-                    f"none: {c['n']} successful executions on {c['objects']} objects, fewer "
+                    f"none: {c['n']} {'in-hand' if kind == 'in_hand' else 'successful'} "
+                    f"executions on {c['objects']} objects, fewer "
                     f"than the {summary.test_objects + 1} objects a split needs"
                 )
-            lines.append(f"- {kind} {b} ({unit}): {pts}")
+            what = "effect in the hand" if kind == "in_hand" else kind
+            lines.append(f"- {what} {b} ({unit}): {pts}")
     lines += ["", "![Fig. 11 analogue](stage2/fig11.png)", "",
               "![Fig. 12 analogue](stage2/fig12.png)", ""]  # fmt: skip
     if study:

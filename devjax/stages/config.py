@@ -12,6 +12,7 @@ import dataclasses
 from devjax.engine.backend import BACKENDS
 from devjax.perception.camera import CameraConfig, check_sees_table
 from devjax.perception.features import PerceptionConfig
+from devjax.stages.predictors import IN_HAND_EFFECTS
 from devjax.stages.sequences import IN_HAND_OFFSETS
 from devjax.stages.stage3.imitate import ImitationSettings
 from devjax.stages.stage3.success import TaskSuccess
@@ -152,6 +153,12 @@ class Stage2Config:
         makes is made); ``object``, the held object's perceived centre, by way of the
         primitive's ``target`` (the rule before issue 49: the carry dips to the target,
         and the camera's bias on the held object moves the end; docs/stage3.md).
+      in_hand_effect: what predicts a primitive's effect on the object in the hand:
+        ``own``, its own effect predictor learned from every in-hand execution of that
+        primitive (``Predictors.effect_held``; a deviation from the paper, whose eff_b saw
+        objects on the table alone: docs/stage3.md), the table's eff_b learned from the
+        table's successful executions; ``shared``, one eff_b learned from the successful
+        executions of both (the rule before issue 49).
       test_objects: objects held out of training in every learning-curve split.
       train_sizes: numbers of training objects of the curves (None: 2, 5, 10, 15, 20, then
         50, 100, 200, 500, ..., and every object that is not a test object).
@@ -180,6 +187,7 @@ class Stage2Config:
     in_hand_end_height: tuple[float, float] | None = (-0.12, 0.06)
     in_hand_end_reach: tuple[float, float] = (0.0, 0.15)
     in_hand_offsets: str = "hand"
+    in_hand_effect: str = "own"
     test_objects: int = 6
     train_sizes: tuple[int, ...] | None = None
     splits: int = 50
@@ -237,6 +245,9 @@ class Stage2Config:
                 f"in_hand_offsets must be one of {list(IN_HAND_OFFSETS)}, got "
                 f"{self.in_hand_offsets!r}"
             )
+        if self.in_hand_effect not in IN_HAND_EFFECTS:
+            raise ValueError(f"in_hand_effect must be one of {list(IN_HAND_EFFECTS)}, got "
+                             f"{self.in_hand_effect!r}")  # fmt: skip
         if isinstance(self.in_hand_trials, bool) or self.in_hand_trials < 0:
             raise ValueError(f"in_hand_trials must be >= 0, got {self.in_hand_trials}")
         if self.study_heights is not None and (

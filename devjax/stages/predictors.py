@@ -7,7 +7,10 @@ them back, and Stage III (or a researcher) calls
 - ``aff(b, f) -> (M,) bool``: does an object with features f (M, 43) afford primitive b;
 - ``eff(b, f, end) -> (M, 4)``: the predicted effect of b with end offset ``end`` (M, 3) on
   it, ``f_after - f_before`` of the features in ``EFFECT_FEATURES`` (visibility, x, y, z;
-  paper footnote 5); ``apply_effect`` adds it to f.
+  paper footnote 5); ``apply_effect`` adds it to f;
+- ``eff_held(b, f, end) -> (M, 4)``: the same for an object in the hand (its offsets are
+  the hand's where ``stage2.in_hand_offsets`` is ``hand``): primitive b's own in-hand
+  predictor where Stage II learned one (``stage2.in_hand_effect: own``), else ``eff``'s.
 
 Both accept one object (43,) too, and run as jitted functions of an ``SVMModel`` pytree.
 """
@@ -32,6 +35,9 @@ EFFECT_FEATURES = (0, 1, 2, 3)  # visibility, position x, y, z
 EFFECT_NAMES = ("visibility", "x", "y", "z")
 MODELS_NAME = "models.npz"
 INDEX_NAME = "models.json"
+# What predicts the effect on a held object (stage2.in_hand_effect): its own model per
+# primitive, or the table's eff_b learned from both.
+IN_HAND_EFFECTS = ("own", "shared")
 
 
 class SVMModel(NamedTuple):
@@ -81,11 +87,21 @@ def _rows(a, width: int, name: str) -> tuple[Array, bool]:
 
 @dataclasses.dataclass(frozen=True)
 class Predictors:
-    """The affordance detector and effect predictor of every executed primitive."""
+    """The affordance detector and effect predictor of every executed primitive, and
+    (``effect_held``, where Stage II learned them) the effect predictors of the primitives
+    on the object in the hand."""
 
     affordance: dict[str, SVMModel]
     effect: dict[str, SVMModel]
     info: dict = dataclasses.field(default_factory=dict)
+    effect_held: dict[str, SVMModel] = dataclasses.field(default_factory=dict)
+
+    def held_model(self, b: str) -> SVMModel:
+        """Primitive b's effect predictor for the object in the hand: its own, else the
+        table's (one eff_b learned from both: ``stage2.in_hand_effect: shared``)."""
+        if b in self.effect_held:
+            return self.effect_held[b]
+        return self._model(self.effect, b, "effect")
 
     @property
     def primitives(self) -> tuple[str, ...]:
@@ -112,6 +128,15 @@ class Predictors:
         out = svm_output(self._model(self.effect, b, "effect"), jnp.concatenate([X, E], 1))
         return out[0] if single else out
 
+    def eff_held(self, b: str, f, end) -> Array:
+        """As ``eff``, for the object in the hand (``held_model``)."""
+        X, single = _rows(f, N_FEATURES, "f")
+        E, _ = _rows(end, 3, "end")
+        if E.shape[0] != X.shape[0]:
+            E = jnp.broadcast_to(E, (X.shape[0], 3))
+        out = svm_output(self.held_model(b), jnp.concatenate([X, E], 1))
+        return out[0] if single else out
+
 
 def apply_effect(f: Array, effect: Array) -> Array:
     """Features after an effect: f (..., 43) + effect (..., 4) on EFFECT_FEATURES."""
@@ -122,7 +147,9 @@ def save_predictors(directory: str | Path, predictors: Predictors) -> None:
     """Write models.npz and models.json into ``directory``."""
     d = Path(directory)
     arrays = {}
-    for kind, table in (("aff", predictors.affordance), ("eff", predictors.effect)):
+    tables = (("aff", predictors.affordance), ("eff", predictors.effect),
+              ("held", predictors.effect_held))  # fmt: skip
+    for kind, table in tables:
         for name, model in table.items():
             for field, value in model._asdict().items():
                 arrays[f"{kind}/{name}/{field}"] = np.asarray(value, np.float32)
@@ -130,6 +157,7 @@ def save_predictors(directory: str | Path, predictors: Predictors) -> None:
     index = {
         "affordance": list(predictors.affordance),
         "effect": list(predictors.effect),
+        "effect_held": list(predictors.effect_held),
         "effect_features": list(EFFECT_NAMES),
         **predictors.info,
     }
@@ -157,5 +185,10 @@ def load_predictors(run_dir: str | Path) -> Predictors:
             for n in names
         }
 
-    info = {k: v for k, v in index.items() if k not in ("affordance", "effect")}
-    return Predictors(table("aff", index["affordance"]), table("eff", index["effect"]), info)
+    try:
+        info = {k: v for k, v in index.items() if k not in ("affordance", "effect", "effect_held")}
+        return Predictors(table("aff", index["affordance"]), table("eff", index["effect"]), info,
+                          table("held", index.get("effect_held", [])))  # fmt: skip
+    except KeyError as e:
+        raise ValueError(f"the Stage II models in {str(d)!r} lack {e} (a damaged "
+                         f"{INDEX_NAME} or {MODELS_NAME}: `devjax check`)") from None  # fmt: skip

@@ -6,7 +6,11 @@ between predicted and measured final position of the effect predictor eff_b, on 
 held-out objects (learners.py: standardised inputs, hyper-parameters by object-grouped
 CV). The effect predictors learn the change of visibility and position (paper footnote 5)
 from the afforded (successful) executions; the position targets only from those where the
-object is seen afterwards (an unseen object has no measured position).
+object is seen afterwards (an unseen object has no measured position). With the object in
+the hand at the start (``stage2.in_hand_effect``, ``effect_rows``), a primitive's own
+in-hand predictor learns from all its in-hand executions: in the hand, every primitive acts
+on the held object (no affordance is asked, stage3/planner.py), so every outcome is an
+effect to predict.
 """
 
 from __future__ import annotations
@@ -45,6 +49,23 @@ def effect_targets(arrays: dict, rows: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return X, Y, measured
 
 
+EFFECT_PARTS = ("shared", "table", "in_hand")
+
+
+def effect_rows(arrays: dict, b: int, part: str = "shared") -> np.ndarray:
+    """The rows primitive b's effect predictor learns from: ``shared``, its successful
+    executions (on the table and in the hand alike); ``table``, its successful ones that
+    began on the table; ``in_hand``, all that began with the object in the hand."""
+    if part not in EFFECT_PARTS:
+        raise ValueError(f"part must be one of {list(EFFECT_PARTS)}, got {part!r}")
+    mine = usable(arrays) & (arrays["primitive"] == b)
+    held = arrays.get("in_hand", np.zeros(len(mine), bool))
+    if part == "in_hand":
+        return np.flatnonzero(mine & held)
+    ok = mine & arrays["success"]
+    return np.flatnonzero(ok & ~held if part == "table" else ok)
+
+
 def usable(arrays: dict) -> np.ndarray:
     """Executions that did not diverge and began with the object in view."""
     fb = arrays["feat_before"]
@@ -78,15 +99,17 @@ def affordance_curves(arrays, executed, cfg, backend=None, orders=None, sizes=No
     return out
 
 
-def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) -> dict:
+def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None,
+                  part: str = "shared") -> dict:  # fmt: skip
     """Per primitive: error (cm) between predicted and measured final position on held-out
-    objects, and the visibility prediction accuracy, for each number of training objects."""
+    objects, and the visibility prediction accuracy, for each number of training objects,
+    of the predictor learned from ``part``'s rows (``effect_rows``)."""
     s2, ml = cfg.stage2, cfg.ml
     mesh = sharding.mesh(cfg.devices)
     orders = curve_splits(cfg, s2.n_objects) if orders is None else orders
     out = {}
     for b, p in enumerate(executed):
-        rows = np.flatnonzero(usable(arrays) & arrays["success"] & (arrays["primitive"] == b))
+        rows = effect_rows(arrays, b, part)
         n_obj = len(np.unique(arrays["object"][rows]))
         if n_obj < s2.test_objects + 1:  # no split could hold out test objects and train
             out[p["name"]] = {"points": [], "seconds": 0.0, "n": int(len(rows)), "objects": n_obj}
@@ -103,7 +126,7 @@ def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None) 
             fit = fit_curve_point("svr", X, Y, masks[ok], folds[ok], ml, backend, mesh=mesh)
             err, vis, still, axes = _effect_errors(fit.pred, Y, measured, test[ok])
             extra = {}
-            if "in_hand" in arrays:  # the same error over the held starts alone
+            if part == "shared" and "in_hand" in arrays:  # the error over the held starts
                 held = test[ok] & arrays["in_hand"][rows][None]
                 some = (held & measured[1][None]).any(1)
                 if some.any():
@@ -146,15 +169,17 @@ def _point(m: int, values: np.ndarray, **extra) -> dict:
     return out
 
 
-def compare_backends(data: dict, executed: list[dict], cfg: RunConfig, orders) -> dict:
+def compare_backends(data: dict, executed: list[dict], cfg: RunConfig, orders,
+                     part: str = "shared") -> dict:  # fmt: skip
     """Both backends at the largest curve point on the first ``ml.compare_splits`` splits:
-    accuracy, error and time of each (the same splits, folds and grid)."""
+    accuracy, error and time of each (the same splits, folds and grid; the effect
+    predictors of ``part``'s rows)."""
     sub = orders[: cfg.ml.compare_splits]
     m = max(cfg.stage2.sizes)
     out = {}
     for backend in ("jax", "sklearn"):
         aff = affordance_curves(data["affordance"], executed, cfg, backend, sub, (m,))
-        eff = effect_curves(data["effect"], executed, cfg, backend, sub, (m,))
+        eff = effect_curves(data["effect"], executed, cfg, backend, sub, (m,), part)
         out[backend] = {
             "affordance_accuracy": {b: c["points"][0]["mean"] for b, c in aff.items()},
             "affordance_per_split": {b: c["points"][0]["per_split"] for b, c in aff.items()},

@@ -1,5 +1,6 @@
 """Stage II's models: aff_b and eff_b of every executed primitive refitted on every
-object, stored for ``load_predictors`` (predictors.py)."""
+object (and, with ``stage2.in_hand_effect: own``, each one's in-hand effect predictor),
+stored for ``load_predictors`` (predictors.py)."""
 
 from __future__ import annotations
 
@@ -7,18 +8,21 @@ import numpy as np
 
 from devjax.stages.learners import fit_models, grouped_folds
 from devjax.stages.predictors import Predictors
-from devjax.stages.stage2.curves import effect_targets, usable
+from devjax.stages.stage2.curves import effect_rows, effect_targets, usable
 from devjax.stages.stage2.trials import STREAM_FOLDS
 from kernels import sharding
 
 
 def fit_predictors(aff_arrays, eff_arrays, executed, cfg, backend=None) -> tuple[Predictors, dict]:
     """aff_b and eff_b of every executed primitive on every object (hyper-parameters by
-    object-grouped CV); (predictors, the grid points chosen and fit times)."""
+    object-grouped CV), and its in-hand effect predictor where ``stage2.in_hand_effect`` is
+    ``own`` and there were in-hand executions; (predictors, the grid points chosen and fit
+    times)."""
     ml = cfg.ml
     mesh = sharding.mesh(cfg.devices)
     order = np.random.default_rng([cfg.seed, STREAM_FOLDS]).permutation(cfg.stage2.n_objects)
-    aff, eff, info = {}, {}, {}
+    own = cfg.stage2.in_hand_effect == "own" and bool(eff_arrays.get("in_hand", [False]).any())
+    aff, eff, held, info = {}, {}, {}, {}
     for b, p in enumerate(executed):
         rows = np.flatnonzero(usable(aff_arrays) & (aff_arrays["primitive"] == b))
         folds = grouped_folds(aff_arrays["object"][rows], order, ml.folds)
@@ -35,14 +39,14 @@ def fit_predictors(aff_arrays, eff_arrays, executed, cfg, backend=None) -> tuple
         )
         aff[p["name"]] = model
         info[p["name"]] = {"affordance_grid_index": best[0].tolist(), "affordance_s": secs}
-        rows = np.flatnonzero(
-            usable(eff_arrays) & eff_arrays["success"] & (eff_arrays["primitive"] == b)
-        )
-        if len(rows) < ml.folds or not (eff_arrays["feat_after"][rows, 0] > 0.5).any():
-            continue
-        X, Y, measured = effect_targets(eff_arrays, rows)
-        folds = grouped_folds(eff_arrays["object"][rows], order, ml.folds)
-        model, best, secs = fit_models("svr", X, Y, measured, folds, ml, backend, mesh=mesh)
-        eff[p["name"]] = model
-        info[p["name"]].update(effect_grid_index=best.tolist(), effect_s=secs)
-    return Predictors(aff, eff, {"fits": info}), info
+        for part, table, tag in ((("table", eff, "effect"), ("in_hand", held, "effect_held"))
+                                 if own else (("shared", eff, "effect"),)):  # fmt: skip
+            rows = effect_rows(eff_arrays, b, part)
+            if len(rows) < ml.folds or not (eff_arrays["feat_after"][rows, 0] > 0.5).any():
+                continue
+            X, Y, measured = effect_targets(eff_arrays, rows)
+            folds = grouped_folds(eff_arrays["object"][rows], order, ml.folds)
+            model, best, secs = fit_models("svr", X, Y, measured, folds, ml, backend, mesh=mesh)
+            table[p["name"]] = model
+            info[p["name"]].update({f"{tag}_grid_index": best.tolist(), f"{tag}_s": secs})
+    return Predictors(aff, eff, {"fits": info}, held), info

@@ -7,8 +7,10 @@ III-C and IV-B, Figs. 11-13), from Stage I's primitives to the predictors.
    random three-dimensional ``end``, and ``in_hand_trials`` times starting with the object
    in the hand (trials.py's ``execute_in_hand``; the rows flagged ``in_hand``).
 3. **Learning curves** (curves.py, Figs. 11, 12) on unseen objects, and the comparison of
-   the jitted kernels with scikit-learn on the same splits.
-4. **Models** (models.py): aff_b and eff_b refitted on every object.
+   the jitted kernels with scikit-learn on the same splits; with ``in_hand_effect: own``,
+   the curves of the in-hand effect predictors too.
+4. **Models** (models.py): aff_b and eff_b (and the in-hand ones) refitted on every
+   object.
 5. **The Fig. 13 study** (study.py).
 """
 
@@ -60,7 +62,8 @@ class Stage2Summary:
       effect_error_cm: per primitive, the mean error of the predicted final position.
       effect_axis_error_cm: per primitive, the mean absolute error along x, y and z.
       in_hand_effect_error_cm: per primitive, the mean error on the executions that
-        started with the object in the hand (where there were any).
+        started with the object in the hand (where there were any): of its own in-hand
+        predictor (``in_hand_effect: own``), else of the shared eff_b.
       train_objects, test_objects, splits: that curve point's objects and splits.
       ml_backend: the learners' backend; primitives: the executed primitives.
       executions: how many executions each part ran (affordance, effect).
@@ -97,7 +100,8 @@ class Stage2Result:
       data: the executions, ``affordance`` and ``effect`` (arrays of ``trials.execute``
         with ``success``).
       executed: the executed primitives (``trials.executed_primitives``).
-      affordance_curves, effect_curves: the learning curves (curves.py).
+      affordance_curves, effect_curves: the learning curves (curves.py); in_hand_curves:
+        those of the in-hand effect predictors (empty unless ``in_hand_effect: own``).
       predictors: the models refitted on every object; fits: their chosen grid points.
       study: the Fig. 13 study (empty when neither grasp nor push has a model).
       comparison: the backends compared (None unless ``ml.compare``).
@@ -116,6 +120,7 @@ class Stage2Result:
     objects: list[dict]
     summary: Stage2Summary
     seconds: dict[str, float]
+    in_hand_curves: dict = dataclasses.field(default_factory=dict)
 
 
 def object_table(aff: dict, eff: dict, executed: list[dict], objects: list[ObjectSpec], world):
@@ -179,7 +184,11 @@ def run_stage2(
     orders = curve_splits(cfg, len(objects))
     t0 = time.perf_counter()
     aff_curves = affordance_curves(data["affordance"], executed, cfg, orders=orders)
-    eff_curves = effect_curves(data["effect"], executed, cfg, orders=orders)
+    own = s2.in_hand_effect == "own" and bool(data["effect"]["in_hand"].any())
+    part = "table" if own else "shared"
+    eff_curves = effect_curves(data["effect"], executed, cfg, orders=orders, part=part)
+    held_curves = (effect_curves(data["effect"], executed, cfg, orders=orders, part="in_hand")
+                   if own else {})  # fmt: skip
     timings["curves_s"] = time.perf_counter() - t0
     log(f"stage 2: learning curves, {len(orders)} splits, in {timings['curves_s']:.1f} s")
     t0 = time.perf_counter()
@@ -193,7 +202,7 @@ def run_stage2(
     comparison = None
     if cfg.ml.compare:
         t0 = time.perf_counter()
-        comparison = compare_backends(data, executed, cfg, orders)
+        comparison = compare_backends(data, executed, cfg, orders, part)
         timings["compare_s"] = time.perf_counter() - t0
         jx, sk = comparison["jax"]["seconds"], comparison["sklearn"]["seconds"]
         log(f"stage 2: backends compared in {timings['compare_s']:.1f} s: jax {jx:.1f} s, "
@@ -202,11 +211,17 @@ def run_stage2(
     error = {b: c["points"][-1]["mean"] for b, c in eff_curves.items() if c["points"]}
     last = {b: c["points"][-1] for b, c in eff_curves.items() if c["points"]}
     axis_error = {b: p["axis_error_cm"] for b, p in last.items()}
-    in_hand_error = {b: p["in_hand_error_cm"] for b, p in last.items() if "in_hand_error_cm" in p}
+    if own:
+        in_hand_error = {b: c["points"][-1]["mean"] for b, c in held_curves.items()
+                         if c["points"]}  # fmt: skip
+    else:
+        in_hand_error = {b: p["in_hand_error_cm"] for b, p in last.items()
+                         if "in_hand_error_cm" in p}  # fmt: skip
     for b, v in accuracy.items():
         axes = ", ".join(f"{e:.2f}" for e in axis_error.get(b, ()))
         effect = f", effect error {error[b]:.2f} cm (x, y, z {axes})" if b in error else ""
-        log(f"stage 2: {b:8s} affordance accuracy {100 * v:.1f} %{effect}")
+        held = f", in the hand {in_hand_error[b]:.2f} cm" if b in in_hand_error else ""
+        log(f"stage 2: {b:8s} affordance accuracy {100 * v:.1f} %{effect}{held}")
     return Stage2Result(
         data=data,
         executed=executed,
@@ -230,4 +245,5 @@ def run_stage2(
             in_hand_effect_error_cm=in_hand_error,
         ),
         seconds=timings,
+        in_hand_curves=held_curves,
     )

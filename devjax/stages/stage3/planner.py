@@ -2,7 +2,9 @@
 
 A state is the scene as perceived, ``S = [f_o0, ..., f_oK-1]`` (K, 43), with the object in
 the hand (-1: none). A step is (primitive b, object o, end): its predicted effect
-``eff_b(f_o, end)`` changes only object o's features (eq. 6, ``apply_effect``). The error of
+``eff_b(f_o, end)`` changes only object o's features (eq. 6, ``apply_effect``); on the
+object in the hand, the effect is primitive b's in-hand predictor's
+(``Predictors.held_model``: its own where Stage II learned one). The error of
 a state against a goal is the sum over objects of the weighted distance of their effect
 features (visibility, x, y, z; visibility weighted by ``vis_weight`` metres a unit).
 
@@ -53,6 +55,8 @@ class Planner(NamedTuple):
 
     Fields:
       effect: B effect predictors (one ``SVMModel`` each, 4 outputs).
+      effect_held: B effect predictors for the object in the hand (``held_model``; the
+        same models as ``effect`` where Stage II learned one eff_b from both).
       affordance: B affordance detectors.
       ends: (B, E, 3) float32 each primitive's grid of ends (offsets from the object).
       ends_held: (B, E, 3) the grid for the object in the hand (Stage II.b's in-hand
@@ -79,6 +83,7 @@ class Planner(NamedTuple):
     weights: Array
     reach_held: Array
     target_held: Array
+    effect_held: tuple[SVMModel, ...]
 
 
 def end_grid(
@@ -148,6 +153,7 @@ def make_planner(
         jnp.array([vis_weight, 1.0, 1.0, 1.0], jnp.float32),
         jnp.full(len(names), held_reach[1], jnp.float32),
         jnp.asarray(tgt_held),
+        tuple(predictors.held_model(b) for b in names),
     )
 
 
@@ -189,15 +195,22 @@ def object_ends(planner: Planner, state: Array, held: Array) -> Array:
 
 def predict_effects(planner: Planner, state: Array, held: Array) -> tuple[Array, Array]:
     """Every primitive's predicted effect on every object at every end of
-    ``object_ends``: (B, K, E, 4), and whether each object affords each primitive (B, K)
-    bool."""
+    ``object_ends``: (B, K, E, 4) (the held object's by the in-hand predictors), and
+    whether each object affords each primitive (B, K) bool."""
     k = state.shape[0]
     ends = object_ends(planner, state, held)
+    in_hand = (jnp.arange(k) == held)[:, None, None]  # (K, 1, 1)
+    f_held = state[jnp.maximum(held, 0)]
     effects, affords = [], []
-    for b, (eff, aff) in enumerate(zip(planner.effect, planner.affordance, strict=True)):
+    models = zip(planner.effect, planner.effect_held, planner.affordance, strict=True)
+    for b, (eff, eff_held, aff) in enumerate(models):
         e = ends.shape[2]
         x = jnp.concatenate([jnp.repeat(state, e, axis=0), ends[b].reshape(k * e, 3)], axis=1)
-        effects.append(svm_output(eff, x).reshape(k, e, 4))
+        table = svm_output(eff, x).reshape(k, e, 4)
+        # The held object alone through its in-hand predictor (one row of E ends).
+        xh = jnp.concatenate([jnp.broadcast_to(f_held, (e, N_FEATURES)), planner.ends_held[b]],
+                             axis=1)  # fmt: skip
+        effects.append(jnp.where(in_hand, svm_output(eff_held, xh)[None], table))
         affords.append(svm_output(aff, state)[:, 0] > 0)
     return jnp.stack(effects), jnp.stack(affords)
 
@@ -243,9 +256,13 @@ def best_step(planner: Planner, state: Array, goal: Array, held: Array, rest_z: 
     return step._replace(primitive=jnp.where(none, -1, step.primitive))
 
 
-def _effect_at(planner: Planner, b: int, f: Array, end: Array) -> Array:
+def _effect_at(planner: Planner, b: int, f: Array, end: Array, in_hand: Array) -> Array:
+    """(4,) primitive b's predicted effect on an object f (43,) with ``end``, by its
+    in-hand predictor where ``in_hand``."""
     x = jnp.concatenate([f, end])[None]
-    return svm_output(planner.effect[b], x)[0]
+    table = svm_output(planner.effect[b], x)[0]
+    held = svm_output(planner.effect_held[b], x)[0]
+    return jnp.where(in_hand, held, table)
 
 
 def _project(planner: Planner, b, end: Array, in_hand: Array) -> Array:
@@ -283,7 +300,9 @@ def _refine(planner, step, state, goal, rest_z, held, iterations, learning_rate)
 
     def per_primitive(b):
         def loss(end):
-            return jnp.linalg.norm(target - _effect_at(planner, b, f, end) * planner.weights)
+            return jnp.linalg.norm(
+                target - _effect_at(planner, b, f, end, in_hand) * planner.weights
+            )
 
         def body(carry, _):
             end, s = carry
@@ -292,7 +311,7 @@ def _refine(planner, step, state, goal, rest_z, held, iterations, learning_rate)
             return (_project(planner, b, optax.apply_updates(end, upd), in_hand), s), None
 
         (end, _), _ = jax.lax.scan(body, (step.end, opt.init(step.end)), None, iterations)
-        return end, _effect_at(planner, b, f, end)
+        return end, _effect_at(planner, b, f, end, in_hand)
 
     ends, effects = zip(*(per_primitive(b) for b in range(len(planner.effect))), strict=True)
     end = jnp.stack(ends)[jnp.maximum(step.primitive, 0)]
