@@ -16,6 +16,7 @@ from devjax.perception.features import POSITION, VISIBILITY
 from devjax.run import config, figures, pipeline
 from devjax.stages import SceneRunner, load_predictors
 from devjax.stages.stage3 import DemoStyle, boundary_f1, demonstrate, segment, watch
+from devjax.stages.stage3.budget import STEP_TYPES
 from devjax.stages.stage3.stage import run_stage3
 from devjax.world import get_object
 
@@ -99,7 +100,12 @@ def test_stage3_artifacts_summary_and_report(run_dir):
     for r in records:
         assert r["success"] == (r["failure"] == "")
         for st in r["steps"]:
-            assert set(st) >= {"primitive", "object", "end", "predicted_error", "ran"}
+            assert set(st) >= {"primitive", "object", "end", "predicted_error", "ran",
+                               "seen_before", "seen_after", "truth_before"}  # fmt: skip
+    assert set(summary["budget"]) == {"all", "task3"}
+    assert set(summary["budget"]["all"]) <= set(STEP_TYPES)
+    steps = sum(st["ran"] for r in records for st in r["steps"])
+    assert sum(b["n"] for b in summary["budget"]["all"].values()) == steps
     emu = _read(out, "emulation.json")
     assert len(emu) == 1 and set(emu[0]) >= {"grid", "refined", "exhaustive"}
     assert emu[0]["exhaustive"]["executed_cm"] >= 0

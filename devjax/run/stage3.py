@@ -125,6 +125,18 @@ def report(d: Path) -> list[str]:
                 lines.append(f"| {task} | {kind} | {100 * r['success_rate']:.0f} % | "
                              f"{100 * r['precise_rate']:.0f} % | "
                              f"{r['goal_error_cm']['median']:.1f} cm | {r['n']} |")  # fmt: skip
+    pooled = summary.budget.get("all", {})
+    if pooled:
+        lines += ["", "The error budget per step type, every task's imitations together "
+                  "(stage3/budget.py; medians, cm): the perceived outcome against the true one "
+                  "(perception), the predicted against the perceived (prediction), the "
+                  "predicted against the true (outcome), and that error's bias and spread:", "",
+                  "| step | n | perception | prediction | outcome | bias | spread |",
+                  "| --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+        for t, b in pooled.items():
+            lines.append(f"| {t} | {b['n']} | {b['perception_cm']:.1f} | "
+                         f"{b['prediction_cm']:.1f} | {b['outcome_cm']:.1f} | "
+                         f"{b['bias_cm']:.1f} | {b['spread_cm']:.1f} |")  # fmt: skip
     if (d / "fig_tolerance.png").exists():
         lines += ["", "![success against the goal tolerance](stage3/fig_tolerance.png)"]
     lines += ["", "![Fig. 14 analogue: the tasks](stage3/fig14.png)", "",

@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from devjax.perception.features import VISIBILITY
+from devjax.perception.features import POSITION, VISIBILITY
 from devjax.stages.sequences import SceneRunner, SceneState
 from devjax.stages.stage3.planner import Planner, beam_search, refine, state_error
 from devjax.world.swipe import SwipeParams
@@ -151,9 +151,12 @@ def imitate(
       object, end (3,), plan length and the plan's primitives (the first one runs), the
       predicted effect, the predicted error before and after refinement, the error
       before the step, whether it ran, the object held after it, the perceived error after
-      it, and how far (m) it truly moved each object, where they are after it, and how near
-      the moved object's path came to each (``moved``, ``truth_after`` (K, 3),
-      ``path_gap``: the simulation's truth, for reports; the robot never reads them).
+      it, where the robot saw the acted-on object before it (``seen_before`` (3,)) and every
+      object after it (``seen_after`` (K, 3)); and the simulation's truth, for reports and
+      the error budget (budget.py; the robot never reads them): where the acted-on object
+      was (``truth_before`` (3,)), how far (m) the step moved each object (``moved``),
+      where they are after it (``truth_after`` (K, 3)), and how near the moved object's
+      path came to each (``path_gap``).
     """
     s = len(state.scene_index)
     if len(goals) != s:
@@ -249,6 +252,9 @@ def imitate(
                 "ran": bool(res.ran[j]),
                 "held_after": int(res.held_after[j]),
                 "error_after": float(state_error_np(planner, after[j], g_after)),
+                "seen_before": cur[i, int(step.obj[i]), POSITION].round(4).tolist(),
+                "seen_after": after[j][:, POSITION].round(4).tolist(),
+                "truth_before": before[j][int(step.obj[i])].round(4).tolist(),
                 "moved": np.linalg.norm(sub.qpos[j][centre] - before[j], axis=1).round(4).tolist(),
                 "truth_after": sub.qpos[j][centre].round(4).tolist(),
                 "path_gap": [round(float(v), 4) for v in gap[j]],

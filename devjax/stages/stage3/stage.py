@@ -15,6 +15,7 @@ from devjax.stages.config import RunConfig
 from devjax.stages.predictors import Predictors
 from devjax.stages.primitives import primitive_params
 from devjax.stages.stage1 import kind_of
+from devjax.stages.stage3.budget import error_budget
 from devjax.stages.stage3.emulation import emulation_study, emulation_summary
 from devjax.stages.stage3.pause_sweep import pause_sweep, sweep_f1
 from devjax.stages.stage3.planner import Planner, make_planner
@@ -40,6 +41,8 @@ class Stage3Summary:
       primitives: the primitives planned with.
       oracle: as ``tasks``, for the oracle's imitations (oracle.py; empty without:
         ``stage3.oracle_seeds``).
+      budget: the error budget per step type (budget.py): ``all`` the tasks' steps
+        together, then per task.
     """
 
     tasks: dict[str, dict[str, dict]]
@@ -47,6 +50,7 @@ class Stage3Summary:
     sweep_f1: float | None
     primitives: tuple[str, ...]
     oracle: dict = dataclasses.field(default_factory=dict)
+    budget: dict = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> dict:
         d = dataclasses.asdict(self)
@@ -164,6 +168,9 @@ def run_stage3(
     sweep = pause_sweep(cfg, log)
     seconds["sweep_s"] = time.perf_counter() - t0
     oracle = summarize(best, s3.goal_tolerance) if best else {}
+    budget = {"all": error_budget(records)}
+    budget.update({t.name: error_budget([r for r in records if r["task"] == t.name])
+                   for t in s3.tasks})  # fmt: skip
     summary = Stage3Summary(summarize(records, s3.goal_tolerance), emulation_summary(emulation),
-                            sweep_f1(sweep, s3), tuple(names), oracle)  # fmt: skip
+                            sweep_f1(sweep, s3), tuple(names), oracle, budget)  # fmt: skip
     return Stage3Result(records, examples, emulation, sweep, summary, seconds, best)
