@@ -13,9 +13,10 @@ interval), the precise rate (3 cm), the median goal error, and the oracle's rate
 
 Variants (``--variants`` picks some): ``object-shared``, the rule before issue 49 (a held
 object's offsets from its perceived centre, one eff_b for the table and the hand);
-``hand-shared``, offsets from the hand, one eff_b; ``hand-own`` (the defaults), offsets from
-the hand and each primitive's own in-hand predictor; ``hand-own-x10``, that with ten times
-the in-hand executions.
+``hand-shared``, offsets from the hand, one eff_b; ``hand-own``, offsets from the hand and
+each primitive's own in-hand predictor; ``hand-follow``, that predictor learning the
+displacement less the end (the held object follows the hand); ``hand-follow-x10``, that
+with ten times the in-hand executions.
 """
 
 from __future__ import annotations
@@ -33,8 +34,9 @@ from _results import write
 VARIANTS = {
     "object-shared": ["stage2.in_hand_offsets=object", "stage2.in_hand_effect=shared"],
     "hand-shared": ["stage2.in_hand_effect=shared"],
-    "hand-own": [],
-    "hand-own-x10": ["stage2.in_hand_trials=40"],
+    "hand-own": ["stage2.in_hand_effect=own"],
+    "hand-follow": ["stage2.in_hand_effect=follow"],
+    "hand-follow-x10": ["stage2.in_hand_effect=follow", "stage2.in_hand_trials=40"],
 }
 
 

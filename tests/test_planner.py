@@ -38,12 +38,13 @@ def classifier(yes: bool):
                     jnp.ones(1))  # fmt: skip
 
 
-def planner_of(effects, affords=(True, True), held=None):
+def planner_of(effects, affords=(True, True), held=None, follows=False):
     """The planner (and predictors) of ``effects`` on the table and ``held`` in the hand
-    (None: the table's models for both, as one eff_b learned from both)."""
+    (None: the table's models for both, as one eff_b learned from both; ``follows``: the
+    held models predict the displacement less the end)."""
     pred = Predictors(dict(zip(NAMES, map(classifier, affords), strict=True)),
                       dict(zip(NAMES, effects, strict=True)), {},
-                      dict(zip(NAMES, held, strict=True)) if held else {})  # fmt: skip
+                      dict(zip(NAMES, held, strict=True)) if held else {}, follows)  # fmt: skip
     return make_planner(pred, TARGETS, REACH, HEIGHTS, rings=4, directions=8, levels=3,
                         held_heights=HELD), pred  # fmt: skip
 
@@ -204,7 +205,8 @@ def test_known_answer_a_carry_of_half_the_end():
 def test_known_answer_in_the_hand_the_in_hand_predictor_plans():
     """On the table a grasp does nothing; in the hand it carries the object by its whole
     end: holding the object, the planner finds the carry (the in-hand model's answer) and
-    refinement brings it within 2 mm; with the table's models alone there is no step."""
+    refinement brings it within 2 mm; with the table's models alone there is no step; with
+    in-hand models of the displacement less the end, a zero model is the carry."""
     rng = np.random.default_rng(6)
     still = interpolant(rng, lambda e: np.zeros(4), heights=HELD)
     carry = interpolant(rng, lambda e: np.r_[0.0, e[0], e[1], 0.0], heights=HELD)
@@ -221,6 +223,13 @@ def test_known_answer_in_the_hand_the_in_hand_predictor_plans():
     table_only, _ = planner_of([still, still])
     step = best_step(table_only, s, g, jnp.int32(0), z)
     assert float(step.error) > 0.07  # nothing moves it
+    # Learned as the displacement less the end (``follow``): a zero residual is the carry.
+    follow, pred = planner_of([still, still], held=[still, still], follows=True)
+    np.testing.assert_allclose(pred.eff_held("grasp", state[0], [0.05, -0.06, 0.0])[1:4],
+                               [0.05, -0.06, 0.0], atol=1e-4)  # fmt: skip
+    step = best_step(follow, s, g, jnp.int32(0), z)
+    fine = refine(follow, step, s, g, z, jnp.int32(0), iterations=200)
+    assert float(fine.error) < 0.002
 
 
 def test_batched_over_goals_with_vmap(random_planner):

@@ -12,7 +12,7 @@ from canonical import TINY_STAGE2
 from devjax.run import config, pipeline
 from devjax.run import stage2 as stage2_run
 from devjax.stages import RunConfig, apply_effect, kind_of, load_predictors
-from devjax.stages.predictors import save_predictors
+from devjax.stages.predictors import save_predictors, svm_output
 from devjax.stages.stage2 import (
     effect_curves,
     executed_primitives,
@@ -147,6 +147,16 @@ def test_the_in_hand_effect_predictors_learn_from_every_in_hand_execution(run_di
                                tiny("ml.folds=2", "stage2.in_hand_effect=shared"))  # fmt: skip
     assert not shared.effect_held
     np.testing.assert_array_equal(shared.eff_held(name, f, end), shared.eff(name, f, end))
+    # follow: the in-hand model learned the displacement less the end, eff_held adds it.
+    follow, _ = fit_predictors(aff, eff, executed,
+                               tiny("ml.folds=2", "stage2.in_hand_effect=follow"))  # fmt: skip
+    assert follow.held_follows and set(follow.effect_held) == {name}
+    raw = np.asarray(svm_output(follow.effect_held[name], np.c_[f, end]))
+    got = np.asarray(follow.eff_held(name, f, end))
+    np.testing.assert_allclose(got[:, 1:4], raw[:, 1:4] + end, atol=1e-6)
+    np.testing.assert_allclose(got[:, 0], raw[:, 0], atol=1e-6)
+    save_predictors(tmp_path, follow)
+    assert load_predictors(tmp_path).held_follows
 
 
 def test_same_seed_same_curves_and_resume_across_the_stage_boundary(run_dir, tmp_path):
@@ -241,6 +251,7 @@ def test_result_rule_and_executed_primitives():
         ("stage2.in_hand_offsets=palm", "in_hand_offsets"),
         ("stage2.in_hand_end_reach=[0.1,0.0]", "in_hand_end_reach"),
         ("stage2.in_hand_effect=both", "in_hand_effect"),
+        ("stage2.in_hand_effect=follow stage2.in_hand_offsets=object", "follow needs"),
         ("stage3.oracle_seeds=-1", "oracle_seeds"),
         ("stage2.study_heights=[0.5]", "study_heights"),
         ("stage2.random_objects=-1", "random_objects"),

@@ -157,8 +157,10 @@ class Stage2Config:
         ``own``, its own effect predictor learned from every in-hand execution of that
         primitive (``Predictors.effect_held``; a deviation from the paper, whose eff_b saw
         objects on the table alone: docs/stage3.md), the table's eff_b learned from the
-        table's successful executions; ``shared``, one eff_b learned from the successful
-        executions of both (the rule before issue 49).
+        table's successful executions; ``follow``, the same, learning the displacement
+        less the end (the hand's motion, which a held object follows: the robot's
+        hand-eye coordination; needs ``in_hand_offsets: hand``); ``shared``, one eff_b
+        learned from the successful executions of both (the rule before issue 49).
       test_objects: objects held out of training in every learning-curve split.
       train_sizes: numbers of training objects of the curves (None: 2, 5, 10, 15, 20, then
         50, 100, 200, 500, ..., and every object that is not a test object).
@@ -248,6 +250,9 @@ class Stage2Config:
         if self.in_hand_effect not in IN_HAND_EFFECTS:
             raise ValueError(f"in_hand_effect must be one of {list(IN_HAND_EFFECTS)}, got "
                              f"{self.in_hand_effect!r}")  # fmt: skip
+        if self.in_hand_effect == "follow" and self.in_hand_offsets != "hand":
+            raise ValueError("in_hand_effect: follow needs in_hand_offsets: hand (the end is the "
+                             f"hand's motion only then), not {self.in_hand_offsets!r}")  # fmt: skip
         if isinstance(self.in_hand_trials, bool) or self.in_hand_trials < 0:
             raise ValueError(f"in_hand_trials must be >= 0, got {self.in_hand_trials}")
         if self.study_heights is not None and (

@@ -10,7 +10,9 @@ them back, and Stage III (or a researcher) calls
   paper footnote 5); ``apply_effect`` adds it to f;
 - ``eff_held(b, f, end) -> (M, 4)``: the same for an object in the hand (its offsets are
   the hand's where ``stage2.in_hand_offsets`` is ``hand``): primitive b's own in-hand
-  predictor where Stage II learned one (``stage2.in_hand_effect: own``), else ``eff``'s.
+  predictor where Stage II learned one (``stage2.in_hand_effect: own`` or ``follow``),
+  else ``eff``'s. With ``follow`` the model learned the displacement less the end (a held
+  object follows the hand) and ``eff_held`` adds the end back (``held_follows``).
 
 Both accept one object (43,) too, and run as jitted functions of an ``SVMModel`` pytree.
 """
@@ -36,8 +38,9 @@ EFFECT_NAMES = ("visibility", "x", "y", "z")
 MODELS_NAME = "models.npz"
 INDEX_NAME = "models.json"
 # What predicts the effect on a held object (stage2.in_hand_effect): its own model per
-# primitive, or the table's eff_b learned from both.
-IN_HAND_EFFECTS = ("own", "shared")
+# primitive of the displacement less the hand's motion, or of the displacement, or the
+# table's eff_b learned from both.
+IN_HAND_EFFECTS = ("follow", "own", "shared")
 
 
 class SVMModel(NamedTuple):
@@ -89,12 +92,13 @@ def _rows(a, width: int, name: str) -> tuple[Array, bool]:
 class Predictors:
     """The affordance detector and effect predictor of every executed primitive, and
     (``effect_held``, where Stage II learned them) the effect predictors of the primitives
-    on the object in the hand."""
+    on the object in the hand: of the displacement less the end where ``held_follows``."""
 
     affordance: dict[str, SVMModel]
     effect: dict[str, SVMModel]
     info: dict = dataclasses.field(default_factory=dict)
     effect_held: dict[str, SVMModel] = dataclasses.field(default_factory=dict)
+    held_follows: bool = False
 
     def held_model(self, b: str) -> SVMModel:
         """Primitive b's effect predictor for the object in the hand: its own, else the
@@ -135,6 +139,8 @@ class Predictors:
         if E.shape[0] != X.shape[0]:
             E = jnp.broadcast_to(E, (X.shape[0], 3))
         out = svm_output(self.held_model(b), jnp.concatenate([X, E], 1))
+        if self.held_follows and b in self.effect_held:
+            out = out.at[:, 1:4].add(E)
         return out[0] if single else out
 
 
@@ -158,6 +164,7 @@ def save_predictors(directory: str | Path, predictors: Predictors) -> None:
         "affordance": list(predictors.affordance),
         "effect": list(predictors.effect),
         "effect_held": list(predictors.effect_held),
+        "held_follows": predictors.held_follows,
         "effect_features": list(EFFECT_NAMES),
         **predictors.info,
     }
@@ -186,9 +193,11 @@ def load_predictors(run_dir: str | Path) -> Predictors:
         }
 
     try:
-        info = {k: v for k, v in index.items() if k not in ("affordance", "effect", "effect_held")}
+        own = ("affordance", "effect", "effect_held", "held_follows")
+        info = {k: v for k, v in index.items() if k not in own}
         return Predictors(table("aff", index["affordance"]), table("eff", index["effect"]), info,
-                          table("held", index.get("effect_held", [])))  # fmt: skip
+                          table("held", index.get("effect_held", [])),
+                          bool(index.get("held_follows", False)))  # fmt: skip
     except KeyError as e:
         raise ValueError(f"the Stage II models in {str(d)!r} lack {e} (a damaged "
                          f"{INDEX_NAME} or {MODELS_NAME}: `devjax check`)") from None  # fmt: skip

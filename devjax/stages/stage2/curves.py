@@ -38,12 +38,17 @@ def _split_masks(groups, orders, n_test, m, n_folds):
     return train, test, folds
 
 
-def effect_targets(arrays: dict, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def effect_targets(arrays: dict, rows: np.ndarray, follow: bool = False
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """Inputs (N, 46) = (f, end), targets (4, N) = (d visibility, dx, dy, dz), and which
-    targets were measured (4, N): position only where the object is seen after."""
+    targets were measured (4, N): position only where the object is seen after. With
+    ``follow`` the position targets are the displacement less the end (the hand's motion,
+    which a held object follows: ``stage2.in_hand_effect: follow``)."""
     fb, fa = arrays["feat_before"][rows], arrays["feat_after"][rows]
     X = np.c_[fb, arrays["end"][rows]]
     Y = (fa[:, :4] - fb[:, :4]).T
+    if follow:
+        Y[1:4] -= arrays["end"][rows].T
     seen_after = fa[:, 0] > 0.5
     measured = np.stack([np.ones(len(rows), bool)] + [seen_after] * 3)
     return X, Y, measured
@@ -100,10 +105,11 @@ def affordance_curves(arrays, executed, cfg, backend=None, orders=None, sizes=No
 
 
 def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None,
-                  part: str = "shared") -> dict:  # fmt: skip
+                  part: str = "shared", follow: bool = False) -> dict:  # fmt: skip
     """Per primitive: error (cm) between predicted and measured final position on held-out
     objects, and the visibility prediction accuracy, for each number of training objects,
-    of the predictor learned from ``part``'s rows (``effect_rows``)."""
+    of the predictor learned from ``part``'s rows (``effect_rows``; ``follow``: of the
+    displacement less the end, ``effect_targets``: the error is the same)."""
     s2, ml = cfg.stage2, cfg.ml
     mesh = sharding.mesh(cfg.devices)
     orders = curve_splits(cfg, s2.n_objects) if orders is None else orders
@@ -114,7 +120,7 @@ def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None,
         if n_obj < s2.test_objects + 1:  # no split could hold out test objects and train
             out[p["name"]] = {"points": [], "seconds": 0.0, "n": int(len(rows)), "objects": n_obj}
             continue
-        X, Y, measured = effect_targets(arrays, rows)
+        X, Y, measured = effect_targets(arrays, rows, follow)
         groups = arrays["object"][rows]
         points, secs = [], 0.0
         for m in sizes or s2.sizes:
@@ -132,7 +138,9 @@ def effect_curves(arrays, executed, cfg, backend=None, orders=None, sizes=None,
                 if some.any():
                     extra["in_hand_error_cm"] = _effect_errors(fit.pred, Y, measured, held)[0][some]
             # (splits left out above: their training objects gave no measured row)
-            point = _point(m, err, visibility_accuracy=vis, no_motion_cm=still, **extra)
+            # The baseline: no motion, or with ``follow`` the object following the hand.
+            base = {"follow_cm" if follow else "no_motion_cm": still}
+            point = _point(m, err, visibility_accuracy=vis, **base, **extra)
             point["axis_error_cm"] = np.round(axes.mean(0), 4).tolist()
             points.append(point)
             secs += fit.seconds

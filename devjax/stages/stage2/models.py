@@ -16,12 +16,13 @@ from kernels import sharding
 def fit_predictors(aff_arrays, eff_arrays, executed, cfg, backend=None) -> tuple[Predictors, dict]:
     """aff_b and eff_b of every executed primitive on every object (hyper-parameters by
     object-grouped CV), and its in-hand effect predictor where ``stage2.in_hand_effect`` is
-    ``own`` and there were in-hand executions; (predictors, the grid points chosen and fit
-    times)."""
+    ``own`` or ``follow`` and there were in-hand executions; (predictors, the grid points
+    chosen and fit times)."""
     ml = cfg.ml
     mesh = sharding.mesh(cfg.devices)
     order = np.random.default_rng([cfg.seed, STREAM_FOLDS]).permutation(cfg.stage2.n_objects)
-    own = cfg.stage2.in_hand_effect == "own" and bool(eff_arrays.get("in_hand", [False]).any())
+    rule = cfg.stage2.in_hand_effect
+    own = rule != "shared" and bool(eff_arrays.get("in_hand", [False]).any())
     aff, eff, held, info = {}, {}, {}, {}
     for b, p in enumerate(executed):
         rows = np.flatnonzero(usable(aff_arrays) & (aff_arrays["primitive"] == b))
@@ -44,9 +45,10 @@ def fit_predictors(aff_arrays, eff_arrays, executed, cfg, backend=None) -> tuple
             rows = effect_rows(eff_arrays, b, part)
             if len(rows) < ml.folds or not (eff_arrays["feat_after"][rows, 0] > 0.5).any():
                 continue
-            X, Y, measured = effect_targets(eff_arrays, rows)
+            follow = rule == "follow" and part == "in_hand"
+            X, Y, measured = effect_targets(eff_arrays, rows, follow)
             folds = grouped_folds(eff_arrays["object"][rows], order, ml.folds)
             model, best, secs = fit_models("svr", X, Y, measured, folds, ml, backend, mesh=mesh)
             table[p["name"]] = model
             info[p["name"]].update({f"{tag}_grid_index": best.tolist(), f"{tag}_s": secs})
-    return Predictors(aff, eff, {"fits": info}, held), info
+    return Predictors(aff, eff, {"fits": info}, held, rule == "follow" and bool(held)), info

@@ -7,8 +7,8 @@ III-C and IV-B, Figs. 11-13), from Stage I's primitives to the predictors.
    random three-dimensional ``end``, and ``in_hand_trials`` times starting with the object
    in the hand (trials.py's ``execute_in_hand``; the rows flagged ``in_hand``).
 3. **Learning curves** (curves.py, Figs. 11, 12) on unseen objects, and the comparison of
-   the jitted kernels with scikit-learn on the same splits; with ``in_hand_effect: own``,
-   the curves of the in-hand effect predictors too.
+   the jitted kernels with scikit-learn on the same splits; with ``in_hand_effect`` ``own``
+   or ``follow``, the curves of the in-hand effect predictors too.
 4. **Models** (models.py): aff_b and eff_b (and the in-hand ones) refitted on every
    object.
 5. **The Fig. 13 study** (study.py).
@@ -63,7 +63,7 @@ class Stage2Summary:
       effect_axis_error_cm: per primitive, the mean absolute error along x, y and z.
       in_hand_effect_error_cm: per primitive, the mean error on the executions that
         started with the object in the hand (where there were any): of its own in-hand
-        predictor (``in_hand_effect: own``), else of the shared eff_b.
+        predictor (``in_hand_effect`` ``own``, ``follow``), else of the shared eff_b.
       train_objects, test_objects, splits: that curve point's objects and splits.
       ml_backend: the learners' backend; primitives: the executed primitives.
       executions: how many executions each part ran (affordance, effect).
@@ -101,7 +101,7 @@ class Stage2Result:
         with ``success``).
       executed: the executed primitives (``trials.executed_primitives``).
       affordance_curves, effect_curves: the learning curves (curves.py); in_hand_curves:
-        those of the in-hand effect predictors (empty unless ``in_hand_effect: own``).
+        those of the in-hand effect predictors (empty with ``in_hand_effect: shared``).
       predictors: the models refitted on every object; fits: their chosen grid points.
       study: the Fig. 13 study (empty when neither grasp nor push has a model).
       comparison: the backends compared (None unless ``ml.compare``).
@@ -184,10 +184,11 @@ def run_stage2(
     orders = curve_splits(cfg, len(objects))
     t0 = time.perf_counter()
     aff_curves = affordance_curves(data["affordance"], executed, cfg, orders=orders)
-    own = s2.in_hand_effect == "own" and bool(data["effect"]["in_hand"].any())
+    own = s2.in_hand_effect != "shared" and bool(data["effect"]["in_hand"].any())
     part = "table" if own else "shared"
     eff_curves = effect_curves(data["effect"], executed, cfg, orders=orders, part=part)
-    held_curves = (effect_curves(data["effect"], executed, cfg, orders=orders, part="in_hand")
+    held_curves = (effect_curves(data["effect"], executed, cfg, orders=orders, part="in_hand",
+                                 follow=s2.in_hand_effect == "follow")
                    if own else {})  # fmt: skip
     timings["curves_s"] = time.perf_counter() - t0
     log(f"stage 2: learning curves, {len(orders)} splits, in {timings['curves_s']:.1f} s")

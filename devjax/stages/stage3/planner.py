@@ -57,6 +57,9 @@ class Planner(NamedTuple):
       effect: B effect predictors (one ``SVMModel`` each, 4 outputs).
       effect_held: B effect predictors for the object in the hand (``held_model``; the
         same models as ``effect`` where Stage II learned one eff_b from both).
+      held_follows: (B,) float32 1 where a primitive's ``effect_held`` learned the
+        displacement less the end (its position outputs add the end:
+        ``Predictors.held_follows``), else 0.
       affordance: B affordance detectors.
       ends: (B, E, 3) float32 each primitive's grid of ends (offsets from the object).
       ends_held: (B, E, 3) the grid for the object in the hand (Stage II.b's in-hand
@@ -84,6 +87,7 @@ class Planner(NamedTuple):
     reach_held: Array
     target_held: Array
     effect_held: tuple[SVMModel, ...]
+    held_follows: Array
 
 
 def end_grid(
@@ -139,6 +143,7 @@ def make_planner(
 
     lo, hi = bounds(tgt, reach, heights)
     lo_h, hi_h = bounds(tgt_held, held_reach, held_heights)
+    follows = [predictors.held_follows and b in predictors.effect_held for b in names]
     return Planner(
         tuple(predictors.effect[b] for b in names),
         tuple(predictors.affordance[b] for b in names),
@@ -154,6 +159,7 @@ def make_planner(
         jnp.full(len(names), held_reach[1], jnp.float32),
         jnp.asarray(tgt_held),
         tuple(predictors.held_model(b) for b in names),
+        jnp.asarray(follows, jnp.float32),
     )
 
 
@@ -210,7 +216,8 @@ def predict_effects(planner: Planner, state: Array, held: Array) -> tuple[Array,
         # The held object alone through its in-hand predictor (one row of E ends).
         xh = jnp.concatenate([jnp.broadcast_to(f_held, (e, N_FEATURES)), planner.ends_held[b]],
                              axis=1)  # fmt: skip
-        effects.append(jnp.where(in_hand, svm_output(eff_held, xh)[None], table))
+        held_eff = _follow(planner, b, svm_output(eff_held, xh), planner.ends_held[b])
+        effects.append(jnp.where(in_hand, held_eff[None], table))
         affords.append(svm_output(aff, state)[:, 0] > 0)
     return jnp.stack(effects), jnp.stack(affords)
 
@@ -261,8 +268,14 @@ def _effect_at(planner: Planner, b: int, f: Array, end: Array, in_hand: Array) -
     in-hand predictor where ``in_hand``."""
     x = jnp.concatenate([f, end])[None]
     table = svm_output(planner.effect[b], x)[0]
-    held = svm_output(planner.effect_held[b], x)[0]
+    held = _follow(planner, b, svm_output(planner.effect_held[b], x), end[None])[0]
     return jnp.where(in_hand, held, table)
+
+
+def _follow(planner: Planner, b, effect: Array, end: Array) -> Array:
+    """(M, 4) primitive b's in-hand effects with the end (M, 3) added to their positions
+    where its in-hand model learned the displacement less the end (``held_follows``)."""
+    return effect.at[:, 1:4].add(planner.held_follows[b] * end)
 
 
 def _project(planner: Planner, b, end: Array, in_hand: Array) -> Array:
