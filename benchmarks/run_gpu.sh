@@ -119,9 +119,9 @@ for s in "${steps[@]}"; do
     # and the planner on the card), the four variants at once; a call cut off resumes the
     # runs (--resume) in the next call on a warm machine.
     ablation) step ablation 540 env XLA_PYTHON_CLIENT_MEM_FRACTION=0.2 python3 \
-      benchmarks/stage3_ablation.py --out runs/ablation --tag card --jobs 4 --set backend=cpu \
-      ml.compare=false stage2.splits=10 stage3.emulation_goals=0 stage3.sweep_demos=0 \
-      stage3.oracle_seeds=4 ;;
+      benchmarks/bench_stage3_ablation.py --out runs/ablation --tag card --jobs 5 \
+      --set backend=cpu ml.compare=false stage2.splits=10 stage3.emulation_goals=0 \
+      stage3.sweep_demos=0 stage3.oracle_seeds=4 ;;
     # The GPU-marked tests (pytest from .whl): MJX parity on 256 swipes, the compiled
     # pallas SMO against the XLA loop.
     gpu-tests) step gpu-tests 150 env DEVJAX_TEST_PLATFORMS=cuda,cpu python3 -m pytest -q \

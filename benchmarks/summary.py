@@ -385,6 +385,26 @@ def _scaling(p: dict, others: list[dict]) -> list[Row]:
     return out
 
 
+def _stage3_ablation(p: dict, others: list[dict]) -> list[Row]:
+    """Per variant of the carry: Task 3's success with motionese against the oracle's on
+    the same subgoals (the ceiling; ratio: the share of it reached), with the in-hand
+    grasp's effect error."""
+    out = []
+    for name, v in p["variants"].items():
+        cell = v.get("tasks", {}).get("task3", {}).get("motionese")
+        if not cell:
+            continue
+        held = v["in_hand_effect_error_cm"].get("grasp")
+        grasp = f"; in-hand grasp error {held:.1f} cm" if held is not None else ""
+        oracle = cell.get("oracle_success_rate")
+        out.append((f"Stage III Task 3 with motionese, {name} (n {cell['n']}{grasp})",
+                    f"{100 * cell['success_rate']:.0f} %",
+                    "-" if oracle is None else f"the oracle: {100 * oracle:.0f} % "
+                    f"(n {cell['oracle_n']})",
+                    "-" if not oracle else f"{cell['success_rate'] / oracle:.2f}"))  # fmt: skip
+    return out
+
+
 # In the table's order.
 HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_rollout": _rollout,
@@ -401,6 +421,7 @@ HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_teaching": _teaching,
     "bench_scaling": _scaling,
     "bench_grasp": _grasp,
+    "bench_stage3_ablation": _stage3_ablation,
     "bench_settings": lambda p, o: [],  # pattern counts, not a figure of merit: see below
 }
 

@@ -2,14 +2,16 @@
 
 Each variant is the base config plus its overrides, run through stages 1-3 in its own run
 directory (``devjax run``; the variants as parallel processes, each with its share of the
-cores). The table it prints and writes (``benchmarks/results/stage3_ablation-TAG-DATE-HOST.json``)
-holds, per variant: Stage II's in-hand effect errors on unseen objects, and per task and
-kind of demonstration Stage III's success rate (the task's outcome, with its 95 % Wilson
-interval), the precise rate (3 cm), the median goal error, and the oracle's rate beside it
-(``stage3.oracle_seeds``). docs/stage3.md reads it.
+cores). The table it prints and writes (``benchmarks/results/``, as
+``bench_stage3_ablation-TAG-DATE-HOST.json``) holds, per variant: Stage II's in-hand
+effect errors on unseen objects, and per task and kind of demonstration Stage III's success
+rate (the task's outcome, with its 95 % Wilson interval), the precise rate (3 cm), the
+median goal error, and the oracle's rate beside it (``stage3.oracle_seeds``).
+docs/stage3.md reads it.
 
-    python benchmarks/stage3_ablation.py --out runs/ablation --tag vm \\
-        --set ml.compare=false stage2.splits=10 stage3.oracle_seeds=4
+    python benchmarks/bench_stage3_ablation.py --out runs/ablation --tag vm --jobs 2 \\
+        --set backend=cpu ml.compare=false stage2.splits=10 stage3.emulation_goals=0 \\
+        stage3.sweep_demos=0 stage3.oracle_seeds=4
 
 Variants (``--variants`` picks some): ``object-shared``, the rule before issue 49 (a held
 object's offsets from its perceived centre, one eff_b for the table and the hand);
@@ -74,10 +76,12 @@ def collect(out: Path, names: list[str]) -> dict:
         d = out / name
         try:
             s2 = json.loads((d / "stage2" / "summary.json").read_text())
-            s3 = json.loads((d / "stage3" / "summary.json").read_text())
         except FileNotFoundError as e:
             rows[name] = {"error": f"incomplete run: {e.filename}"}
             continue
+        # A run of stages 1-2 alone (its Stage II errors, no Stage III) has no tasks.
+        third = d / "stage3" / "summary.json"
+        s3 = json.loads(third.read_text()) if third.exists() else {"tasks": {}}
         tasks = {}
         for task, kinds in s3["tasks"].items():
             oracle = s3.get("oracle", {}).get(task, {})
@@ -119,6 +123,8 @@ def table(rows: dict) -> str:
         held = " / ".join(f"{row['in_hand_effect_error_cm'][b]:.1f}"
                           if b in row["in_hand_effect_error_cm"] else "-"
                           for b in ("grasp", "release", "push"))  # fmt: skip
+        if not row["tasks"]:
+            lines.append(f"| {name} | {held} | Stage III not run | | | | | | |")
         for task, kinds in row["tasks"].items():
             for kind, c in kinds.items():
                 lo, hi = c["success_ci95"]
@@ -150,7 +156,7 @@ def main(argv=None) -> None:
                 f"n {c['n']}")
                for name, row in rows.items() for task, kinds in row.get("tasks", {}).items()
                for kind, c in kinds.items()]  # fmt: skip
-    write(f"stage3_ablation-{args.tag}", {
+    write(f"bench_stage3_ablation-{args.tag}", {
         "config": args.config, "common_overrides": args.set, "variants": rows,
         "seconds": seconds, "jobs": args.jobs,
     }, figures)  # fmt: skip
