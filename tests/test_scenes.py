@@ -235,6 +235,37 @@ def test_a_held_objects_step_is_measured_from_the_hand(carried):
 def test_a_bad_in_hand_rule_is_refused(world_cfg):
     with pytest.raises(ValueError, match="in_hand_offsets"):
         SceneRunner(world_cfg, [(get_object("box5"),)], in_hand_offsets="palm")
+    with pytest.raises(ValueError, match="held_position"):
+        SceneRunner(world_cfg, [(get_object("box5"),)], held_position="guess")
+
+
+@pytest.mark.parametrize("rule", ["hand", "camera"])
+def test_a_held_object_out_of_view_is_where_the_hand_took_it(world_cfg, rule):
+    """The default camera's self-filter hides a held box5: after a carry it is out of view,
+    and the robot remembers it moved by the hand's displacement (held_position hand, the
+    truth within 1 cm), or where it last saw it (camera)."""
+    ends = np.array([[0.0, 0.12, 0.0], [0.1, 0.2, 0.1], [-0.15, 0.1, 0.2]])
+    s = len(ends)
+    with SceneRunner(world_cfg, [(get_object("box5"),)], CameraConfig(), backend="cpu",
+                     nthread=2, held_position=rule) as run:  # fmt: skip
+        start = run.reset(np.zeros(s, int), np.array([[[0.0, -0.05, np.nan]]] * s))
+        lift = _params(s, GRASP_TARGET, np.add(GRASP_TARGET, (0, 0, 0.09)), 0.28, -1)
+        up, _ = run.step(start, np.zeros(s, int), ["grasp"] * s, lift)
+        carry = _params(s, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), -1, -1)._replace(
+            end=ends.astype(np.float32)
+        )
+        over, _ = run.step(up, np.zeros(s, int), ["grasp"] * s, carry)
+        q0, mount = run.index.objects_qpos[0], run.index.mount_qpos
+    assert (up.held == 0).all() and (over.held == 0).all()
+    assert (over.perceived()[:, 0, 0] == 0).all()  # out of view
+    remembered = over.remembered()[:, 0, POSITION] - up.remembered()[:, 0, POSITION]
+    hand = over.qpos[:, mount] - up.qpos[:, mount]
+    truth = over.qpos[:, q0 : q0 + 3] - up.qpos[:, q0 : q0 + 3]
+    if rule == "hand":
+        np.testing.assert_allclose(remembered, hand, atol=1e-5)
+        np.testing.assert_allclose(remembered, truth, atol=0.01)
+    else:
+        np.testing.assert_array_equal(remembered, 0.0)
 
 
 def test_the_second_object_stays_put(carried):

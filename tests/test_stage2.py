@@ -253,6 +253,7 @@ def test_result_rule_and_executed_primitives():
         ("stage2.in_hand_effect=both", "in_hand_effect"),
         ("stage2.in_hand_effect=follow stage2.in_hand_offsets=object", "follow needs"),
         ("stage3.oracle_seeds=-1", "oracle_seeds"),
+        ("stage3.held_position=guess", "held_position"),
         ("stage2.study_heights=[0.5]", "study_heights"),
         ("stage2.random_objects=-1", "random_objects"),
         ("stage2.random_objects=many", "stage2.random_objects: expected an integer"),

@@ -13,7 +13,7 @@ from devjax.engine.backend import BACKENDS
 from devjax.perception.camera import CameraConfig, check_sees_table
 from devjax.perception.features import PerceptionConfig
 from devjax.stages.predictors import IN_HAND_EFFECTS
-from devjax.stages.sequences import IN_HAND_OFFSETS
+from devjax.stages.sequences import HELD_POSITIONS, IN_HAND_OFFSETS
 from devjax.stages.stage3.imitate import ImitationSettings
 from devjax.stages.stage3.success import TaskSuccess
 from devjax.stages.stage3.tutor import DemoStyle
@@ -406,6 +406,9 @@ class Stage3Config:
       contact_gap: a failure's report: another object displaced while the moved one's path
         came within this (m, centres) of it was shoved by it, else swept by the hand.
       emulation_goals: held-out single-step goals of the goal-emulation study (0: none).
+      held_position: where the robot remembers a held object the camera does not see:
+        ``hand``, moved with its hand (hand-eye coordination), or ``camera``, where it last
+        saw it (stages/sequences.py; the rule before issue 49).
       oracle_seeds: the first this many demonstrations of each task and kind are imitated
         again by the oracle (stage3/oracle.py: each step chosen by simulating every end of
         the ``exhaustive`` grid from the true state; 0: none).
@@ -447,6 +450,7 @@ class Stage3Config:
     contact_gap: float = 0.06
     emulation_goals: int = 6
     oracle_seeds: int = 0
+    held_position: str = "hand"
     exhaustive: tuple[int, int, int] = (3, 8, 3)
     sweep_noise: tuple[float, ...] = (0.0, 0.01, 0.02)
     sweep_tremor: tuple[float, ...] = (0.0, 0.002, 0.006)
@@ -476,6 +480,9 @@ class Stage3Config:
             raise ValueError("exhaustive needs rings >= 2, directions >= 3, levels >= 1")
         if self.plan_batch < 1:
             raise ValueError("plan_batch must be >= 1")
+        if self.held_position not in HELD_POSITIONS:
+            raise ValueError(f"held_position must be one of {list(HELD_POSITIONS)}, got "
+                             f"{self.held_position!r}")  # fmt: skip
         if self.emulation_goals < 0 or self.sweep_demos < 0 or self.oracle_seeds < 0:
             raise ValueError("emulation_goals, sweep_demos and oracle_seeds must be >= 0")
         if self.batch is not None and self.batch < 1:

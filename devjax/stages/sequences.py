@@ -26,6 +26,13 @@ at once: one engine batch per step, the S worlds in parallel.
   unless the camera sees it resting on the table (its perceived bottom within
   ``HOLD_LIFT`` of the table top: a large object the reflex closed against is touched, not
   held). A hand moved to another object lets go of the one it held.
+- **Where a held object the camera does not see is** (``held_position``). ``hand`` (the
+  default): the robot's hand-eye coordination (a built-in skill in the paper) moves its
+  remembered centre with the hand, by the hand's displacement in the step, while the same
+  object stays in the hand and out of view (hidden behind the fingers, or carried out of
+  the frame); ``camera``: it keeps its last seen place, as an object on the table does
+  (before issue 49: the robot planned from where it last saw the object, and carried it
+  on and on).
 - **What carries over.** The whole pose: objects where they came to rest (or hang in the
   hand), the hand and its fingers. Velocities start at zero: every step ends with the
   engine's settling time.
@@ -68,6 +75,8 @@ MATCH_RADIUS = 0.05
 HOLD_LIFT = 0.01
 # Where a step on the object in the hand measures its offsets from (module docstring).
 IN_HAND_OFFSETS = ("hand", "object")
+# Where a held object the camera does not see is (module docstring).
+HELD_POSITIONS = ("hand", "camera")
 
 
 @jax.jit
@@ -191,6 +200,8 @@ class SceneRunner:
       key: PRNG key of the depth noise (each step's images draw from ``fold_in``).
       in_hand_offsets: ``hand`` or ``object``, where a held object's step measures its
         offsets from (module docstring).
+      held_position: ``hand`` or ``camera``, where a held object out of view is
+        remembered (module docstring).
 
     Use as a context manager (the engine is closed on exit).
     """
@@ -209,12 +220,18 @@ class SceneRunner:
         settle_steps: int = 25,
         key: jax.Array | None = None,
         in_hand_offsets: str = "hand",
+        held_position: str = "hand",
     ):
         if in_hand_offsets not in IN_HAND_OFFSETS:
             raise ValueError(
                 f"in_hand_offsets must be one of {list(IN_HAND_OFFSETS)}, got {in_hand_offsets!r}"
             )
+        if held_position not in HELD_POSITIONS:
+            raise ValueError(
+                f"held_position must be one of {list(HELD_POSITIONS)}, got {held_position!r}"
+            )
         self.in_hand_offsets = in_hand_offsets
+        self.held_position = held_position
         self.world = world
         self.scenes = tuple(tuple(scene_objects(s)) for s in scenes)
         self.backend, self.backend_reason = resolve_backend(backend)
@@ -396,7 +413,7 @@ class SceneRunner:
             held_after[go[r.diverged]] = -1
         image = self.look(state.scene_index, new_q)
         tracked = _track_batch(jnp.asarray(image), jnp.asarray(state.memory))
-        seen, memory = (np.asarray(a) for a in tracked)
+        seen, memory = (np.array(a) for a in tracked)  # writable: held_position
         # A closed hand that touches an object the camera sees resting on the table has not
         # picked it up (a large object the reflex closed against, a grasp that slipped).
         holding = np.flatnonzero(held_after >= 0)
@@ -405,6 +422,15 @@ class SceneRunner:
             bottom = f[:, POSITION][:, 2] - 0.5 * f[:, SIZE][:, 2]
             resting = (f[:, VISIBILITY] > 0) & (bottom < self.world.table_top + HOLD_LIFT)
             held_after[holding[resting]] = -1
+        if self.held_position == "hand":
+            # The same object in the hand before and after, out of view: it moved with the
+            # hand (hand-eye coordination; the camera's last sight of it is stale).
+            kept = np.flatnonzero(ran & (state.held >= 0) & (held_after == state.held))
+            slot_k = state.slot_of[kept, held_after[kept]]
+            hidden = seen[kept, slot_k, VISIBILITY] <= 0
+            rows_h, slots_h = kept[hidden], slot_k[hidden]
+            moved = new_q[rows_h][:, idx.mount_qpos] - hand_now[rows_h]
+            memory[rows_h, slots_h, POSITION] = state.memory[rows_h, slots_h, POSITION] + moved
         new = dataclasses.replace(
             state, qpos=new_q, held=held_after, memory=memory, seen=seen, steps=state.steps + 1
         )
