@@ -13,12 +13,13 @@ docs/stage3.md reads it.
         --set backend=cpu ml.compare=false stage2.splits=10 stage3.emulation_goals=0 \\
         stage3.sweep_demos=0 stage3.oracle_seeds=4
 
-Variants (``--variants`` picks some): ``object-shared``, the rule before issue 49 (a held
-object's offsets from its perceived centre, one eff_b for the table and the hand);
-``hand-shared``, offsets from the hand, one eff_b; ``hand-own``, offsets from the hand and
-each primitive's own in-hand predictor; ``hand-follow``, that predictor learning the
-displacement less the end (the held object follows the hand); ``hand-follow-x10``, that
-with ten times the in-hand executions.
+Variants (``--variants`` picks some), each adding one change: ``object-shared``, the rules
+before issue 49 (a held object's offsets from its perceived centre, one eff_b for the table
+and the hand, a held object out of view remembered where last seen); ``hand-shared``,
+offsets from the hand; ``hand-own``, each primitive's own in-hand predictor;
+``hand-follow``, that predictor learning the displacement less the end (the held object
+follows the hand); ``hand-follow-eye``, a held object out of view moved with the hand
+(hand-eye coordination); ``hand-follow-x10``, ten times the in-hand executions.
 """
 
 from __future__ import annotations
@@ -33,11 +34,13 @@ from pathlib import Path
 
 from _results import write
 
+CAMERA = "stage3.held_position=camera"  # a held object out of view: where last seen
 VARIANTS = {
-    "object-shared": ["stage2.in_hand_offsets=object", "stage2.in_hand_effect=shared"],
-    "hand-shared": ["stage2.in_hand_effect=shared"],
-    "hand-own": ["stage2.in_hand_effect=own"],
-    "hand-follow": ["stage2.in_hand_effect=follow"],
+    "object-shared": ["stage2.in_hand_offsets=object", "stage2.in_hand_effect=shared", CAMERA],
+    "hand-shared": ["stage2.in_hand_effect=shared", CAMERA],
+    "hand-own": ["stage2.in_hand_effect=own", CAMERA],
+    "hand-follow": ["stage2.in_hand_effect=follow", CAMERA],
+    "hand-follow-eye": ["stage2.in_hand_effect=follow", "stage3.held_position=hand"],
     "hand-follow-x10": ["stage2.in_hand_effect=follow", "stage2.in_hand_trials=40"],
 }
 

@@ -25,9 +25,10 @@ def _step(prim, obj, held_after, seen_before, effect, seen_after, truth_after):
 
 
 def test_the_budget_of_known_steps():
-    """Two lifts and a carry of object 0 (object 1 stays): perception 1 cm, prediction
-    2 cm; the lifts' outcomes miss by (+-3, +-2, 0) cm (bias 0, spread 3.6 cm), the
-    carry's by (0, 4, 2) cm (bias 4.5 cm, spread 0)."""
+    """Two lifts (one in a scene of one object: the tasks' K differ) and a carry of object
+    0: the lifts seen 3 cm off and predicted 2 cm off what was seen, their outcomes missed
+    by (+-3, +-2, 0) cm (bias 0, spread 3.6 cm); the carry seen 4 cm off, predicted 2 cm
+    off, missed by (0, 4, 2) cm (bias 4.5 cm, spread 0)."""
     o = [0.0, 0.0, 0.0]
     lift_a = _step("grasp", 0, 0, o, [0.0, 0.0, 0.1], [[0.0, 0.02, 0.1], o],
                    [[0.03, 0.02, 0.1], o])  # fmt: skip
@@ -35,6 +36,8 @@ def test_the_budget_of_known_steps():
                    [[-0.03, -0.02, 0.1], o])  # fmt: skip
     carry = _step("grasp", 0, 0, [0.0, 0.0, 0.1], [0.1, 0.0, 0.0],
                   [[0.1, 0.0, 0.12], o], [[0.1, 0.04, 0.12], o])  # fmt: skip
+    lift_b["seen_after"] = lift_b["seen_after"][:1]  # a scene of one object: K differs
+    lift_b["truth_after"] = lift_b["truth_after"][:1]
     records = [{"steps": [lift_a, carry]}, {"steps": [lift_b]}]
     b = error_budget(records)
     assert set(b) == {"lift", "carry"}

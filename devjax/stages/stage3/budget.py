@@ -69,10 +69,9 @@ def error_budget(records: list[dict]) -> dict[str, dict]:
         steps = by.get(t)
         if not steps:
             continue
-        k = np.array([st["object"] for st in steps])
-        rows = np.arange(len(steps))
-        seen_after = np.array([st["seen_after"] for st in steps])[rows, k]  # (n, 3)
-        truth_after = np.array([st["truth_after"] for st in steps])[rows, k]
+        # The acted-on object's row of each step (the tasks' scenes differ in K).
+        seen_after = np.array([st["seen_after"][st["object"]] for st in steps])  # (n, 3)
+        truth_after = np.array([st["truth_after"][st["object"]] for st in steps])
         predicted = np.array([st["seen_before"] for st in steps]) + np.array(
             [st["predicted_effect"][1:4] for st in steps]
         )
