@@ -106,11 +106,11 @@ def test_predictors_load_and_predict_batched(run_dir):
 
 
 def test_the_in_hand_effect_predictors_learn_from_every_in_hand_execution(run_dir, tmp_path):
-    """stage2.in_hand_effect own (the default): eff_b learns from the successful executions
-    that began on the table, each primitive's in-hand predictor from all that began in the
-    hand, and eff_held answers with it; shared: one eff_b. The tiny run's Stage I finds no
-    grasp (so no in-hand executions): the second execution of each object is flagged as
-    in-hand here."""
+    """stage2.in_hand_effect own: eff_b learns from the successful executions that began
+    on the table, each primitive's in-hand predictor from all that began in the hand, and
+    eff_held answers with it; follow (the default): the same, of the displacement less the
+    end; shared: one eff_b. The tiny run's Stage I finds no grasp (so no in-hand
+    executions): the second execution of each object is flagged as in-hand here."""
     with np.load(run_dir / "stage2" / "effect.npz") as z:
         eff = {k: z[k] for k in z.files}
     with np.load(run_dir / "stage2" / "affordance.npz") as z:
@@ -135,7 +135,7 @@ def test_the_in_hand_effect_predictors_learn_from_every_in_hand_execution(run_di
     rows = effect_rows(eff, 0, "in_hand")
     assert len(rows) >= 2
     f, end = np.nan_to_num(eff["feat_before"][rows]), eff["end"][rows]
-    pred, _ = fit_predictors(aff, eff, executed, tiny("ml.folds=2"))
+    pred, _ = fit_predictors(aff, eff, executed, tiny("ml.folds=2", "stage2.in_hand_effect=own"))
     assert set(pred.effect_held) == {name}
     own = np.asarray(pred.eff_held(name, f, end))
     assert own.shape == (len(rows), 4) and not np.allclose(own, pred.eff(name, f, end))

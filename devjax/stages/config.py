@@ -189,7 +189,7 @@ class Stage2Config:
     in_hand_end_height: tuple[float, float] | None = (-0.12, 0.06)
     in_hand_end_reach: tuple[float, float] = (0.0, 0.15)
     in_hand_offsets: str = "hand"
-    in_hand_effect: str = "own"
+    in_hand_effect: str = "follow"
     test_objects: int = 6
     train_sizes: tuple[int, ...] | None = None
     splits: int = 50
