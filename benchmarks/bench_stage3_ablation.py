@@ -82,7 +82,7 @@ def collect(out: Path, names: list[str]) -> dict:
         except FileNotFoundError as e:
             rows[name] = {"error": f"incomplete run: {e.filename}"}
             continue
-        # A run of stages 1-2 alone (its Stage II errors, no Stage III) has no tasks.
+        # A run without a Stage III summary (stages 1-2 alone, or stopped) has no tasks.
         third = d / "stage3" / "summary.json"
         s3 = json.loads(third.read_text()) if third.exists() else {"tasks": {}}
         tasks = {}
@@ -127,7 +127,7 @@ def table(rows: dict) -> str:
                           if b in row["in_hand_effect_error_cm"] else "-"
                           for b in ("grasp", "release", "push"))  # fmt: skip
         if not row["tasks"]:
-            lines.append(f"| {name} | {held} | Stage III not run | | | | | | |")
+            lines.append(f"| {name} | {held} | no Stage III summary | | | | | | |")
         for task, kinds in row["tasks"].items():
             for kind, c in kinds.items():
                 lo, hi = c["success_ci95"]
@@ -150,6 +150,7 @@ def main(argv=None) -> None:
     ap.add_argument("--jobs", type=int, default=1, help="variants run at once")
     ap.add_argument("--tag", default="vm", help="the machine, in the result's name")
     ap.add_argument("--collect-only", action="store_true", help="read finished runs only")
+    ap.add_argument("--note", default="", help="how the runs read were made, for the JSON")
     args = ap.parse_args(argv)
     seconds = {} if args.collect_only else run_variants(args.config, args.out, args.variants,
                                                         args.set, args.jobs)  # fmt: skip
@@ -161,7 +162,7 @@ def main(argv=None) -> None:
                for kind, c in kinds.items()]  # fmt: skip
     write(f"bench_stage3_ablation-{args.tag}", {
         "config": args.config, "common_overrides": args.set, "variants": rows,
-        "seconds": seconds, "jobs": args.jobs,
+        "seconds": seconds, "jobs": args.jobs, "note": args.note,
     }, figures)  # fmt: skip
 
 
