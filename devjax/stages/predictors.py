@@ -88,6 +88,16 @@ def _rows(a, width: int, name: str) -> tuple[Array, bool]:
     return a, single
 
 
+def _effect_inputs(f, end) -> tuple[Array, Array, bool]:
+    """Features (M, 43) and ends (M, 3) (one end broadcast to every row), and whether one
+    object was given."""
+    X, single = _rows(f, N_FEATURES, "f")
+    E, _ = _rows(end, 3, "end")
+    if E.shape[0] != X.shape[0]:
+        E = jnp.broadcast_to(E, (X.shape[0], 3))
+    return X, E, single
+
+
 @dataclasses.dataclass(frozen=True)
 class Predictors:
     """The affordance detector and effect predictor of every executed primitive, and
@@ -125,19 +135,13 @@ class Predictors:
     def eff(self, b: str, f, end) -> Array:
         """(M, 4) predicted effect (visibility, x, y, z) of primitive b with end offsets end
         (M, 3) on objects with features f (M, 43) ((43,), (3,) -> (4,))."""
-        X, single = _rows(f, N_FEATURES, "f")
-        E, _ = _rows(end, 3, "end")
-        if E.shape[0] != X.shape[0]:
-            E = jnp.broadcast_to(E, (X.shape[0], 3))
+        X, E, single = _effect_inputs(f, end)
         out = svm_output(self._model(self.effect, b, "effect"), jnp.concatenate([X, E], 1))
         return out[0] if single else out
 
     def eff_held(self, b: str, f, end) -> Array:
         """As ``eff``, for the object in the hand (``held_model``)."""
-        X, single = _rows(f, N_FEATURES, "f")
-        E, _ = _rows(end, 3, "end")
-        if E.shape[0] != X.shape[0]:
-            E = jnp.broadcast_to(E, (X.shape[0], 3))
+        X, E, single = _effect_inputs(f, end)
         out = svm_output(self.held_model(b), jnp.concatenate([X, E], 1))
         if self.held_follows and b in self.effect_held:
             out = out.at[:, 1:4].add(E)

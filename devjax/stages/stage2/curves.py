@@ -71,6 +71,13 @@ def effect_rows(arrays: dict, b: int, part: str = "shared") -> np.ndarray:
     return np.flatnonzero(ok & ~held if part == "table" else ok)
 
 
+def own_in_hand(cfg: RunConfig, arrays: dict) -> bool:
+    """Whether the primitives learn their own in-hand effect predictors from ``arrays``
+    (Stage II.b's): ``stage2.in_hand_effect`` is not ``shared`` and some execution began
+    with the object in the hand."""
+    return cfg.stage2.in_hand_effect != "shared" and bool(arrays.get("in_hand", [False]).any())
+
+
 def usable(arrays: dict) -> np.ndarray:
     """Executions that did not diverge and began with the object in view."""
     fb = arrays["feat_before"]

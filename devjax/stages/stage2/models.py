@@ -8,7 +8,7 @@ import numpy as np
 
 from devjax.stages.learners import fit_models, grouped_folds
 from devjax.stages.predictors import Predictors
-from devjax.stages.stage2.curves import effect_rows, effect_targets, usable
+from devjax.stages.stage2.curves import effect_rows, effect_targets, own_in_hand, usable
 from devjax.stages.stage2.trials import STREAM_FOLDS
 from kernels import sharding
 
@@ -22,7 +22,7 @@ def fit_predictors(aff_arrays, eff_arrays, executed, cfg, backend=None) -> tuple
     mesh = sharding.mesh(cfg.devices)
     order = np.random.default_rng([cfg.seed, STREAM_FOLDS]).permutation(cfg.stage2.n_objects)
     rule = cfg.stage2.in_hand_effect
-    own = rule != "shared" and bool(eff_arrays.get("in_hand", [False]).any())
+    own = own_in_hand(cfg, eff_arrays)
     aff, eff, held, info = {}, {}, {}, {}
     for b, p in enumerate(executed):
         rows = np.flatnonzero(usable(aff_arrays) & (aff_arrays["primitive"] == b))

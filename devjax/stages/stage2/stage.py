@@ -29,6 +29,7 @@ from devjax.stages.stage2.curves import (
     compare_backends,
     curve_splits,
     effect_curves,
+    own_in_hand,
 )
 from devjax.stages.stage2.models import fit_predictors
 from devjax.stages.stage2.study import study
@@ -184,7 +185,7 @@ def run_stage2(
     orders = curve_splits(cfg, len(objects))
     t0 = time.perf_counter()
     aff_curves = affordance_curves(data["affordance"], executed, cfg, orders=orders)
-    own = s2.in_hand_effect != "shared" and bool(data["effect"]["in_hand"].any())
+    own = own_in_hand(cfg, data["effect"])
     part = "table" if own else "shared"
     eff_curves = effect_curves(data["effect"], executed, cfg, orders=orders, part=part)
     held_curves = (effect_curves(data["effect"], executed, cfg, orders=orders, part="in_hand",
