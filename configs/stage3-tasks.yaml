@@ -1,7 +1,7 @@
 # Stage III's measured figures: Tasks 1-3 (Fig. 14), each taught with the naive tutor's
 # first demonstration (fast, about 4 s, no pauses, a short low path) and with motionese
 # (slower, bigger, a rectangle up-over-down, a pause at each corner). Task 3 over 100
-# seeds (placements, tremor, camera noise), Tasks 1 and 2 over 25; the goal-emulation study
+# seeds (placements, tremor, camera noise), as are Tasks 1 and 2; the goal-emulation study
 # on 40 goals, the pause sweep on 10 demonstrations a point. The tasks are those of the
 # paper configuration (devjax/stages/config.py, PAPER_TASKS), written out.
 # The predictors: a Stage II with four times the paper's Stage II.b data (24 random-end and
@@ -30,7 +30,7 @@ stage3:
       objects: [box5]
       centres: [[0.0, -0.05]]
       goal: [0.0, 0.05]
-      seeds: 25
+      seeds: 100
       success: {min_progress: 0.5}  # and within one object width of the goal
       demos: &demos
         - name: naive
@@ -42,7 +42,7 @@ stage3:
       objects: [box5, box8]
       centres: [[0.0, -0.06], [0.0, 0.15]]
       goal: [0.0, 0.045]
-      seeds: 25
+      seeds: 100
       success: {next_to: 1}  # within one width of the goal, next to box8, box8 kept
       demos: *demos
     - name: task3  # to the other side of a small object, which must stay put
