@@ -268,6 +268,41 @@ def test_a_held_object_out_of_view_is_where_the_hand_took_it(world_cfg, rule):
         np.testing.assert_array_equal(remembered, 0.0)
 
 
+# The paper run's release primitive (Table I's init, target, close, open): a reach that
+# closes at 0.32 of its path and opens at 0.75.
+RELEASE = dict(init=(-0.10, -0.10, 0.05), target=(0.012, 0.040, -0.019), close=0.324, open=0.75)
+
+
+@pytest.mark.parametrize("withdraw", [False, True])
+def test_the_robot_looks_with_its_empty_hand_out_of_the_way(world_cfg, withdraw):
+    """Releases that push box5 left and end above it, as Task 1's naive imitations plan
+    them: left where the step ended, the hand hides box5 from Stage III's camera (no
+    depth noise); withdrawn (``withdraw_hand``), the hand waits at ``hand_away`` and the
+    camera sees box5 within 1 cm of where it truly came to rest."""
+    ends = np.array([[-0.083, 0.124, 0.12], [-0.097, 0.098, 0.104]], np.float32)
+    s = len(ends)
+    cam = CameraConfig(self_padding=0.005, depth_noise=0.0)
+    b = np.broadcast_to
+    with SceneRunner(world_cfg, [(get_object("box5"),)], cam, backend="cpu", nthread=2,
+                     withdraw_hand=withdraw) as run:  # fmt: skip
+        start = run.reset(np.zeros(s, int), np.array([[[0.0, -0.05, np.nan]]] * s))
+        p = as_swipe_params(b(RELEASE["init"], (s, 3)), b(RELEASE["target"], (s, 3)), ends,
+                            [RELEASE["close"]] * s, [RELEASE["open"]] * s)  # fmt: skip
+        after, _ = run.step(start, np.zeros(s, int), ["release"] * s, p)
+        q0, mount, away = run.index.objects_qpos[0], run.index.mount_qpos, run.hand_away
+    truth = after.qpos[:, q0 : q0 + 3]
+    assert (after.held == -1).all()
+    assert (np.linalg.norm(truth[:, :2] - (0.0, -0.05), axis=1) > 0.05).all()  # pushed
+    seen = after.perceived()[:, 0]
+    if withdraw:
+        np.testing.assert_allclose(after.qpos[:, mount], np.tile(away, (s, 1)))
+        assert (seen[:, 0] > 0).all()
+        assert (np.linalg.norm(seen[:, POSITION][:, :2] - truth[:, :2], axis=1) < 0.01).all()
+    else:
+        assert (seen[:, 0] == 0).all()  # hidden by the hand
+        assert (np.linalg.norm(after.qpos[:, mount] - away, axis=1) > 0.3).all()
+
+
 def test_the_second_object_stays_put(carried):
     index, steps = carried
     q1 = index.objects_qpos[1]

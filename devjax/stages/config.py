@@ -409,6 +409,10 @@ class Stage3Config:
       held_position: where the robot remembers a held object the camera does not see:
         ``hand``, moved with its hand (hand-eye coordination), or ``camera``, where it last
         saw it (stages/sequences.py; the rule before issue 49).
+      withdraw_hand: after a step that leaves the hand empty the robot takes its hand out
+        of the camera's way before it looks (stages/sequences.py); false: it looks with the
+        hand where the step left it (before issue 49: the hand hid the object it had just
+        pushed, and the robot stopped).
       oracle_seeds: the first this many demonstrations of each task and kind are imitated
         again by the oracle (stage3/oracle.py: each step chosen by simulating every end of
         the ``exhaustive`` grid from the true state; 0: none).
@@ -451,6 +455,7 @@ class Stage3Config:
     emulation_goals: int = 6
     oracle_seeds: int = 0
     held_position: str = "hand"
+    withdraw_hand: bool = True
     exhaustive: tuple[int, int, int] = (3, 8, 3)
     sweep_noise: tuple[float, ...] = (0.0, 0.01, 0.02)
     sweep_tremor: tuple[float, ...] = (0.0, 0.002, 0.006)

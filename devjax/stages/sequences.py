@@ -33,6 +33,14 @@ at once: one engine batch per step, the S worlds in parallel.
   the frame); ``camera``: it keeps its last seen place, as an object on the table does
   (before issue 49: the robot planned from where it last saw the object, and carried it
   on and on).
+- **Where the hand is when the robot looks** (``withdraw_hand``). After a step, the image
+  the robot perceives the scene by is taken once the step settles. With ``withdraw_hand``
+  (Stage III's default) a hand the step left empty goes to ``hand_away`` first, open (the
+  paper's robot returns to its rest posture between behaviours); a held object stays in
+  the hand, the hand where it is. Without it (Stage II's executions, and Stage III before
+  issue 49) the hand stays where the step ended: a push or release that ends above the
+  object hides it from the camera, and the robot, which does not act on what it cannot
+  see, stopped (docs/stage3.md).
 - **What carries over.** The whole pose: objects where they came to rest (or hang in the
   hand), the hand and its fingers. Velocities start at zero: every step ends with the
   engine's settling time.
@@ -202,6 +210,8 @@ class SceneRunner:
         offsets from (module docstring).
       held_position: ``hand`` or ``camera``, where a held object out of view is
         remembered (module docstring).
+      withdraw_hand: whether the empty hand leaves the camera's way before the robot looks
+        after a step (module docstring).
 
     Use as a context manager (the engine is closed on exit).
     """
@@ -221,6 +231,7 @@ class SceneRunner:
         key: jax.Array | None = None,
         in_hand_offsets: str = "hand",
         held_position: str = "hand",
+        withdraw_hand: bool = False,
     ):
         if in_hand_offsets not in IN_HAND_OFFSETS:
             raise ValueError(
@@ -232,6 +243,7 @@ class SceneRunner:
             )
         self.in_hand_offsets = in_hand_offsets
         self.held_position = held_position
+        self.withdraw_hand = bool(withdraw_hand)
         self.world = world
         self.scenes = tuple(tuple(scene_objects(s)) for s in scenes)
         self.backend, self.backend_reason = resolve_backend(backend)
@@ -411,6 +423,12 @@ class SceneRunner:
             other = np.where(touching.any(axis=1), np.argmax(touching, axis=1), -1)
             held_after[go] = np.where(own, actor[go], other)
             held_after[go[r.diverged]] = -1
+        if self.withdraw_hand:
+            # The hand, empty, goes out of the camera's way before the robot looks (module
+            # docstring); the next step places it at its start anyway.
+            free = np.flatnonzero(ran & (held_after < 0))
+            new_q[np.ix_(free, idx.mount_qpos)] = self.hand_away
+            new_q[np.ix_(free, idx.flex_qpos)] = idx.flex_open
         image = self.look(state.scene_index, new_q)
         tracked = _track_batch(jnp.asarray(image), jnp.asarray(state.memory))
         seen, memory = (np.array(a) for a in tracked)  # writable: held_position

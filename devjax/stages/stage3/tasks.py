@@ -63,14 +63,15 @@ def scene_runner(cfg: RunConfig, scene: tuple, key, depth_noise: float | None = 
                  ) -> SceneRunner:  # fmt: skip
     """The scene runner of Stage III's worlds of ``scene``: the run's engine, Stage II's
     camera at Stage III's depth noise (or ``depth_noise``), Stage II's rule for a held
-    object's offsets, Stage III's for where a held object out of view is."""
+    object's offsets, Stage III's for where a held object out of view is and for where the
+    hand is when the robot looks."""
     s3 = cfg.stage3
     noise = s3.depth_noise if depth_noise is None else depth_noise
     camera = dataclasses.replace(camera_of(cfg), depth_noise=noise)
     return SceneRunner(cfg.world, [scene], camera, cfg.perception, backend=cfg.backend,
                        batch=s3.batch, settle_steps=cfg.stage1.settle_steps, key=key,
                        devices=cfg.devices, in_hand_offsets=cfg.stage2.in_hand_offsets,
-                       held_position=s3.held_position)  # fmt: skip
+                       held_position=s3.held_position, withdraw_hand=s3.withdraw_hand)  # fmt: skip
 
 
 def task_placements(cfg: RunConfig, task: TaskConfig, rng: np.random.Generator) -> np.ndarray:
