@@ -199,7 +199,9 @@ def summarize(cfg: RunConfig, state: dict) -> dict:
     """Per rule: the attempts to success (successes and those still failing at the budget),
     the attempt from which teaching was appropriate, the first attempt whose stops the
     robot's object all passed through ("understood"), the per-attempt medians of Figs.
-    17-20, and the trends (Spearman) beside the paper's."""
+    17-20, the trends (Spearman) beside the paper's, and each tutor's own row
+    (``per_tutor``: the attempt it succeeded at or censored, appropriate from, understood
+    at)."""
     tc = cfg.teaching
     out = {"task": tc.task, "budget": tc.budget, "paper_attempts": list(PAPER_ATTEMPTS),
            "paper_appropriate": list(PAPER_APPROPRIATE), "rules": {}}  # fmt: skip
@@ -207,7 +209,7 @@ def summarize(cfg: RunConfig, state: dict) -> dict:
         tutors = [tu for tu in state["tutors"] if tu["rule"] == r]
         rows = [a for a in state["attempts"] if a["rule"] == rule.name]
         won = [tu["success_at"] for tu in tutors if tu["success_at"] is not None]
-        appropriate, understood = [], []
+        appropriate, understood, per_tutor = [], [], []
         for tu in tutors:
             mine = [a for a in rows if a["tutor"] == tu["tutor"]]
             ok = [a["attempt"] for a in mine if a["appropriate"]]
@@ -216,6 +218,12 @@ def summarize(cfg: RunConfig, state: dict) -> dict:
             got = [a["attempt"] for a in mine
                    if a["style"]["pauses"] and a["outcome"]["stops_visited"] >= 1.0]  # fmt: skip
             understood.append(min(got) if got else None)
+            # A reader checks the tables from these (success_at None: censored at the
+            # attempts taught, the budget for a finished study).
+            per_tutor.append({"tutor": tu["tutor"], "success_at": tu["success_at"],
+                              "censored": tu["success_at"] is None, "attempts": len(mine),
+                              "appropriate_from": appropriate[-1],
+                              "understood_at": understood[-1]})  # fmt: skip
         # The median of all tutors' attempts to success, counting those that never
         # succeeded as beyond the budget: defined while at least half succeeded.
         ranked = sorted(won) + [None] * (len(tutors) - len(won))
@@ -254,5 +262,6 @@ def summarize(cfg: RunConfig, state: dict) -> dict:
             "per_attempt": per_attempt,
             "trends": {m: _trend(rows, m) for m in ("duration_s", "curvature", "pauses")},
             "failures": dict(Counter(a["failure"] for a in rows if a["failure"])),
+            "per_tutor": per_tutor,
         }
     return out
