@@ -27,10 +27,10 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import mjx
 
 import _results
 from bench_rollout import parse_settings
+from devjax._mjx import mjx
 from devjax.world import WorldConfig, build_model, get_object
 
 JITTER = 0.01  # m, per world, on the mount's x, y and z

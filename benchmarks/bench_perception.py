@@ -38,9 +38,9 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-from mujoco import mjx  # noqa: E402
 
 import _results  # noqa: E402
+from devjax._mjx import mjx  # noqa: E402
 from devjax.engine import Swipes, make_engine  # noqa: E402
 from devjax.perception import (  # noqa: E402
     CameraConfig,

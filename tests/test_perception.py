@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 import scipy.ndimage
-from mujoco import mjx
 
+from devjax._mjx import mjx
 from devjax.perception import CameraConfig, Frame, RangeCamera
 from devjax.perception.features import (
     PerceptionConfig,

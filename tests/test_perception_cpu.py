@@ -9,8 +9,8 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
-from mujoco import mjx
 
+from devjax._mjx import mjx
 from devjax.perception import CameraConfig, Frame, PerceptionConfig, RangeCamera
 from devjax.perception import features_host as host
 from devjax.perception.camera_mujoco import MujocoRangeCamera

@@ -3,8 +3,8 @@
 import mujoco
 import numpy as np
 import pytest
-from mujoco import mjx
 
+from devjax._mjx import mjx
 from devjax.world import (
     LIBRARY,
     HandConfig,

@@ -88,7 +88,7 @@ def _step_interval(st: _RolloutStatic, m, d, diverged: Array):
 
     Shapes (one world): diverged (), forces () each.
     """
-    from mujoco import mjx
+    from devjax._mjx import mjx
 
     def substep(carry, _):
         d, palm, finger = carry

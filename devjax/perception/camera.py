@@ -28,8 +28,8 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 from jax import Array
-from mujoco import mjx
 
+from devjax._mjx import mjx
 from devjax.world.scene import WorldConfig
 from kernels.precision import PRECISION
 

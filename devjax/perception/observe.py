@@ -153,7 +153,7 @@ def _observe_chunk(
 def _observe_worlds(st, cam, treedef, varying, shared, stacked, data, member, qpos_start,
                     hand, flex, obj, qpos_final, key_data):  # fmt: skip
     """``_observe_chunk`` on the worlds one device holds."""
-    from mujoco import mjx
+    from devjax._mjx import mjx
 
     B, T = hand.shape[:2]
     keys = jax.random.wrap_key_data(key_data)

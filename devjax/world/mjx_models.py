@@ -86,7 +86,7 @@ class ModelTable:
     """
 
     def __init__(self, models: Sequence[mujoco.MjModel]):
-        from mujoco import mjx
+        from devjax._mjx import mjx
 
         if not models:
             raise ValueError("a model table needs at least one model")
