@@ -19,7 +19,9 @@ and the hand, a held object out of view remembered where last seen); ``hand-shar
 offsets from the hand; ``hand-own``, each primitive's own in-hand predictor;
 ``hand-follow``, that predictor learning the displacement less the end (the held object
 follows the hand); ``hand-follow-eye``, a held object out of view moved with the hand
-(hand-eye coordination); ``hand-follow-x10``, ten times the in-hand executions.
+(hand-eye coordination); ``hand-follow-eye-withdraw``, the empty hand out of the camera's
+way before the robot looks after a step (every default since then);
+``hand-follow-x10``, ten times the in-hand executions.
 """
 
 from __future__ import annotations
@@ -35,13 +37,24 @@ from pathlib import Path
 from _results import write
 
 CAMERA = "stage3.held_position=camera"  # a held object out of view: where last seen
+IN_PLACE = "stage3.withdraw_hand=false"  # the robot looks with the hand where the step left it
 VARIANTS = {
-    "object-shared": ["stage2.in_hand_offsets=object", "stage2.in_hand_effect=shared", CAMERA],
-    "hand-shared": ["stage2.in_hand_effect=shared", CAMERA],
-    "hand-own": ["stage2.in_hand_effect=own", CAMERA],
-    "hand-follow": ["stage2.in_hand_effect=follow", CAMERA],
-    "hand-follow-eye": ["stage2.in_hand_effect=follow", "stage3.held_position=hand"],
-    "hand-follow-x10": ["stage2.in_hand_effect=follow", "stage2.in_hand_trials=40"],
+    "object-shared": [
+        "stage2.in_hand_offsets=object",
+        "stage2.in_hand_effect=shared",
+        CAMERA,
+        IN_PLACE,
+    ],
+    "hand-shared": ["stage2.in_hand_effect=shared", CAMERA, IN_PLACE],
+    "hand-own": ["stage2.in_hand_effect=own", CAMERA, IN_PLACE],
+    "hand-follow": ["stage2.in_hand_effect=follow", CAMERA, IN_PLACE],
+    "hand-follow-eye": ["stage2.in_hand_effect=follow", "stage3.held_position=hand", IN_PLACE],
+    "hand-follow-eye-withdraw": [
+        "stage2.in_hand_effect=follow",
+        "stage3.held_position=hand",
+        "stage3.withdraw_hand=true",
+    ],
+    "hand-follow-x10": ["stage2.in_hand_effect=follow", "stage2.in_hand_trials=40", IN_PLACE],
 }
 
 

@@ -143,7 +143,8 @@ def test_the_teaching_stage_writes_its_study(taught):
         # Each tutor's own row agrees with tutors.json and with the rule's lists.
         (row,) = r["per_tutor"]
         (tu,) = [t for t in people if ["heuristic", "cem", "infer"][t["rule"]] == name]
-        assert row["success_at"] == tu["success_at"] and row["censored"] == (tu["success_at"] is None)
+        assert row["success_at"] == tu["success_at"]
+        assert row["censored"] == (tu["success_at"] is None)
         assert row["attempts"] == (tu["success_at"] or 2)
         assert [row["appropriate_from"]] == (r["appropriate_at"] or [None])
     # Every attempt appropriate, one of them a success: the robot imitated 1 of them.
