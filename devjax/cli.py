@@ -113,7 +113,7 @@ def _run(args: argparse.Namespace) -> int:
                 out = scratch = distributed.out_dir(out, index)
         cfg = config.load(RunConfig, path, overrides)
         print(f"devjax run: config {path or '(built-in defaults)'}, run directory {out}")
-        pipeline.run(
+        summaries = pipeline.run(
             cfg, out, stages=stages, resume=args.resume, force=args.force, progress=not args.quiet
         )
     except ValueError as e:
@@ -124,6 +124,10 @@ def _run(args: argparse.Namespace) -> int:
             import shutil
 
             shutil.rmtree(scratch, ignore_errors=True)
+    if not args.quiet and scratch is None:  # process 0's run directory holds the stages
+        from devjax.run.headline import headline
+
+        print("\n".join(["", *headline(out, summaries), ""]))
     print(f"report: {Path(out) / 'report.md'}")
     return 0
 
@@ -194,7 +198,11 @@ def _run_options(p: argparse.ArgumentParser, out_help: str) -> None:
     p.add_argument("--stages", default="1,2,3", help="stages to run, e.g. 1 or 1,2")
     p.add_argument("--resume", action="store_true", help="skip stages already complete")
     p.add_argument("--force", action="store_true", help="replace another config's run")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar (run: nor what the stages found, at the end)",
+    )
     p.add_argument("--record", action="store_true", help="write a rerun recording, "
                    "recording.rrd (record.enabled=true; see `devjax view`)")  # fmt: skip
 
