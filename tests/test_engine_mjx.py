@@ -2,7 +2,9 @@
 chunk shape, quarantines diverged worlds, and batches objects of one structure together.
 
 MJX on CPU is slow (about 500 world-steps/s on 2 cores at the default contact budget), so
-these tests share one engine per horizon and run at most 8 worlds per call."""
+these tests share one engine per horizon and run at most 8 worlds per call. The four-device
+split and the exploration's layout on MJX compile programs of their own and are marked
+slow (CI's 20-minute budget, issue 50): ``-m slow`` runs them."""
 
 import numpy as np
 import pytest
@@ -54,6 +56,7 @@ def test_four_canonical_patterns_match_the_cpu_engine(canonical_both):
     assert not mjx.diverged.any()
 
 
+@pytest.mark.slow  # another compiled program (four devices): 2-4 min on 2 cores
 def test_four_devices_keep_every_contact_pattern(canonical_both, world_cfg):
     """The worlds split over four devices (2 a device, the chunk of 8 the one-device engine
     runs whole): the same contact patterns, the same reflex, and the same motion up to the
@@ -197,6 +200,7 @@ def test_auto_backend_is_the_cpu_engine_without_an_accelerator():
         resolve_backend("gpu")
 
 
+@pytest.mark.slow  # a Stage I exploration on each engine: 1.5-2.5 min on 2 cores
 def test_explore_on_mjx_writes_the_same_layout_as_on_cpu(tmp_path):
     import devjax
     from devjax.stages import dataset
