@@ -134,6 +134,7 @@ def test_noisy_observation_is_the_same_whatever_the_chunking(short, world_cfg):
     )
 
 
+@pytest.mark.slow  # another compiled program (four devices): 25-50 s on 2 cores
 def test_four_devices_see_what_one_does(short, world_cfg):
     """The worlds' frames split over four devices (one world a device): the same noise
     (each world's key is its row's), and the same features up to the rounding of another

@@ -25,6 +25,7 @@ def _results(estimator):
         return {r["check_name"]: r["status"] for r in check_estimator(estimator, on_fail=None)}
 
 
+@pytest.mark.slow  # as below: 45-90 s on 2 cores (CI's 20-minute budget, issue 50)
 def test_check_estimator_passes_what_kmeans_passes():
     ours = _results(XMeans(random_state=0))
     theirs = _results(KMeans(n_init=1, random_state=0))
