@@ -35,9 +35,9 @@ at once: one engine batch per step, the S worlds in parallel.
   on and on).
 - **Where the hand is when the robot looks** (``withdraw_hand``). After a step, the image
   the robot perceives the scene by is taken once the step settles. With ``withdraw_hand``
-  (Stage III's default) a hand the step left empty goes to ``hand_away`` first, open (the
-  paper's robot returns to its rest posture between behaviours); a held object stays in
-  the hand, the hand where it is. Without it (Stage II's executions, and Stage III before
+  (Stage III's default) a hand the step left empty goes to ``hand_away`` first, open (a
+  robot takes its hand back between behaviours; the paper does not say where its hand
+  waited); with an object in it, the hand stays where it is. Without it (Stage II's executions, and Stage III before
   issue 49) the hand stays where the step ended: a push or release that ends above the
   object hides it from the camera, and the robot, which does not act on what it cannot
   see, stopped (docs/stage3.md).
