@@ -37,10 +37,10 @@ at once: one engine batch per step, the S worlds in parallel.
   the robot perceives the scene by is taken once the step settles. With ``withdraw_hand``
   (Stage III's default) a hand the step left empty goes to ``hand_away`` first, open (a
   robot takes its hand back between behaviours; the paper does not say where its hand
-  waited); with an object in it, the hand stays where it is. Without it (Stage II's executions, and Stage III before
-  issue 49) the hand stays where the step ended: a push or release that ends above the
-  object hides it from the camera, and the robot, which does not act on what it cannot
-  see, stopped (docs/stage3.md).
+  waited); with an object in it, the hand stays where it is. Without it (Stage II's
+  executions, and Stage III before issue 49) the hand stays where the step ended: a push
+  or release that ends above the object hides it from the camera, and the robot, which
+  does not act on what it cannot see, stopped (docs/stage3.md).
 - **What carries over.** The whole pose: objects where they came to rest (or hang in the
   hand), the hand and its fingers. Velocities start at zero: every step ends with the
   engine's settling time.
