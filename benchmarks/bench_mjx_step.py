@@ -29,8 +29,8 @@ import mujoco
 import numpy as np
 
 import _results
-from bench_rollout import parse_settings
 from devjax._mjx import mjx
+from devjax.bench.rollout import parse_settings
 from devjax.world import WorldConfig, build_model, get_object
 
 JITTER = 0.01  # m, per world, on the mount's x, y and z

@@ -28,7 +28,7 @@ import jax
 import numpy as np
 
 import _results
-from bench_rollout import parse_settings
+from devjax.bench.rollout import parse_settings
 from devjax.engine import CpuEngine, MjxEngine, Swipes
 from devjax.perception import contact_pattern
 from devjax.world import WorldConfig, get_object, sample_stage1

@@ -22,7 +22,7 @@ import jax
 import numpy as np
 
 import _results
-from bench_rollout import parse_settings
+from devjax.bench.rollout import parse_settings
 from devjax.engine import Swipes, make_engine
 from devjax.perception import contact_pattern
 from devjax.world import LIBRARY, WorldConfig, get_object, sample_stage1

@@ -20,6 +20,8 @@ export PYTHONUNBUFFERED=1 PYTHONPATH="${PYTHONPATH:-$PWD}:$PWD/benchmarks"
 OUT="${OUT:-/tmp/out}"
 mkdir -p "$OUT"
 nvidia-smi --query-gpu=name,memory.total --format=csv | tee "$OUT/card.txt"
+# The figures of merit are the package's (devjax bench); the studies stay scripts here.
+BENCH="python3 -m devjax.cli bench"
 python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
 
 # Only this call's result files, as one archive (and live.log): the device returns at most 8
@@ -49,16 +51,15 @@ for s in "${steps[@]}"; do
     parity) step parity 200 python3 benchmarks/bench_parity.py --n 4096 --threads "$(nproc)" \
       --variant "cap16:" --variant "full:max_contact_points=None" ;;
     # Each rollout step ends with the CPU engine on this host's cores, for the ratio.
-    rollout) step rollout 300 python3 benchmarks/bench_rollout.py --backend mjx \
+    rollout) step rollout 300 $BENCH rollout --backend mjx \
       --batches 4096 65536
-      step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
+      step rollout-host 40 $BENCH rollout --backend cpu --batches 1024 \
       --threads "$(nproc)" --tag host ;;
-    xmeans) step xmeans 90 python3 benchmarks/bench_xmeans.py --sizes 100000 10000 \
+    xmeans) step xmeans 90 $BENCH xmeans --sizes 100000 10000 \
       --dims 400 16 --skip-sklearn-above 0 ;;
-    svm) step svm 140 python3 benchmarks/bench_svm.py --grid-sizes 2000 10000 \
+    svm) step svm 140 $BENCH svm --grid-sizes 2000 10000 \
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
-    perception) [[ -f benchmarks/bench_perception.py ]] && \
-      step perception 200 python3 benchmarks/bench_perception.py --backend mjx \
+    perception) step perception 200 $BENCH perception --backend mjx \
       --batch 128 --swipes 4096 ;;
     # Parity on 256 swipes; the rollout table at 1k-64k worlds (warm-up, then a timed run,
     # at the small sizes; the first run after the ahead-of-time build at the large ones);
@@ -69,51 +70,51 @@ for s in "${steps[@]}"; do
     # cost would show there) and skipped at the large ones (after the ahead-of-time build
     # the first run is already the steady state: at 4,096, the warm-up run's time against
     # the timed one says how far that holds).
-    rollout-table) step rollout-small 130 python3 benchmarks/bench_rollout.py --backend mjx \
+    rollout-table) step rollout-small 130 $BENCH rollout --backend mjx \
       --batches 1024 4096 --tag small
-      step rollout-large 240 python3 benchmarks/bench_rollout.py --backend mjx \
+      step rollout-large 240 $BENCH rollout --backend mjx \
       --batches 16384 65536 --no-warmup --tag large
-      step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
+      step rollout-host 40 $BENCH rollout --backend cpu --batches 1024 \
       --threads "$(nproc)" --tag host
-      step rollout-dt4 110 python3 benchmarks/bench_rollout.py --backend mjx \
+      step rollout-dt4 110 $BENCH rollout --backend mjx \
       --batches 65536 --no-warmup --set ls_iterations=4 --set timestep=0.004 --tag dt4
-      step rollout-dt4-host 30 python3 benchmarks/bench_rollout.py --backend cpu \
+      step rollout-dt4-host 30 $BENCH rollout --backend cpu \
       --batches 1024 --threads "$(nproc)" --set ls_iterations=4 --set timestep=0.004 \
       --tag dt4-host ;;
     # The table's parts, one step each.
-    rollout-1k) step rollout-1k 60 python3 benchmarks/bench_rollout.py --backend mjx \
+    rollout-1k) step rollout-1k 60 $BENCH rollout --backend mjx \
       --batches 1024 --tag 1k ;;
-    rollout-64k) step rollout-64k 200 python3 benchmarks/bench_rollout.py --backend mjx \
+    rollout-64k) step rollout-64k 200 $BENCH rollout --backend mjx \
       --batches 65536 --no-warmup --tag 64k ;;
-    rollout-host) step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu \
+    rollout-host) step rollout-host 40 $BENCH rollout --backend cpu \
       --batches 1024 --threads "$(nproc)" --tag host ;;
     # Where a step's time goes once the card is full (65,536 worlds), at 6/8 and 6/4.
     phases64k) step phases64k 130 python3 benchmarks/bench_mjx_step.py --batch 65536 --phases \
       --variant "i6ls8:" --variant "i6ls4:ls_iterations=4" ;;
     # Settings the CPU engine's patterns allow (bench_settings.py), at the largest batches,
     # with the CPU engine under the same settings for the ratio.
-    rollout-ls4) step rollout-ls4 150 python3 benchmarks/bench_rollout.py --backend mjx \
+    rollout-ls4) step rollout-ls4 150 $BENCH rollout --backend mjx \
       --batches 65536 --no-warmup --set ls_iterations=4 --tag ls4
-      step rollout-ls4-host 40 python3 benchmarks/bench_rollout.py --backend cpu \
+      step rollout-ls4-host 40 $BENCH rollout --backend cpu \
       --batches 1024 --threads "$(nproc)" --set ls_iterations=4 --tag ls4-host ;;
-    rollout-dt4) step rollout-dt4 110 python3 benchmarks/bench_rollout.py --backend mjx \
+    rollout-dt4) step rollout-dt4 110 $BENCH rollout --backend mjx \
       --batches 65536 --no-warmup --set ls_iterations=4 --set timestep=0.004 --tag dt4
-      step rollout-dt4-host 30 python3 benchmarks/bench_rollout.py --backend cpu \
+      step rollout-dt4-host 30 $BENCH rollout --backend cpu \
       --batches 1024 --threads "$(nproc)" --set ls_iterations=4 --set timestep=0.004 \
       --tag dt4-host ;;
-    rollout-short) step rollout 160 python3 benchmarks/bench_rollout.py --backend mjx \
+    rollout-short) step rollout 160 $BENCH rollout --backend mjx \
       --batches 4096 16384
-      step rollout-host 40 python3 benchmarks/bench_rollout.py --backend cpu --batches 1024 \
+      step rollout-host 40 $BENCH rollout --backend cpu --batches 1024 \
       --threads "$(nproc)" --tag host ;;
     parity-short) step parity 130 python3 benchmarks/bench_parity.py --n 1024 \
       --threads "$(nproc)" --variant "cap16:" ;;
     # The whole X-means table on the card: N 1e3-1e5 x D 16, 400, scikit-learn's k sweep
     # up to 1e4.
-    xmeans-table) step xmeans-table 110 python3 benchmarks/bench_xmeans.py \
+    xmeans-table) step xmeans-table 110 $BENCH xmeans \
       --sizes 1000 10000 100000 --dims 16 400 --skip-sklearn-above 10000 ;;
-    xmeans-short) step xmeans 80 python3 benchmarks/bench_xmeans.py --sizes 100000 --phases \
+    xmeans-short) step xmeans 80 $BENCH xmeans --sizes 100000 --phases \
       --dims 400 16 --skip-sklearn-above 0 ;;
-    svm-short) step svm 90 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
+    svm-short) step svm 90 $BENCH svm --grid-sizes 2000 \
       --fit-sizes 50000 --skip-sklearn-above 2000 ;;
     # Stage III's ablation (issue 49) on the host's cores (MuJoCo C physics, the learners
     # and the planner on the card), the four variants at once; a call cut off resumes the
@@ -127,14 +128,14 @@ for s in "${steps[@]}"; do
     gpu-tests) step gpu-tests 150 env DEVJAX_TEST_PLATFORMS=cuda,cpu python3 -m pytest -q \
       -m gpu -p no:cacheprovider tests/test_svm_pallas.py tests/test_parity_gpu.py ;;
     # The SMO loop as an XLA while loop and inside one Pallas kernel, same run.
-    svm-pallas) step svm-pallas 100 python3 benchmarks/bench_svm.py --grid-sizes 2000 \
+    svm-pallas) step svm-pallas 100 $BENCH svm --grid-sizes 2000 \
       --fit-sizes --skip-sklearn-above 2000 --solver xla --solver pallas ;;
-    perception-short) step perception 80 python3 benchmarks/bench_perception.py \
+    perception-short) step perception 80 $BENCH perception \
       --backend mjx --batch 128 --swipes 1024 ;;
     # Perception against the physics of a fuller card (8,192 and 16,384 worlds a call).
-    perception-8k) step perception-8k 130 python3 benchmarks/bench_perception.py \
+    perception-8k) step perception-8k 130 $BENCH perception \
       --backend mjx --batch 128 --swipes 8192 ;;
-    perception-16k) step perception-16k 160 python3 benchmarks/bench_perception.py \
+    perception-16k) step perception-16k 160 $BENCH perception \
       --backend mjx --batch 128 --swipes 16384 ;;
     # The pipeline on the card, about one call each: Stage I at N = 1e5, tactile only, at
     # 32,768 worlds a call (the card is full well below that, and fewer, larger chunks mean
@@ -146,7 +147,7 @@ for s in "${steps[@]}"; do
     # archive 129a6ec | tar -x -C .before; carry it); its JSON is tagged before-touch.
     touch) step touch-parity 170 python3 benchmarks/bench_parity.py --n 2048 \
       --threads "$(nproc)" --variant "proximity:" --variant "force:touch=force"
-      step touch-rollout 150 python3 benchmarks/bench_rollout.py --backend mjx \
+      step touch-rollout 150 $BENCH rollout --backend mjx \
       --batches 16384 --no-warmup --tag proximity
       [[ -d .before ]] && step touch-rollout-before 150 env \
         PYTHONPATH="$PWD/.site:$PWD/.before" python3 .before/benchmarks/bench_rollout.py \
@@ -177,16 +178,16 @@ for s in "${steps[@]}"; do
     # host's cores (what a second object costs each engine per step), and MJX against the
     # CPU engine on two-object sequences (contact patterns, step by step).
     scenes) for k in 1 2 3; do
-        step "rollout-k$k" 100 python3 benchmarks/bench_rollout.py --backend mjx \
+        step "rollout-k$k" 100 $BENCH rollout --backend mjx \
           --batches 4096 --no-warmup --objects "$k" --tag "k$k"
-        step "rollout-k$k-host" 60 python3 benchmarks/bench_rollout.py --backend cpu \
+        step "rollout-k$k-host" 60 $BENCH rollout --backend cpu \
           --batches 1024 --threads "$(nproc)" --objects "$k" --tag "k$k-host"
       done ;;
     sequences) step sequences 300 python3 benchmarks/bench_sequences.py --n 512 \
       --threads "$(nproc)" ;;
     # Stage III's planning throughput (issue 33): goals planned per second, grid and beam
     # search, vmapped over 1,024 and 16,384 goals on the card.
-    planning) step planning 200 python3 benchmarks/bench_planning.py --goals 1024 16384 \
+    planning) step planning 200 $BENCH planning --goals 1024 16384 \
       --chunk 256 ;;
     # Teaching rounds on the card's engine (MJX; perception on the host's cores): needs a
     # run with Stage II in runs/bench-teaching (carry it: stage1/, stage2/, config.yaml).

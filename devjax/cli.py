@@ -3,11 +3,13 @@
   devjax explore --out DIR [--config CONFIG] [--n N] [--seed S] [--backend auto|cpu|mjx]
       [--object NAME] [--threads K] [--batch B] [--no-perception] [--quiet] [key=value ...]
   devjax run [CONFIG] [--out DIR] [--stages 1,2,3] [--resume] [--force] [--distributed]
-      [key=value ...]
+      [--profile] [key=value ...]
   devjax sweep SWEEP [--out DIR] [--stages 1,2,3] [--resume] [--force] [--reuse RUN]
       [--executor local|ray] [--address ADDR] [--workers N] [key=value ...]
   devjax view RUN_DIR [--web] [--web-port P] [--grpc-port P] [--bind ADDR]
   devjax check RUN_DIR
+  devjax bench [rollout|perception|xmeans|svm|planning|all] [--backend auto|cpu|mjx]
+      [--worlds N ...] [--results DIR] [--no-write] [the benchmark's options]
 
 ``--record`` (run, sweep) writes a rerun recording of the run, ``recording.rrd``, which
 ``devjax view`` opens.
@@ -23,6 +25,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from contextlib import nullcontext
 from pathlib import Path
 
 BACKENDS = "auto, cpu or mjx"  # the config checks the value (stages/config.py)
@@ -113,9 +116,20 @@ def _run(args: argparse.Namespace) -> int:
                 out = scratch = distributed.out_dir(out, index)
         cfg = config.load(RunConfig, path, overrides)
         print(f"devjax run: config {path or '(built-in defaults)'}, run directory {out}")
-        summaries = pipeline.run(
-            cfg, out, stages=stages, resume=args.resume, force=args.force, progress=not args.quiet
-        )
+        prof = None
+        if args.profile:
+            from devjax.run.profile import RunProfile
+
+            prof = RunProfile()
+        with prof or nullcontext():
+            summaries = pipeline.run(cfg, out, stages=stages, resume=args.resume,
+                                     force=args.force, progress=not args.quiet,
+                                     profile=prof)  # fmt: skip
+        if prof is not None:
+            from devjax.run.profile import lines
+
+            print("\n".join(lines(prof.write(out))))
+            print(f"profile: {Path(out) / 'profile.json'}, {Path(out) / 'profile.pstats'}")
     except ValueError as e:
         print(f"devjax run: error: {e}", file=sys.stderr)
         return 2
@@ -129,6 +143,48 @@ def _run(args: argparse.Namespace) -> int:
 
         print("\n".join(["", *headline(out, summaries), ""]))
     print(f"report: {Path(out) / 'report.md'}")
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    """One benchmark, or all five with their defaults: the table of figures and peers, and
+    a JSON file each (devjax/bench)."""
+    import time
+
+    os.environ.setdefault("MUJOCO_GL", "egl")  # the perception bench's OpenGL peer, headless
+    from devjax import bench
+    from devjax.bench import options
+    from devjax.bench.results import table, write
+
+    names = bench.BENCHES if args.bench == "all" else (args.bench,)
+    t0 = time.perf_counter()
+    figures = []
+    for name in names:
+        mod = bench.module(name)
+        opts = args
+        if args.bench == "all":  # the benchmark's own defaults, and the shared options
+            sub = argparse.ArgumentParser()
+            options.add_arguments(name, sub)
+            opts = sub.parse_args([])
+            opts.backend = args.backend
+            if args.worlds and hasattr(opts, "worlds"):
+                opts.worlds = args.worlds
+            elif args.worlds and hasattr(opts, "swipes"):
+                opts.swipes = args.worlds[0]
+        t1 = time.perf_counter()
+        try:
+            rep = mod.run(opts)
+        except ValueError as e:
+            print(f"devjax bench {name}: error: {e}", file=sys.stderr)
+            return 2
+        figures += rep.figures
+        cmd = " ".join(["devjax", *args.argv])
+        path = None if args.no_write else write(rep.name, rep.payload, rep.rows, args.results,
+                                                cmd)  # fmt: skip
+        where = f" -> {path}" if path else ""
+        print(f"bench {name}: {time.perf_counter() - t1:.1f} s{where}", flush=True)
+    print("\n".join(["", *table(figures), ""]))
+    print(f"devjax bench {args.bench}: {time.perf_counter() - t0:.0f} s")
     return 0
 
 
@@ -247,6 +303,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--distributed", action="store_true", help="one run over several hosts "
                    "(jax.distributed.initialize; devices=null unless given): "
                    "devjax/run/distributed.py, docs/scale.md")  # fmt: skip
+    r.add_argument("--profile", action="store_true", help="where the time went: "
+                   "profile.json (compiles, physics, XLA, fitting...) and profile.pstats "
+                   "in the run directory (devjax/run/profile.py)")  # fmt: skip
     r.set_defaults(func=_run)
 
     w = sub.add_parser("sweep", help="one run per point of a grid of overrides, one CSV")
@@ -272,6 +331,24 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--bind", default="127.0.0.1", help="address to serve on (0.0.0.0: all)")
     v.set_defaults(func=_view)
 
+    b = sub.add_parser("bench", help="the figures of merit beside their peers, on this "
+                       "machine (devjax/bench)")  # fmt: skip
+    kinds = b.add_subparsers(dest="bench", required=True)
+    from devjax.bench import BENCHES, HELP, options
+
+    for name in ("all", *BENCHES):
+        k = kinds.add_parser(name, help=HELP[name])
+        k.add_argument("--backend", default="auto", help=f"physics engine, {BACKENDS}")
+        k.add_argument("--results", default="benchmarks/results", help="where the JSON "
+                       "goes (in a clone: RESULTS.md's summary follows)")  # fmt: skip
+        k.add_argument("--no-write", action="store_true", help="print only")
+        if name == "all":
+            k.add_argument("--worlds", type=int, nargs="+", default=None,
+                           help="worlds for rollout (and swipes for perception)")  # fmt: skip
+        else:
+            options.add_arguments(name, k)
+        k.set_defaults(func=_bench)
+
     c = sub.add_parser("check", help="verify a run directory's artifacts against its records")
     c.add_argument("run_dir", help="a run directory (devjax run --out)")
     c.set_defaults(func=_check)
@@ -288,9 +365,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(w for w in rest if w not in extra)}")
     if extra:
         args.overrides = [*args.overrides, *extra]
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # as typed (bench records it)
     if getattr(args, "record", False):
         args.overrides = [*args.overrides, "record.enabled=true"]
-    if args.command not in ("view", "check"):  # those need no JAX
+    if args.command not in ("view", "check", "bench"):  # those need no JAX, or time compiles
         _enable_compilation_cache()
     return args.func(args)
 

@@ -81,6 +81,7 @@ TINY_STAGE2 = [
     "stage2.train_sizes=[2,3]",
     "stage2.study_directions=3",
     "stage2.study_reaches=[0.06]",
+    "ml.compare=true",  # off by default; its path stays tested here
     "ml.compare_splits=3",
 ]
 

@@ -104,6 +104,12 @@ class CpuEngine(Engine):
             self._zones = zone_shapes(self.models[0], self.index, cfg.hand.palm_pad)
             self._object_shapes = scene_shapes([scene_objects(o) for o in self.objects])
 
+    # With ``record_controls`` set, each chunk leaves its initial states (n, nstate) and
+    # the command of every control interval (n, T + settle, nu) in ``recorded``: what an
+    # open-loop replay on bare MuJoCo C needs (devjax bench rollout's peer). Off in runs.
+    record_controls = False
+    recorded: dict | None = None
+
     def close(self) -> None:
         self._pool.close()
 
@@ -163,6 +169,10 @@ class CpuEngine(Engine):
 
         state = self._initial_states(object_index, qpos)
         nstate = state.shape[1]
+        commands = [] if self.record_controls else None
+        if commands is not None:
+            self.recorded = {"state0": state.copy(), "models": [self.models[i] for i in
+                                                                 object_index]}  # fmt: skip
         ctrl = np.zeros((n, S, m0.nu))
         step_state = np.empty((n, S, nstate))
         step_sensor = np.empty((n, S, m0.nsensordata))
@@ -203,6 +213,8 @@ class CpuEngine(Engine):
                 ctrl[:, :, idx.flex_ctrl] = (
                     idx.flex_open + np.asarray(cmd.flex)[:, None, None] * flex_span
                 )
+            if commands is not None:
+                commands.append(ctrl[:, 0].copy())
             for rows, models, datas in groups:
                 if len(groups) == 1:  # the common case: write straight into the buffers
                     g_state, g_sensor, g_in, g_ctrl = step_state, step_sensor, state, ctrl
@@ -258,6 +270,8 @@ class CpuEngine(Engine):
                 hand_traj[:, k] = state[:, mount_q]
                 flex_traj[:, k] = state[:, flex_q]
 
+        if commands is not None:
+            self.recorded["ctrl"] = np.stack(commands, axis=1)
         # What touches the hand at the end: the last physics step's sensors.
         last = step_sensor[:, -1]
         if cfg.touch == "force":

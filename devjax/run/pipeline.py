@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from pathlib import Path
 from typing import NamedTuple
 
@@ -51,9 +52,11 @@ def run(
     force: bool = False,
     log: Log = print,
     progress: bool = False,
+    profile=None,
 ) -> dict[int, object]:
     """Run the chosen stages, in order; returns each stage's summary (``Stage1Summary``,
-    ``Stage2Summary``, ``Stage3Summary``; the teaching study's as a dict)."""
+    ``Stage2Summary``, ``Stage3Summary``; the teaching study's as a dict). ``profile``: a
+    ``run.profile.RunProfile`` entered around the call, told which stage runs."""
     bad = [s for s in stages if s not in STAGES]
     if bad:
         raise ValueError(f"stages are 1, 2, 3 and 4 (teaching), got {bad}")
@@ -78,7 +81,8 @@ def run(
                         "running it again")  # fmt: skip
             t0 = time.perf_counter()
             tmp = rd.begin(step.name)
-            summaries[s] = step.execute(cfg, rd, tmp, log, progress)
+            with profile.stage(step.name) if profile else nullcontext():
+                summaries[s] = step.execute(cfg, rd, tmp, log, progress)
             rd.commit(step.name, tmp, {"seconds": time.perf_counter() - t0})
             log(f"stage {s}: done in {time.perf_counter() - t0:.1f} s -> "
                 f"{rd.stage_dir(step.name)}")  # fmt: skip

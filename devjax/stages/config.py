@@ -508,6 +508,9 @@ class MLConfig:
       compare: also fit both backends at the largest curve point on its first
         ``compare_splits`` splits and report accuracy, error and time of each (with as many
         splits as the curves, the jitted fits are already compiled: their time is warm).
+        Off by default: a minute of scikit-learn in every run, for a figure that is the
+        benchmark's (``devjax bench svm``); ``ml.compare=true`` brings it back
+        (docs/measured-choices.md).
       Cs, gammas, epsilons: the grid.
       folds: cross-validation folds (objects are dealt to folds).
       tol: the solvers' stopping tolerance (libsvm's default 1e-3).
@@ -517,7 +520,7 @@ class MLConfig:
     """
 
     backend: str = "jax"
-    compare: bool = True
+    compare: bool = False
     compare_splits: int = 50
     Cs: tuple[float, ...] = (1.0, 10.0, 100.0)
     gammas: tuple[float, ...] = (0.01, 0.05)

@@ -2,7 +2,7 @@
 features) and at the visibility resolution, on both executions of the camera, and the
 perception pass of a swipe against the swipe's physics, side by side.
 
-  python benchmarks/bench_perception.py [--batch 64] [--swipes 64] [--backend cpu|mjx]
+  devjax bench perception [--batch 16] [--worlds 16] [--backend auto|cpu|mjx]
       [--threads N] [--observe-batch B] [--no-jax-pass]
 
 Scene: the 5 cm box at random places in the placement area, the hand beside it.
@@ -27,22 +27,19 @@ Writes benchmarks/results/bench_perception-*.json (and regenerates RESULTS.md's 
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import time
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # the renderer's peer runs headless (entry point)
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-import _results  # noqa: E402
-from devjax._mjx import mjx  # noqa: E402
-from devjax.engine import Swipes, make_engine  # noqa: E402
-from devjax.perception import (  # noqa: E402
+from devjax._mjx import mjx
+from devjax.bench.results import Figure, Report
+from devjax.engine import Swipes, make_engine
+from devjax.perception import (
     CameraConfig,
     CpuObserver,
     Frame,
@@ -53,8 +50,8 @@ from devjax.perception import (  # noqa: E402
     image_features,
     visibility,
 )
-from devjax.perception import features_host as host  # noqa: E402
-from devjax.world import WorldConfig, build_model, get_object, sample_stage1  # noqa: E402
+from devjax.perception import features_host as host
+from devjax.world import WorldConfig, build_model, get_object, sample_stage1
 
 
 def poses(m, batch: int, rng) -> np.ndarray:
@@ -159,18 +156,10 @@ def cpu_parts(m, world, cam, pc, qs) -> dict:
     }
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--batch", type=int, default=64, help="frames rendered at once")
-    p.add_argument("--swipes", type=int, default=64, help="swipes for the physics peer")
-    p.add_argument("--backend", choices=["cpu", "mjx"], default="cpu")
-    p.add_argument("--threads", type=int, default=os.cpu_count(),
-                   help="the CPU perception pass's worker processes")  # fmt: skip
-    p.add_argument("--observe-batch", type=int, default=None, help="worlds per JAX observe call")
-    p.add_argument("--no-jax-pass", action="store_true",
-                   help="on the CPU engine, skip the JAX pass (the CPU pass's peer)")  # fmt: skip
-    p.add_argument("--no-write", action="store_true")
-    args = p.parse_args()
+def run(args) -> Report:
+    from devjax.engine import resolve_backend
+
+    backend = resolve_backend(args.backend)[0]
     world, cam_cfg, pc = WorldConfig(), CameraConfig(), PerceptionConfig()
     box = get_object("box5")
     m = build_model(world, box)
@@ -202,12 +191,12 @@ def main() -> None:
     full_s, full_c = timed(full, batch)
     low_s, low_c = timed(low, batch)
     fps_full, fps_low = args.batch / full_s, args.batch / low_s
-    cpu = cpu_parts(m, world, cam, pc, qs) if args.backend == "cpu" else None
+    cpu = cpu_parts(m, world, cam, pc, qs) if backend == "cpu" else None
 
     n = args.swipes
     params, placement = sample_stage1(jax.random.key(0), n)
     origin = np.c_[placement, np.full(n, box.half_height)]
-    engine = make_engine(args.backend, world, [box], batch=n)
+    engine = make_engine(backend, world, [box], batch=n)
     swipes = Swipes(np.zeros(n, int), params, origin)
     engine.run(swipes)  # compile and warm up
     t0 = time.perf_counter()
@@ -226,11 +215,11 @@ def main() -> None:
         return per, first - per * n, float(seen.visible.mean())
 
     jax_pass = None
-    if args.backend == "mjx" or not args.no_jax_pass:
+    if backend == "mjx" or not args.no_jax_pass:
         jax_observer = Observer(world, [box], cam_cfg, pc, batch=args.observe_batch)
         jax_pass = pass_s(jax_observer)
     cpu_pass = None
-    if args.backend == "cpu":
+    if backend == "cpu":
         # The pass, and the same without its visibility frames: the frame rates of the two.
         cpu_pass = pass_s(CpuObserver(world, [box], cam_cfg, pc, workers=args.threads))
         observer = CpuObserver(world, [box], cam_cfg, pc, workers=args.threads, visibility=False)
@@ -269,8 +258,6 @@ def main() -> None:
         res.update(cpu_observe_s_per_swipe=cpu_pass[0], cpu_observe_first_call_extra_s=cpu_pass[1],
                    cpu_observe_added_fraction=cpu_pass[0] / physics,
                    cpu_visible_fraction=cpu_pass[2])  # fmt: skip
-    print(f"JAX on {device}: full {cam_cfg.width}x{cam_cfg.height} {fps_full:.1f} frames/s, "
-          f"visibility {w}x{h} {fps_low:.1f} frames/s")  # fmt: skip
     rows = [
         (f"range frames/s with features, {cam_cfg.width}x{cam_cfg.height}, JAX on {device}",
          f"{fps_full:.1f}", str(args.batch)),
@@ -278,16 +265,6 @@ def main() -> None:
          str(args.batch)),
     ]  # fmt: skip
     if cpu is not None:
-        gl = cpu["renderer"]
-        gl_txt = f"{gl['frames_per_s']:.1f} frames/s" if gl["available"] else gl["why"]
-        c = cpu
-        print(f"MuJoCo C + host, {c['workers']} processes: full "
-              f"{c['frames_per_s_full_with_features']:.1f} frames/s, visibility "
-              f"{c['frames_per_s_visibility']:.1f} frames/s; one thread: ray cast "
-              f"{c['ray_cast_frames_per_s_one_thread']:.1f} frames/s (OpenGL depth + "
-              f"segmentation: {gl_txt}), features {c['host_features_ms_per_frame_one_thread']:.2f}"
-              f" ms/frame (JAX jitted over {args.batch}: "
-              f"{c['jax_features_ms_per_frame_batched']:.2f})")  # fmt: skip
         rows += [
             (f"range frames/s with features, MuJoCo C + NumPy, {cpu['workers']} processes",
              f"{cpu['frames_per_s_full_with_features']:.1f}", str(2 * n)),
@@ -295,19 +272,39 @@ def main() -> None:
              f"{cpu['frames_per_s_visibility']:.1f}", str(200 * n)),
         ]  # fmt: skip
     if jax_pass is not None:
-        print(f"JAX perception pass: {1e3 * jax_pass[0]:.1f} ms/swipe against {engine.name} "
-              f"physics {1e3 * physics:.1f} ms/swipe ({jax_pass[0] / physics:.2f}x)")  # fmt: skip
         rows.append((f"JAX observe pass s per swipe, {engine.name} engine's physics "
                      f"{physics:.4f}", f"{jax_pass[0]:.4f}", str(n)))  # fmt: skip
     if cpu_pass is not None:
-        print(f"CPU perception pass: {1e3 * cpu_pass[0]:.1f} ms/swipe against cpu physics "
-              f"{1e3 * physics:.1f} ms/swipe ({cpu_pass[0] / physics:.2f}x)")  # fmt: skip
         rows.append((f"CPU observe pass s per swipe, cpu engine's physics {physics:.4f}",
                      f"{cpu_pass[0]:.4f}", str(n)))  # fmt: skip
-    if not args.no_write:
-        path = _results.write("bench_perception", res, rows)
-        print(f"wrote {path}")
+    return Report("bench_perception", res, rows, _figures(res, device, physics, engine.name))
 
 
-if __name__ == "__main__":
-    main()
+def _figures(res: dict, device: str, physics: float, engine: str) -> list[Figure]:
+    """The pass against the swipe's physics (ratio: physics over pass, above 1 when seeing
+    costs less than simulating), and the JAX camera's frame rates against MuJoCo C's ray
+    cast on one thread (CPU engine only)."""
+    out = []
+    phys = f"the swipe's {engine} physics {1e3 * physics:.1f}"
+    if "cpu_observe_s_per_swipe" in res:
+        t = res["cpu_observe_s_per_swipe"]
+        out.append(Figure(f"perception: CPU pass (MuJoCo C ray cast + NumPy, "
+                          f"{res['cpu_execution']['workers']} processes), ms per swipe",
+                          f"{1e3 * t:.1f}", phys, physics / t, "cpu", None))  # fmt: skip
+    if "observe_s_per_swipe" in res:
+        t = res["observe_s_per_swipe"]
+        out.append(Figure(f"perception: JAX pass on {device}, ms per swipe", f"{1e3 * t:.1f}",
+                          phys, physics / t, device, res["observe_compile_s"]))  # fmt: skip
+    cpu = res.get("cpu_execution")
+    one = cpu["ray_cast_frames_per_s_one_thread"] if cpu else None
+    w, h = res["full_resolution"]
+    for what, key, comp in ((f"{w}x{h} with features", "frames_per_s_full_with_features",
+                             "compile_s_full"),
+                            ("visibility only", "frames_per_s_visibility",
+                             "compile_s_visibility")):  # fmt: skip
+        fps = res[key]
+        peer = f"MuJoCo C ray cast, one thread {one:.1f}" if one else "none on this engine"
+        out.append(Figure(f"perception: JAX range frames/s, {what}, batch {res['batch']}",
+                          f"{fps:.1f}", peer, fps / one if one else None, device,
+                          res[comp]))  # fmt: skip
+    return out

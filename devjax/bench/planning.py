@@ -3,8 +3,8 @@
 over a batch of goals, against the same grid search in NumPy (one goal at a time, every
 candidate of a goal in one vectorised kernel evaluation).
 
-  python benchmarks/bench_planning.py [--run RUN_DIR] [--goals 64 1024] [--objects 2]
-      [--depth 3] [--beam 8] [--repeats 3]
+  devjax bench planning [--run RUN_DIR] [--goals 64 256] [--objects 2] [--depth 3]
+      [--beam 8] [--repeats 3]
 
 The predictors: a run's Stage II models (``--run``), or by default random kernel machines
 of the paper configuration's sizes (77, 173 and 160 support vectors of 46 inputs, 4
@@ -18,7 +18,6 @@ Writes benchmarks/results/bench_planning-*.json (and regenerates RESULTS.md's su
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from functools import partial
@@ -28,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import _results
+from devjax.bench.results import Figure, Report
 from devjax.perception.features import N_FEATURES
 from devjax.stages.predictors import Predictors, SVMModel, load_predictors
 from devjax.stages.stage3 import beam_search, best_step, make_planner, refine
@@ -106,22 +105,7 @@ def timed(fn, *args, repeats: int) -> tuple[float, float]:
     return max(0.0, first - min(runs)), min(runs)
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--run", help="a run directory whose Stage II models to plan with")
-    ap.add_argument("--goals", type=int, nargs="+", default=[64, 1024])
-    ap.add_argument("--objects", type=int, default=2)
-    ap.add_argument("--depth", type=int, default=3)
-    ap.add_argument("--beam", type=int, default=8)
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument(
-        "--chunk",
-        type=int,
-        default=32,
-        help="goals vmapped at once (a beam search holds ~70 MB a goal)",
-    )
-    ap.add_argument("--peer-goals", type=int, default=32, help="goals the NumPy peer plans")
-    args = ap.parse_args()
+def run(args) -> Report:
     if args.run:
         pred = load_predictors(args.run)
         executed = json.loads((Path(args.run) / "stage2" / "executed.json").read_text())
@@ -134,6 +118,7 @@ def main() -> int:
                            held_heights=(-0.12, 0.06))  # fmt: skip
     ends = int(np.prod(planner.ends.shape[:2]))
     rng = np.random.default_rng(0)
+    device = jax.devices()[0].device_kind
 
     def batched(fn):
         """fn over a batch of goals: vmapped, ``--chunk`` goals at a time (lax.map)."""
@@ -158,9 +143,6 @@ def main() -> int:
                "refine_goals_per_s": g / t_fine, "refine_compile_s": c_fine,
                "beam_goals_per_s": g / t_beam, "beam_compile_s": c_beam}  # fmt: skip
         runs.append(run)
-        print(f"{g} goals: grid {run['grid_goals_per_s']:.1f}/s (compile {c_grid:.1f} s), "
-              f"refine {run['refine_goals_per_s']:.1f}/s, beam depth {args.depth} width "
-              f"{args.beam} {run['beam_goals_per_s']:.1f}/s (compile {c_beam:.1f} s)")  # fmt: skip
         for part in ("grid", "beam"):
             rows.append((f"{part} search goals/s", f"{run[f'{part}_goals_per_s']:.1f}", str(g)))
     n = min(args.peer_goals, args.goals[0])
@@ -171,17 +153,25 @@ def main() -> int:
     ours = np.asarray(grid(planner, jnp.asarray(s), jnp.asarray(goal), jnp.full(n, -1, jnp.int32),
                            jnp.asarray(s[:, :, 3])).error)  # fmt: skip
     agree = float(np.max(np.abs(ours - ref)))
-    print(
-        f"NumPy grid search: {peer:.1f} goals/s ({n} goals); largest error difference {agree:.2e}"
-    )
-    _results.write("bench_planning", {
+    payload = {
         "benchmark_name": "bench_planning", "source": source, "objects": args.objects,
         "ends_per_goal": ends * args.objects, "depth": args.depth, "beam": args.beam,
         "runs": runs, "chunk": args.chunk, "numpy_goals_per_s": peer, "numpy_goals": n,
         "numpy_max_error_difference": agree,
-    }, rows)  # fmt: skip
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+    }  # fmt: skip
+    figures = []
+    for r in runs:
+        g = r["goals"]
+        figures += [
+            Figure(f"planning: grid search of eq. 7, {g} goals, K={args.objects} (goals/s)",
+                   f"{r['grid_goals_per_s']:.1f}",
+                   f"NumPy {peer:.1f} (max error difference {agree:.1e})",
+                   r["grid_goals_per_s"] / peer, device, r["grid_compile_s"]),
+            Figure(f"planning: optax refinement, {g} goals (goals/s)",
+                   f"{r['refine_goals_per_s']:.1f}", "none here", None, device,
+                   r["refine_compile_s"]),
+            Figure(f"planning: beam search of eq. 8, depth {args.depth} x {args.beam}, "
+                   f"{g} goals (goals/s)", f"{r['beam_goals_per_s']:.1f}", "none here", None,
+                   device, r["beam_compile_s"]),
+        ]  # fmt: skip
+    return Report("bench_planning", payload, rows, figures)

@@ -1,9 +1,8 @@
 """SVM time: kernels.svm_cv.grid_search_cv and kernels.sklearn.SVC against scikit-learn
 (libsvm) on the same machine.
 
-  python benchmarks/bench_svm.py [--grid-sizes 500 2000 10000] [--fit-sizes 1000 10000 50000]
-      [--skip-sklearn-above 2000] [--dtype float32] [--loop STEPS,GAMMAS[,CS] ...]
-      [--solver xla|pallas ...]
+  devjax bench svm [--grid-sizes 500] [--fit-sizes 1000] [--skip-sklearn-above 2000]
+      [--dtype float32] [--loop STEPS,GAMMAS[,CS] ...] [--solver xla|pallas ...]
 
 (a) The affordance workload of Stage II: 4 behaviours x 5 folds x an 8 x 8 (C, gamma) grid
     on D = 43 standardised object features, one ``grid_search_cv`` call for all 4
@@ -25,14 +24,13 @@ Writes benchmarks/results/bench_svm-*.json (and regenerates RESULTS.md's summary
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
 
 import jax
 import numpy as np
 
-import _results
+from devjax.bench.results import Figure, Report
 from kernels.sklearn import SVC
 from kernels.svm_cv import grid_search_cv
 
@@ -112,7 +110,7 @@ def parse_loop(spec: str) -> tuple[int | None, int | None, int | None]:
         out = tuple(None if v == "default" else int(v) for v in values)
         return out if len(out) == 3 else (*out, None)
     except ValueError:
-        raise SystemExit(
+        raise ValueError(
             f"--loop wants STEPS,GAMMAS[,CS] (integers or 'default'), got {spec!r}"
         ) from None
 
@@ -159,22 +157,11 @@ def time_fit(n: int, dtype: str, skip_sklearn: bool) -> dict:
     return out
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--grid-sizes", type=int, nargs="*", default=[500, 2000, 10000])
-    p.add_argument("--fit-sizes", type=int, nargs="*", default=[1000, 10000, 50000])
-    p.add_argument("--skip-sklearn-above", type=int, default=2000, help="(a) only")
-    p.add_argument("--skip-sklearn-fit-above", type=int, default=50000, help="(b) only")
-    p.add_argument("--dtype", default="float32", choices=["float32", "float64"], help="(b)")
-    p.add_argument("--loop", action="append", default=[], help="(a): STEPS,GAMMAS[,CS]")
-    p.add_argument("--solver", action="append", default=[], choices=["xla", "pallas"],
-                   help="(a): the SMO loop (repeat to compare)")  # fmt: skip
-    p.add_argument("--no-write", action="store_true")
-    args = p.parse_args()
+def run(args) -> Report:
     loops = [parse_loop(v) for v in args.loop] or [(None, None, None)]
     runs = [(*loop, solver) for loop in loops for solver in args.solver or ["xla"]]
     device = jax.devices()[0].device_kind
-    grid, fits, rows = [], [], []
+    grid, fits, rows, figures = [], [], [], []
     for n in args.grid_sizes:
         X, Y = affordance_data(n)
         folds = folds_for(Y)
@@ -183,7 +170,8 @@ def main() -> None:
             res["sklearn"] = time_grid_sklearn(X, Y, folds)
         for jx in res["jax"]:
             if "error" in jx:
-                print(f"(a) N {n:6d}, {jx['solver']} solver failed: {jx['error']}", flush=True)
+                figures.append(Figure(f"SVM grid search, N={n}, {jx['solver']} solver",
+                                      "failed", jx["error"][:80], None, device, None))  # fmt: skip
                 continue
             settings = (jx["steps_per_loop"], jx["gamma_batch"], jx["c_batch"])
             loop = ("" if settings == (None, None, None) else
@@ -192,40 +180,39 @@ def main() -> None:
                     f"{jx['c_batch'] or 'default'}")  # fmt: skip
             if jx["solver"] != "xla":
                 loop += f", SMO loop in one {jx['solver']} kernel"
-            line = f"(a) N {n:6d}{loop}  jax {jx['wall_s']:8.2f} s"
+            what = f"SVM grid search 4 x 5 folds x 8 x 8, N={n}, D=43{loop} (s)"
             if "sklearn" in res:
                 ratio = res["sklearn"]["wall_s"] / jx["wall_s"]
                 jx["speedup"] = ratio
-                line += f"  sklearn {res['sklearn']['wall_s']:8.2f} s  x{ratio:.2f}"
                 rows.append((f"SVM grid search speed-up over scikit-learn GridSearchCV(n_jobs=-1, "
                              f"{os.cpu_count()} cores), 4 x 5 x 8 x 8, D=43{loop}", f"{ratio:.2f}",
                              str(n)))  # fmt: skip
+                figures.append(Figure(what, f"{jx['wall_s']:.2f}",
+                                      f"scikit-learn GridSearchCV {res['sklearn']['wall_s']:.2f}",
+                                      ratio, device, jx["compile_s"]))  # fmt: skip
+            else:
+                figures.append(Figure(what, f"{jx['wall_s']:.2f}", "scikit-learn skipped at "
+                                      "this size", None, device, jx["compile_s"]))  # fmt: skip
             rows.append((f"SVM grid search time, JAX on {device} (4 behaviours x 5 folds x 8 x 8 "
                          f"grid, D=43{loop})", f"{jx['wall_s']:.2f} s", str(n)))  # fmt: skip
-            print(line + f"  compile {jx['compile_s']:.1f} s  best acc jax "
-                  f"{np.round(jx['best_cv_accuracy'], 3).tolist()}"
-                  + (f" sklearn {np.round(res['sklearn']['best_cv_accuracy'], 3).tolist()}"
-                     if "sklearn" in res else ""), flush=True)  # fmt: skip
         grid.append(res)
     for n in args.fit_sizes:
         res = time_fit(n, args.dtype, n > args.skip_sklearn_fit_above)
-        line = f"(b) N {n:6d}  jax {res['jax']['wall_s']:8.2f} s (nSV {res['jax']['n_sv']})"
+        what = f"SVC fit, N={n}, D=43, {args.dtype} (s)"
         if "sklearn" in res:
             ratio = res["sklearn"]["wall_s"] / res["jax"]["wall_s"]
             res["speedup"] = ratio
-            line += (f"  sklearn {res['sklearn']['wall_s']:8.2f} s (nSV {res['sklearn']['n_sv']})"
-                     f"  x{ratio:.2f}  agree {res['prediction_agreement']:.4f}")  # fmt: skip
             rows.append((f"SVC fit speed-up over scikit-learn SVC ({args.dtype}, D=43)",
                          f"{ratio:.2f}", str(n)))  # fmt: skip
+            figures.append(Figure(what, f"{res['jax']['wall_s']:.2f}",
+                                  f"scikit-learn SVC {res['sklearn']['wall_s']:.2f} (predictions "
+                                  f"agree {res['prediction_agreement']:.1%})", ratio, device,
+                                  res["jax"]["compile_s"]))  # fmt: skip
+        else:
+            figures.append(Figure(what, f"{res['jax']['wall_s']:.2f}", "scikit-learn skipped at "
+                                  "this size", None, device, res["jax"]["compile_s"]))  # fmt: skip
         rows.append((f"SVC fit time, JAX on {device} ({args.dtype}, D=43)",
                      f"{res['jax']['wall_s']:.2f} s", str(n)))  # fmt: skip
-        print(line + f"  compile {res['jax']['compile_s']:.1f} s", flush=True)
         fits.append(res)
-    if not args.no_write:
-        payload = {"device": device, "dtype": args.dtype, "grid_search": grid, "fit": fits}
-        path = _results.write("bench_svm", payload, rows)
-        print(f"wrote {path}")
-
-
-if __name__ == "__main__":
-    main()
+    payload = {"device": device, "dtype": args.dtype, "grid_search": grid, "fit": fits}
+    return Report("bench_svm", payload, rows, figures)

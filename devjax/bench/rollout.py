@@ -1,8 +1,8 @@
 """Swipes per second and physics steps per second of the rollout engines.
 
-  python benchmarks/bench_rollout.py --backend mjx|cpu [--batches 1024 4096 16384 65536]
+  devjax bench rollout [--backend auto|cpu|mjx] [--worlds 256 | 4096 16384 65536]
       [--threads K] [--objects K] [--set iterations=6 --set max_contact_points=16 ...]
-      [--tag NAME]
+      [--tag NAME] [--no-warmup] [--no-peer]
 
 Stage I swipes on the 5 cm box (4 s simulated per swipe plus the settling time after it).
 ``--objects K`` (1-3) puts K - 1 more boxes on the table beside it (SECOND_OBJECTS, at
@@ -16,22 +16,27 @@ run after the build instead: on MJX the ahead-of-time build already holds the wh
 executable, and at 65,536 worlds a warm-up is a minute of a card's time.
 ``--set`` overrides WorldConfig fields, for both engines alike.
 MJX also reports device memory: the executable's own estimate (arguments + outputs +
-temporaries) and, on GPU, the allocator's peak. Writes benchmarks/results/*.json and regenerates
-RESULTS.md's summary.
+temporaries) and, on GPU, the allocator's peak.
+
+The peer, in the same run at the same worlds: for MJX, the CPU engine on ``--threads``
+cores; for the CPU engine, bare MuJoCo C (``open_loop_c``: the controller's recorded
+commands replayed open loop, all steps in a few ``mujoco.rollout`` calls), which is the
+physics alone, so the ratio is what the closed loop (controller, touch, hand-over each
+control interval) costs. Writes benchmarks/results/bench_rollout-*.json.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import os
 import time
 from collections.abc import Iterator
 
 import jax
+import mujoco
 import numpy as np
+from mujoco import rollout as mj_rollout
 
-import _results  # benchmarks/ is on sys.path when a script in it runs
+from devjax.bench.results import Figure, Report
 from devjax.engine import Swipes, make_engine
 from devjax.perception import contact_pattern
 from devjax.world import WorldConfig, get_object, sample_stage1
@@ -39,6 +44,7 @@ from devjax.world.placement import scene_qpos
 
 # The boxes beside the swiped one in a scene of K objects, and where they stand (x, y).
 SECOND_OBJECTS = (("box6", (0.05, 0.20)), ("box4", (-0.05, -0.20)))
+CPU_PEER_WORLDS = 1024  # the most worlds MJX's CPU-engine peer runs (its rate is flat there)
 
 
 def parse_settings(pairs: list[str]) -> dict:
@@ -49,7 +55,7 @@ def parse_settings(pairs: list[str]) -> dict:
     for pair in pairs:
         key, sep, raw = pair.partition("=")
         if not sep or key not in fields:
-            raise SystemExit(f"--set wants key=value with a WorldConfig field, got {pair!r}")
+            raise ValueError(f"--set wants key=value with a WorldConfig field, got {pair!r}")
         for cast in (int, float):
             try:
                 out[key] = cast(raw)
@@ -91,8 +97,10 @@ def bench(
     over: dict,
     warmup: bool = True,
     objects: int = 1,
+    keep_engine: bool = False,
 ) -> Iterator[dict]:
-    """One result row per batch size, yielded as soon as it is measured."""
+    """One result row per batch size, yielded as soon as it is measured (``keep_engine``:
+    the CPU engine, its controls recorded, in the row's ``_engine``, for the peer)."""
     cfg = WorldConfig(**over)
     spec = get_object(obj)
     others = SECOND_OBJECTS[: objects - 1]
@@ -102,6 +110,7 @@ def bench(
         origin = np.c_[placement, np.full(n, spec.half_height)]
         swipes = Swipes(np.zeros(n, int), params, origin)
         with make_engine(backend, cfg, [scene], batch=n, nthread=threads) as engine:
+            engine.record_controls = keep_engine and backend == "cpu"
             if objects > 1:  # the same swipes, the other boxes where SECOND_OBJECTS puts them
                 centres = np.concatenate(
                     [origin[:, None], np.tile([[*xy, np.nan] for _, xy in others], (n, 1, 1))],
@@ -125,6 +134,7 @@ def bench(
             mem = _memory(engine, n) if backend == "mjx" else {}
         steps = n * (cfg.n_control + settle) * cfg.substeps
         row = {
+            "backend": backend,
             "batch": n,
             "objects": objects,
             "wall_s": wall,
@@ -137,17 +147,53 @@ def bench(
             "patterns": np.bincount(contact_pattern(out.tactile), minlength=4).tolist(),
             **mem,
         }
-        per_k = row.get("executable_bytes_per_1k_worlds")
-        print(
-            f"{backend:4s} K={objects} batch {n:6d}  {n / wall:8.1f} swipes/s  "
-            f"{steps / wall / 1e3:9.1f} k steps/s  compile {compile_s:6.2f} s"
-            + (f"  {per_k / 2**20:.0f} MiB/1k worlds" if per_k else "")
-            + (f"  ({threads} threads)" if backend == "cpu" else "")
-            + f"  patterns {row['patterns']}  diverged {row['diverged']}"
-            + (f"  (warm-up run {first_s:.1f} s, timed {wall:.1f} s)" if warmup else ""),
-            flush=True,
-        )
+        if keep_engine and backend == "cpu":
+            row["_engine"] = engine  # closed, its recording kept
         yield row
+
+
+def open_loop_c(engine, threads: int, steps_per_control: int, chunk: int = 25) -> dict:
+    """The peer: the same worlds on bare MuJoCo C (``mujoco.rollout`` on ``threads``
+    threads), replaying open loop the commands the CPU engine's controller gave in its last
+    run (``record_controls``): the physics without the controller, the touch sensing and
+    the per-interval hand-over. ``chunk`` control intervals a call (the states a call
+    returns must fit in memory). Each call starts the solver's warm start afresh, as each
+    of the engine's calls (one an interval) does: with ``chunk`` 1 the replay is the
+    engine's physics step for step, with more its contacts drift apart in time (the same
+    work, not the same trajectory). Returns the time, the rates and the final states."""
+    rec = engine.recorded
+    models, commands = rec["models"], rec["ctrl"]  # (n, T + settle, nu)
+    n, intervals = commands.shape[:2]
+    with mj_rollout.Rollout(nthread=threads) as pool:
+        datas = [mujoco.MjData(models[0]) for _ in range(threads)]
+        state0 = rec["state0"]
+        t0 = time.perf_counter()
+        for k in range(0, intervals, chunk):
+            ctrl = np.repeat(commands[:, k : k + chunk], steps_per_control, axis=1)
+            state, _ = pool.rollout(models, datas, state0, ctrl, nstep=ctrl.shape[1])
+            state0 = state[:, -1]
+        wall = time.perf_counter() - t0
+    return {"wall_s": wall, "swipes_per_s": n / wall,
+            "steps_per_s": n * intervals * steps_per_control / wall, "threads": threads,
+            "chunk": chunk, "final_state": state0}  # fmt: skip
+
+
+def peer_run(row: dict, threads: int, settle: int, obj: str, over: dict, objects: int) -> dict:
+    """The peer of one measured row: MuJoCo C at the same worlds (the CPU engine for MJX,
+    bare MuJoCo C open loop for the CPU engine)."""
+    cfg = WorldConfig(**over)
+    n = row["batch"]
+    if row["backend"] == "mjx":  # its rate is flat beyond a thousand worlds or so
+        m = min(n, CPU_PEER_WORLDS)
+        cpu = next(bench("cpu", [m], threads, settle, obj, over, warmup=True, objects=objects))
+        return {
+            "peer": f"cpu engine at {m} worlds",
+            **{k: cpu[k] for k in ("wall_s", "swipes_per_s", "steps_per_s")},
+            "threads": threads,
+        }
+    peer = open_loop_c(row.pop("_engine"), threads, cfg.substeps)
+    peer["final_state_finite"] = bool(np.isfinite(peer.pop("final_state")).all())
+    return {"peer": "bare MuJoCo C, open loop", **peer}
 
 
 def header(backend: str, threads: int, settle: int, obj: str, over: dict) -> dict:
@@ -167,49 +213,36 @@ def header(backend: str, threads: int, settle: int, obj: str, over: dict) -> dic
     }
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--backend", choices=["cpu", "mjx"], default="cpu")
-    p.add_argument("--batches", type=int, nargs="+", default=[1024, 4096])
-    p.add_argument("--threads", type=int, default=os.cpu_count())
-    p.add_argument("--settle-steps", type=int, default=25)
-    p.add_argument("--object", default="box5")
-    p.add_argument(
-        "--objects",
-        type=int,
-        default=1,
-        choices=[1, 2, 3],
-        help="objects in each world (the swiped one and K - 1 boxes beside it)",
-    )
-    p.add_argument("--set", action="append", default=[], help="WorldConfig override key=value")
-    p.add_argument("--tag", default="", help="suffix for the results file name")
-    p.add_argument("--no-warmup", action="store_true", help="time the first run after the build")
-    p.add_argument("--no-write", action="store_true", help="print only")
-    args = p.parse_args()
+def run(args) -> Report:
+    from devjax.engine import resolve_backend
+
+    backend = resolve_backend(args.backend)[0]
     over = parse_settings(args.set)
     label = ", ".join(f"{k}={v}" for k, v in over.items()) or "default settings"
     if args.objects > 1:
         label = f"K={args.objects} objects, {label}"
-    name = f"bench_rollout-{args.backend}" + (f"-{args.tag}" if args.tag else "")
-    res = header(args.backend, args.threads, args.settle_steps, args.object, over)
+    name = f"bench_rollout-{backend}" + (f"-{args.tag}" if args.tag else "")
+    res = header(backend, args.threads, args.settle_steps, args.object, over)
     res["objects"] = args.objects
-    runs = bench(
-        args.backend,
-        args.batches,
-        args.threads,
-        args.settle_steps,
-        args.object,
-        over,
-        warmup=not args.no_warmup,
-        objects=args.objects,
-    )
-    # Each batch size is written as soon as it is measured: a run cut off by a time limit
-    # keeps the sizes it finished (the JSON holds all of them so far).
-    for row in runs:
+    rows, figures = [], []
+    for row in bench(backend, args.worlds, args.threads, args.settle_steps, args.object, over,
+                     warmup=not args.no_warmup, objects=args.objects,
+                     keep_engine=not args.no_peer):  # fmt: skip
+        if not args.no_peer:
+            row["peer"] = peer_run(row, args.threads, args.settle_steps, args.object, over,
+                                   args.objects)  # fmt: skip
+        row.pop("_engine", None)
         res["runs"].append(row)
-        if not args.no_write:
-            path = _results.write(name, res, _rows(args.backend, res, row, label))
-            print(f"wrote {path}")
+        rows += _rows(backend, res, row, label)
+        who = f"MuJoCo C, {args.threads} threads" if backend == "cpu" else res["device"]
+        pr = row.get("peer")
+        peer = ("skipped" if pr is None else
+                f"{pr['peer']} ({pr['threads']} threads) {pr['swipes_per_s']:.1f}")  # fmt: skip
+        figures.append(Figure(f"rollout: {backend} engine ({who}), {row['batch']} worlds, "
+                              f"{label} (swipes/s)", f"{row['swipes_per_s']:.1f}", peer,
+                              None if pr is None else row["swipes_per_s"] / pr["swipes_per_s"],
+                              res["device"], row["compile_s"]))  # fmt: skip
+    return Report(name, res, rows, figures)
 
 
 def _rows(backend: str, res: dict, r: dict, label: str) -> list[tuple[str, str, str]]:
@@ -225,7 +258,3 @@ def _rows(backend: str, res: dict, r: dict, label: str) -> list[tuple[str, str, 
         per_k = r["executable_bytes_per_1k_worlds"] / 2**20
         rows.append((f"mjx device MiB per 1k worlds ({label})", f"{per_k:.0f}", batch))
     return rows
-
-
-if __name__ == "__main__":
-    main()

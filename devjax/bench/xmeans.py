@@ -1,24 +1,23 @@
 """X-means time and the k it finds: kernels.xmeans against pyclustering's xmeans (C++ core)
 and scikit-learn KMeans swept over k with BIC.
 
-  python benchmarks/bench_xmeans.py [--sizes 1000 10000 100000] [--dims 16 400]
-      [--kmax 20] [--true-k 8] [--skip-sklearn-above 20000] [--phases]
+  devjax bench xmeans [--sizes 1000 10000] [--dims 16] [--kmax 20] [--true-k 8]
+      [--skip-sklearn-above 20000] [--phases]
 
 Data: Gaussian blobs (``--true-k`` centres, unit variance, well separated). JAX: compile
 reported on its own (first call), then the mean of 3 timed calls ending in
-``block_until_ready``. pyclustering: k-means++ initial 2 centres, ``ccore=True``, one timed
-run. scikit-learn: KMeans(n_init=1) for k = 1..kmax, the k with the best BIC (the kernels'
-formula) kept; time of the whole sweep. pyclustering 0.10 calls ``np.warnings``, which
-numpy 2 removed; it is restored here, in the benchmark only. ``--phases`` also times the
-parts of one X-means round at the true k, each jitted on its own: one Lloyd iteration, a
-whole improve-params (Lloyd to tolerance from k-means++ seeds) and one improve-structure
-(every cluster's local 2-means and its criterion). Writes
+``block_until_ready``. pyclustering (the ``bench`` extra): k-means++ initial 2 centres,
+``ccore=True``, one timed run. scikit-learn: KMeans(n_init=1) for k = 1..kmax, the k with
+the best BIC (the kernels' formula) kept; time of the whole sweep. pyclustering 0.10 calls
+``np.warnings``, which numpy 2 removed; it is restored here, in the benchmark only.
+``--phases`` also times the parts of one X-means round at the true k, each jitted on its
+own: one Lloyd iteration, a whole improve-params (Lloyd to tolerance from k-means++ seeds)
+and one improve-structure (every cluster's local 2-means and its criterion). Writes
 benchmarks/results/bench_xmeans-*.json (and regenerates RESULTS.md's summary).
 """
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import time
 import warnings
@@ -27,7 +26,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import _results
+from devjax.bench.results import Figure, Report
 from kernels.kmeans import absolute_tol, kmeans_plusplus, lloyd
 from kernels.xmeans import bic_score, xmeans
 
@@ -128,19 +127,9 @@ def time_sklearn(X: np.ndarray, kmax: int) -> dict:
     return {"wall_s": time.perf_counter() - t0, "k": best_k}
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
-    p.add_argument("--dims", type=int, nargs="+", default=[16, 400])
-    p.add_argument("--kmax", type=int, default=20)
-    p.add_argument("--true-k", type=int, default=8)
-    p.add_argument("--skip-sklearn-above", type=int, default=20000)
-    p.add_argument("--skip-pyclustering-above", type=int, default=10**9)
-    p.add_argument("--phases", action="store_true", help="also time one round's parts")
-    p.add_argument("--no-write", action="store_true")
-    args = p.parse_args()
+def run(args) -> Report:
     device = jax.devices()[0].device_kind
-    runs, rows = [], []
+    runs, rows, figures = [], [], []
     for n in args.sizes:
         for d in args.dims:
             X, _ = blobs(n, d, args.true_k, seed=n + d)
@@ -150,44 +139,35 @@ def main() -> None:
             if n <= args.skip_sklearn_above:
                 res["sklearn_bic_sweep"] = time_sklearn(X, args.kmax)
             if args.phases:
-                res["phases"] = ph = time_phases(X, args.kmax, args.true_k)
-                print(
-                    f"N {n:7d} D {d:4d}  phases at k={ph['k']}: Lloyd iteration "
-                    f"{ph['lloyd_iteration_ms']:.2f} ms, improve-params "
-                    f"{ph['improve_params_ms']:.1f} ms ({ph['improve_params_iterations']} "
-                    f"iterations), improve-structure {ph['improve_structure_ms']:.1f} ms",
-                    flush=True,
-                )
+                res["phases"] = time_phases(X, args.kmax, args.true_k)
             runs.append(res)
-            line = (f"N {n:7d} D {d:4d}  jax {res['jax']['wall_s']:8.3f} s (k={res['jax']['k']}, "
-                    f"{res['jax']['rounds']} rounds)")  # fmt: skip
-            pc = res.get("pyclustering")
+            jx = res["jax"]
+            pc, sk = res.get("pyclustering"), res.get("sklearn_bic_sweep")
+            found = f"k found {jx['k']} of {args.true_k}"
+            what = f"X-means, N={n}, D={d}, kmax={args.kmax} (s; {found})"
             if pc:
-                ratio = pc["wall_s"] / res["jax"]["wall_s"]
-                line += f"  pyclustering {pc['wall_s']:8.3f} s (k={pc['k']}, x{ratio:.1f})"
-                rows.append(
-                    (
-                        f"X-means speed-up over pyclustering (N={n}, D={d}, kmax={args.kmax})",
-                        f"{ratio:.1f}",
-                        str(n),
-                    )
-                )
-            sk = res.get("sklearn_bic_sweep")
+                ratio = pc["wall_s"] / jx["wall_s"]
+                rows.append((f"X-means speed-up over pyclustering (N={n}, D={d}, kmax={args.kmax})",
+                             f"{ratio:.1f}", str(n)))  # fmt: skip
+                figures.append(Figure(what, f"{jx['wall_s']:.3f}",
+                                      f"pyclustering (C++) {pc['wall_s']:.3f} (k={pc['k']})",
+                                      ratio, device, jx["compile_s"]))  # fmt: skip
+            else:
+                figures.append(Figure(what, f"{jx['wall_s']:.3f}", "pyclustering not installed "
+                                      "(pip install 'devjax[bench]')", None, device,
+                                      jx["compile_s"]))  # fmt: skip
             if sk:
-                line += f"  sklearn sweep {sk['wall_s']:8.3f} s (k={sk['k']})"
-            print(line + f"  compile {res['jax']['compile_s']:.1f} s", flush=True)
+                figures.append(Figure(f"X-means against a k-means sweep with BIC, N={n}, D={d} (s)",
+                                      f"{jx['wall_s']:.3f}",
+                                      f"scikit-learn KMeans k=1..{args.kmax} {sk['wall_s']:.3f} "
+                                      f"(k={sk['k']})", sk["wall_s"] / jx["wall_s"], device,
+                                      jx["compile_s"]))  # fmt: skip
             rows.append(
                 (
                     f"X-means time, JAX on {device} (N={n}, D={d}, kmax={args.kmax}; k found "
-                    f"{res['jax']['k']} of {args.true_k})",
-                    f"{res['jax']['wall_s']:.3f} s",
+                    f"{jx['k']} of {args.true_k})",
+                    f"{jx['wall_s']:.3f} s",
                     str(n),
                 )
             )
-    if not args.no_write:
-        path = _results.write("bench_xmeans", {"device": device, "runs": runs}, rows)
-        print(f"wrote {path}")
-
-
-if __name__ == "__main__":
-    main()
+    return Report("bench_xmeans", {"device": device, "runs": runs}, rows, figures)

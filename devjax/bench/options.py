@@ -1,0 +1,81 @@
+"""The options of each benchmark (``devjax bench NAME --help``), apart from the benchmarks
+so that building the command line imports nothing but the standard library. The defaults
+are the quick ones (``devjax bench all``: about a minute on two cores); a card's runs name
+their sizes (benchmarks/run_gpu.sh)."""
+
+from __future__ import annotations
+
+import os
+
+
+def rollout(p) -> None:
+    p.add_argument("--worlds", "--batches", dest="worlds", type=int, nargs="+", default=[256],
+                   help="worlds stepped at once, one measurement each (default 256; on a "
+                   "card 4096 16384 65536)")  # fmt: skip
+    p.add_argument("--threads", type=int, default=os.cpu_count())
+    p.add_argument("--settle-steps", type=int, default=25)
+    p.add_argument("--object", default="box5")
+    p.add_argument(
+        "--objects",
+        type=int,
+        default=1,
+        choices=[1, 2, 3],
+        help="objects in each world (the swiped one and K - 1 boxes beside it)",
+    )
+    p.add_argument("--set", action="append", default=[], help="WorldConfig override key=value")
+    p.add_argument("--tag", default="", help="suffix for the results file name")
+    p.add_argument("--no-warmup", action="store_true", help="time the first run after the build")
+    p.add_argument("--no-peer", action="store_true", help="skip the MuJoCo C peer")
+
+
+def perception(p) -> None:
+    p.add_argument("--batch", type=int, default=16, help="frames rendered at once")
+    p.add_argument("--worlds", "--swipes", dest="swipes", type=int, default=16,
+                   help="swipes for the perception pass and its physics peer")  # fmt: skip
+    p.add_argument("--threads", type=int, default=os.cpu_count(),
+                   help="the CPU perception pass's worker processes")  # fmt: skip
+    p.add_argument("--observe-batch", type=int, default=None, help="worlds per JAX observe call")
+    p.add_argument("--no-jax-pass", action="store_true",
+                   help="on the CPU engine, skip the JAX pass (the CPU pass's peer)")  # fmt: skip
+
+
+def xmeans(p) -> None:
+    p.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000])
+    p.add_argument("--dims", type=int, nargs="+", default=[16])
+    p.add_argument("--kmax", type=int, default=20)
+    p.add_argument("--true-k", type=int, default=8)
+    p.add_argument("--skip-sklearn-above", type=int, default=20000)
+    p.add_argument("--skip-pyclustering-above", type=int, default=10**9)
+    p.add_argument("--phases", action="store_true", help="also time one round's parts")
+
+
+def svm(p) -> None:
+    p.add_argument("--grid-sizes", type=int, nargs="*", default=[500])
+    p.add_argument("--fit-sizes", type=int, nargs="*", default=[1000])
+    p.add_argument("--skip-sklearn-above", type=int, default=2000, help="(a) only")
+    p.add_argument("--skip-sklearn-fit-above", type=int, default=50000, help="(b) only")
+    p.add_argument("--dtype", default="float32", choices=["float32", "float64"], help="(b)")
+    p.add_argument("--loop", action="append", default=[], help="(a): STEPS,GAMMAS[,CS]")
+    p.add_argument("--solver", action="append", default=[], choices=["xla", "pallas"],
+                   help="(a): the SMO loop (repeat to compare)")  # fmt: skip
+
+
+def planning(ap) -> None:
+    ap.add_argument("--run", help="a run directory whose Stage II models to plan with")
+    ap.add_argument("--goals", type=int, nargs="+", default=[64, 256])
+    ap.add_argument("--objects", type=int, default=2)
+    ap.add_argument("--depth", type=int, default=3)
+    ap.add_argument("--beam", type=int, default=8)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument(
+        "--chunk",
+        type=int,
+        default=32,
+        help="goals vmapped at once (a beam search holds ~70 MB a goal)",
+    )
+    ap.add_argument("--peer-goals", type=int, default=32, help="goals the NumPy peer plans")
+
+
+def add_arguments(name: str, p) -> None:
+    """Benchmark ``name``'s options onto the parser ``p``."""
+    globals()[name](p)
