@@ -36,7 +36,11 @@ def _enable_compilation_cache() -> str:
 
     path = os.environ.get("DEVJAX_JAX_CACHE", str(Path.home() / ".cache" / "devjax" / "jax"))
     jax.config.update("jax_compilation_cache_dir", path)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    # Every program, however quick to compile: a run compiles about a thousand, most of them
+    # small (one array operation outside jit, per shape), and together they were a third
+    # of a cold run's time, all of it again in a warm run with JAX's 1 s default
+    # (docs/measured-choices.md).
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     return path
 
 

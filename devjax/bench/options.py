@@ -9,8 +9,8 @@ import os
 
 
 def rollout(p) -> None:
-    p.add_argument("--worlds", "--batches", dest="worlds", type=int, nargs="+", default=[256],
-                   help="worlds stepped at once, one measurement each (default 256; on a "
+    p.add_argument("--worlds", "--batches", dest="worlds", type=int, nargs="+", default=[128],
+                   help="worlds stepped at once, one measurement each (default 128; on a "
                    "card 4096 16384 65536)")  # fmt: skip
     p.add_argument("--threads", type=int, default=os.cpu_count())
     p.add_argument("--settle-steps", type=int, default=25)
@@ -35,12 +35,13 @@ def perception(p) -> None:
     p.add_argument("--threads", type=int, default=os.cpu_count(),
                    help="the CPU perception pass's worker processes")  # fmt: skip
     p.add_argument("--observe-batch", type=int, default=None, help="worlds per JAX observe call")
-    p.add_argument("--no-jax-pass", action="store_true",
-                   help="on the CPU engine, skip the JAX pass (the CPU pass's peer)")  # fmt: skip
+    p.add_argument("--jax-pass", action="store_true",
+                   help="on the CPU engine, also time the JAX pass (the MJX engine's; ten "
+                   "times the CPU pass's time on a CPU)")  # fmt: skip
 
 
 def xmeans(p) -> None:
-    p.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000])
+    p.add_argument("--sizes", type=int, nargs="+", default=[10000])
     p.add_argument("--dims", type=int, nargs="+", default=[16])
     p.add_argument("--kmax", type=int, default=20)
     p.add_argument("--true-k", type=int, default=8)
@@ -50,7 +51,7 @@ def xmeans(p) -> None:
 
 
 def svm(p) -> None:
-    p.add_argument("--grid-sizes", type=int, nargs="*", default=[500])
+    p.add_argument("--grid-sizes", type=int, nargs="*", default=[300])
     p.add_argument("--fit-sizes", type=int, nargs="*", default=[1000])
     p.add_argument("--skip-sklearn-above", type=int, default=2000, help="(a) only")
     p.add_argument("--skip-sklearn-fit-above", type=int, default=50000, help="(b) only")
@@ -62,11 +63,17 @@ def svm(p) -> None:
 
 def planning(ap) -> None:
     ap.add_argument("--run", help="a run directory whose Stage II models to plan with")
-    ap.add_argument("--goals", type=int, nargs="+", default=[64, 256])
+    ap.add_argument("--goals", type=int, nargs="+", default=[64])
     ap.add_argument("--objects", type=int, default=2)
     ap.add_argument("--depth", type=int, default=3)
     ap.add_argument("--beam", type=int, default=8)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument(
+        "--beam-goals",
+        type=int,
+        default=16,
+        help="goals the beam search plans, at most (4-5 goals/s on two cores)",
+    )
     ap.add_argument(
         "--chunk",
         type=int,

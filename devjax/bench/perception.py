@@ -3,7 +3,7 @@ features) and at the visibility resolution, on both executions of the camera, an
 perception pass of a swipe against the swipe's physics, side by side.
 
   devjax bench perception [--batch 16] [--worlds 16] [--backend auto|cpu|mjx]
-      [--threads N] [--observe-batch B] [--no-jax-pass]
+      [--threads N] [--observe-batch B] [--jax-pass]
 
 Scene: the 5 cm box at random places in the placement area, the hand beside it.
 
@@ -215,7 +215,7 @@ def run(args) -> Report:
         return per, first - per * n, float(seen.visible.mean())
 
     jax_pass = None
-    if backend == "mjx" or not args.no_jax_pass:
+    if backend == "mjx" or args.jax_pass:
         jax_observer = Observer(world, [box], cam_cfg, pc, batch=args.observe_batch)
         jax_pass = pass_s(jax_observer)
     cpu_pass = None

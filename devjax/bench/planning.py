@@ -3,8 +3,8 @@
 over a batch of goals, against the same grid search in NumPy (one goal at a time, every
 candidate of a goal in one vectorised kernel evaluation).
 
-  devjax bench planning [--run RUN_DIR] [--goals 64 256] [--objects 2] [--depth 3]
-      [--beam 8] [--repeats 3]
+  devjax bench planning [--run RUN_DIR] [--goals 64] [--objects 2] [--depth 3]
+      [--beam 8] [--beam-goals 16] [--repeats 1]
 
 The predictors: a run's Stage II models (``--run``), or by default random kernel machines
 of the paper configuration's sizes (77, 173 and 160 support vectors of 46 inputs, 4
@@ -138,10 +138,13 @@ def run(args) -> Report:
         c_grid, t_grid = timed(grid, planner, s, goal, held, z, repeats=args.repeats)
         steps = grid(planner, s, goal, held, z)
         c_fine, t_fine = timed(fine, planner, steps, s, goal, z, held, repeats=args.repeats)
-        c_beam, t_beam = timed(beam, planner, s, goal, held, z, repeats=args.repeats)
+        gb = min(g, args.beam_goals)
+        c_beam, t_beam = timed(beam, planner, s[:gb], goal[:gb], held[:gb], z[:gb],
+                               repeats=args.repeats)  # fmt: skip
         run = {"goals": g, "grid_goals_per_s": g / t_grid, "grid_compile_s": c_grid,
                "refine_goals_per_s": g / t_fine, "refine_compile_s": c_fine,
-               "beam_goals_per_s": g / t_beam, "beam_compile_s": c_beam}  # fmt: skip
+               "beam_goals": gb, "beam_goals_per_s": gb / t_beam,
+               "beam_compile_s": c_beam}  # fmt: skip
         runs.append(run)
         for part in ("grid", "beam"):
             rows.append((f"{part} search goals/s", f"{run[f'{part}_goals_per_s']:.1f}", str(g)))
@@ -171,7 +174,7 @@ def run(args) -> Report:
                    f"{r['refine_goals_per_s']:.1f}", "none here", None, device,
                    r["refine_compile_s"]),
             Figure(f"planning: beam search of eq. 8, depth {args.depth} x {args.beam}, "
-                   f"{g} goals (goals/s)", f"{r['beam_goals_per_s']:.1f}", "none here", None,
-                   device, r["beam_compile_s"]),
+                   f"{r['beam_goals']} goals (goals/s)", f"{r['beam_goals_per_s']:.1f}",
+                   "none here", None, device, r["beam_compile_s"]),
         ]  # fmt: skip
     return Report("bench_planning", payload, rows, figures)

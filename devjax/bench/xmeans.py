@@ -114,6 +114,9 @@ def time_pyclustering(X: np.ndarray, kmax: int) -> dict | None:
 def time_sklearn(X: np.ndarray, kmax: int) -> dict:
     from sklearn.cluster import KMeans
 
+    KMeans(2, n_init=1, random_state=0).fit(X[:100])  # its first call's start-up, untimed
+    for k in range(1, kmax + 1):  # the score is the kernels' (JAX): its compiles, untimed
+        float(bic_score(np.ones(k), np.full(k, 2.0), X.shape[1]))
     t0 = time.perf_counter()
     best_k, best = 1, -np.inf
     for k in range(1, kmax + 1):

@@ -48,6 +48,7 @@ _CATEGORIES: tuple[tuple[str, tuple[str, ...]], ...] = (
         "XLA run (dispatch, execution)",
         (
             "jaxlib",
+            "_src/array.py:_value",  # a result read back: the wait for its execution
             "PjitFunction",
             "ArrayImpl",
             "xla_extension",

@@ -68,21 +68,31 @@ def scene_qpos(
 
 
 def overlaps(
-    model: mujoco.MjModel, index: WorldIndex, qpos: np.ndarray, tol: float = OVERLAP_TOL
+    model: mujoco.MjModel,
+    index: WorldIndex,
+    qpos: np.ndarray,
+    tol: float = OVERLAP_TOL,
+    data: mujoco.MjData | None = None,
 ) -> list[tuple[str, str, float]]:
     """The overlapping pairs of one pose (nq,): (name, name, depth m) for every pair of
-    objects, or an object and the table, that penetrate deeper than ``tol``."""
-    data = mujoco.MjData(model)
+    objects, or an object and the table, that penetrate deeper than ``tol``. ``data``: a
+    scratch MjData of ``model`` to reuse (many poses: check_overlaps)."""
+    data = mujoco.MjData(model) if data is None else data
     data.qpos[:] = qpos
-    mujoco.mj_forward(model, data)
-    objects = {int(g) for g in index.object_geoms}
+    # Only the contacts are read: the geoms' poses and collision detection, not a whole
+    # mj_forward (the same contacts, at a fraction of the cost over a demonstration's poses).
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_collision(model, data)
+    con = data.contact
+    g1, g2, dist = con.geom1[: data.ncon], con.geom2[: data.ncon], con.dist[: data.ncon]
+    objects = np.asarray(index.object_geoms, int)
     table = model.geom("table").id
+    ours = np.isin(g1, objects) | np.isin(g2, objects)
+    allowed = np.isin(g1, [*objects, table]) & np.isin(g2, [*objects, table])
     out = []
-    for c in data.contact[: data.ncon]:
-        pair = {int(c.geom1), int(c.geom2)}
-        if pair <= objects | {table} and pair & objects and c.dist < -tol:
-            a, b = sorted(pair)
-            out.append((model.geom(a).name, model.geom(b).name, float(-c.dist)))
+    for i in np.flatnonzero(ours & allowed & (dist < -tol)):
+        a, b = sorted((int(g1[i]), int(g2[i])))
+        out.append((model.geom(a).name, model.geom(b).name, float(-dist[i])))
     return out
 
 
@@ -91,8 +101,9 @@ def check_overlaps(
 ) -> None:
     """ValueError naming the first pose (row of ``qpos`` (N, nq)) whose objects overlap each
     other or the table, with the pair and the depth."""
+    data = mujoco.MjData(model)
     for i, q in enumerate(np.atleast_2d(qpos)):
-        bad = overlaps(model, index, q, tol)
+        bad = overlaps(model, index, q, tol, data)
         if bad:
             a, b, depth = bad[0]
             raise ValueError(
