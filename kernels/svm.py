@@ -27,7 +27,7 @@ Steps per loop iteration: SMO is one ``lax.while_loop`` of tiny steps. On a GPU 
 iteration of an XLA while loop costs a few kernel launches and a read of its predicate by
 the host, far more than a step's arithmetic, so there each iteration runs
 ``steps_per_loop`` SMO steps (GPU_STEPS_PER_LOOP, a first choice, not tuned:
-``bench_svm.py --loop 1,1 --loop 8,8`` compares), every one after convergence (or the
+``devjax bench svm --loop 1,1 --loop 8,8`` compares), every one after convergence (or the
 cap) a no-op: the same steps in the same order, the same solution. On a CPU one step per
 iteration is the cheapest (``default_steps_per_loop``). ``solver="pallas"`` runs the same
 steps inside one GPU kernel instead, one program per problem (kernels/svm_pallas.py), so

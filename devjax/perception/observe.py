@@ -14,7 +14,7 @@ with ``mjx.kinematics``, renders them (camera.py) and runs the image pipeline
 
 It is a separate pass rather than part of the physics scan, so that the two engines give the
 same dataset through the same code (the CPU engine's poses are rendered on JAX's CPU), and
-so that its cost is a number of its own (benchmarks/bench_perception.py). One world's
+so that its cost is a number of its own (devjax bench perception). One world's
 object is its image's largest component (``image_features`` slot 0).
 
 Batching: ``observe`` cuts N worlds into chunks of ``batch`` (padded as the MJX engine pads,
