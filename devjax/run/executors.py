@@ -51,7 +51,7 @@ def run_local(points: Sequence[Point], log: Callable[[str], None], progress: boo
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(points), unit="run", desc="sweep")
+        bar = tqdm(total=len(points), unit="run", desc="sweep", disable=None)
     rows = []
     for p in points:
         log(f"sweep: point {p.index + 1}/{len(points)}: {p.name}")
@@ -98,7 +98,7 @@ def run_ray(points: Sequence[Point], log: Callable[[str], None], progress: bool,
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=len(points), unit="run", desc="sweep")
+            bar = tqdm(total=len(points), unit="run", desc="sweep", disable=None)
         rows: dict[int, dict] = {}
         pending = list(refs)
         while pending:

@@ -112,14 +112,15 @@ def simulate(
         perception: the image pipeline; visibility: also render the T visibility frames
         of every execution (else only the features before and after); key: the PRNG key
         of the depth noise.
-      progress: show a progress bar labelled ``label``; log: gets a line every 10 s or so
+      progress: show a progress bar labelled ``label`` on a terminal (none where the output
+        is a file: its redrawn lines would fill a log); log: gets a line every 10 s or so
         and after each pass.
     """
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(swipes), unit="swipe", desc=label, leave=False)
+        bar = tqdm(total=len(swipes), unit="swipe", desc=label, leave=False, disable=None)
     name, why = resolve_backend(backend)
     t0 = time.perf_counter()
     with make_engine(name, world, objects, batch=batch, nthread=nthread,

@@ -44,7 +44,6 @@ from sklearn.metrics import adjusted_rand_score
 from devjax.perception.tactile import Pattern, compact_batch
 from devjax.stages.config import RunConfig
 from devjax.stages.exploration import explore, summary
-from devjax.stages.threads import map_in_threads
 
 TAIL = 5  # control steps at the end over which a contact "lasts to the end"
 _STREAM_XMEANS, _STREAM_DTW, _STREAM_COMPARE = 11, 12, 13
@@ -263,25 +262,18 @@ def cluster_channels(
     truth = arrays["pattern"]
     key = jax.random.key(cfg.seed)
     mesh = sharding.mesh(cfg.devices)  # X-means' points split over the devices
-    key_x = jax.random.fold_in(key, _STREAM_XMEANS)
+    out = {}
+    for name, X in channels(arrays, s.zones).items():
+        key_x = jax.random.fold_in(key, _STREAM_XMEANS)
+        res = xmeans(X[ok], key_x, mesh=mesh, **xmeans_options(s))
+        out[name] = _scored(ok, _dense(np.asarray(res.labels)), truth)
+        log(_score_line(name, out[name].score))
     sub = ok[: s.dtw_max_samples]
     raw = zone_tactile(arrays["tactile"], s.zones)[sub].astype(np.float32)
-
-    def by_xmeans(X):
-        return lambda: np.asarray(xmeans(X[ok], key_x, mesh=mesh, **xmeans_options(s)).labels)
-
-    def by_dtw():
-        D = dtw_matrix(raw, band=s.dtw_band)
-        kmax = min(s.dtw_kmax, len(sub) - 1)
-        return np.asarray(dtw_cluster(D, jax.random.fold_in(key, _STREAM_DTW), kmax=kmax).labels)
-
-    # One call a channel, and DTW's, side by side: their compiles overlap (threads.py).
-    chans = channels(arrays, s.zones)
-    labels = map_in_threads([*(by_xmeans(X) for X in chans.values()), by_dtw])
-    out = {}
-    for name, lab in zip([*chans, "dtw"], labels, strict=True):
-        out[name] = _scored(sub if name == "dtw" else ok, _dense(lab), truth)
-        log(_score_line(name, out[name].score))
+    D = dtw_matrix(raw, band=s.dtw_band)
+    res = dtw_cluster(D, jax.random.fold_in(key, _STREAM_DTW), kmax=min(s.dtw_kmax, len(sub) - 1))
+    out["dtw"] = _scored(sub, _dense(np.asarray(res.labels)), truth)
+    log(_score_line("dtw", out["dtw"].score))
     return out
 
 
@@ -297,21 +289,16 @@ def compare_criteria(
     truth = arrays["pattern"]
     key = jax.random.fold_in(jax.random.key(cfg.seed), _STREAM_COMPARE)
     mesh = sharding.mesh(cfg.devices)
-
-    def fit(X, opts):
-        if opts == "em":
-            return lambda: np.asarray(em(X[ok], key).labels)
-        seed = {"weka_seed": s.weka_seed} if opts["criterion"] == "weka" else {}
-        return lambda: np.asarray(xmeans(X[ok], key, mesh=mesh, **opts, **seed).labels)
-
-    chans = channels(arrays, s.zones)
-    pairs = [(name, crit) for name in chans for crit in COMPARED]
-    # Every channel and criterion side by side: their compiles overlap (threads.py).
-    labels = map_in_threads([fit(chans[name], COMPARED[crit]) for name, crit in pairs])
-    out = {name: {} for name in chans}
-    for (name, crit), lab in zip(pairs, labels, strict=True):
-        out[name][crit] = _scored(ok, _dense(lab), truth).score
-    for name in chans:
+    out = {}
+    for name, X in channels(arrays, s.zones).items():
+        out[name] = {}
+        for crit, opts in COMPARED.items():
+            if opts == "em":
+                labels = em(X[ok], key).labels
+            else:
+                seed = {"weka_seed": s.weka_seed} if opts["criterion"] == "weka" else {}
+                labels = xmeans(X[ok], key, mesh=mesh, **opts, **seed).labels
+            out[name][crit] = _scored(ok, _dense(np.asarray(labels)), truth).score
         log(
             f"stage 1: {name:10s} uncapped: "
             + ", ".join(f"{c} {v.n_clusters}" for c, v in out[name].items())

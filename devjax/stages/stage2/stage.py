@@ -46,7 +46,6 @@ from devjax.stages.stage2.trials import (
     label_success,
     plan_trials,
 )
-from devjax.stages.threads import map_in_threads
 from devjax.world.objects import ObjectSpec
 
 FELL_BELOW = 0.05  # m under the table top: the object fell off the table
@@ -185,16 +184,13 @@ def run_stage2(
             f"success {', '.join(f'{k} {v:.2f}' for k, v in rates.items())}")  # fmt: skip
     orders = curve_splits(cfg, len(objects))
     t0 = time.perf_counter()
+    aff_curves = affordance_curves(data["affordance"], executed, cfg, orders=orders)
     own = own_in_hand(cfg, data["effect"])
     part = "table" if own else "shared"
-    # The three families of curves side by side: each is a program per primitive and curve
-    # point, and their compiles and SMO loops overlap on the cores (stages/threads.py).
-    aff_curves, eff_curves, held_curves = map_in_threads([
-        lambda: affordance_curves(data["affordance"], executed, cfg, orders=orders),
-        lambda: effect_curves(data["effect"], executed, cfg, orders=orders, part=part),
-        lambda: (effect_curves(data["effect"], executed, cfg, orders=orders, part="in_hand",
-                               follow=s2.in_hand_effect == "follow") if own else {}),
-    ])  # fmt: skip
+    eff_curves = effect_curves(data["effect"], executed, cfg, orders=orders, part=part)
+    held_curves = (effect_curves(data["effect"], executed, cfg, orders=orders, part="in_hand",
+                                 follow=s2.in_hand_effect == "follow")
+                   if own else {})  # fmt: skip
     timings["curves_s"] = time.perf_counter() - t0
     log(f"stage 2: learning curves, {len(orders)} splits, in {timings['curves_s']:.1f} s")
     t0 = time.perf_counter()

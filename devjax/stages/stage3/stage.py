@@ -20,7 +20,6 @@ from devjax.stages.stage3.emulation import emulation_study, emulation_summary
 from devjax.stages.stage3.pause_sweep import pause_sweep, sweep_f1
 from devjax.stages.stage3.planner import Planner, make_planner
 from devjax.stages.stage3.tasks import Log, run_task, summarize
-from devjax.stages.threads import map_in_threads
 from devjax.world.swipe import SwipeParams
 
 
@@ -138,29 +137,9 @@ def run_stage3(
     seconds: dict[str, float] = {}
     records, examples, best = [], [], []
     coarse = planner_of(cfg, executed, predictors, s3.exhaustive)  # the exhaustive ends
-
-    # The tasks, the emulation study and the pause sweep share nothing: they run side by
-    # side (stages/threads.py), their compiles and the perception workers' ray casts
-    # overlapping; each keeps its own log, written out in the serial order afterwards.
-    def timed(fn, lines):
-        def call():
-            t0 = time.perf_counter()
-            out = fn(lines.append)
-            return out, time.perf_counter() - t0
-
-        return call
-
-    logs = [[] for _ in range(len(s3.tasks) + 2)]
-    calls = [timed(lambda lg, t=t: run_task(cfg, t, planner, names, kinds, swipes, lg, coarse),
-                   logs[t]) for t in range(len(s3.tasks))]  # fmt: skip
-    calls.append(timed(lambda lg: emulation_study(cfg, planner, coarse, names, kinds, swipes, lg),
-                       logs[-2]))  # fmt: skip
-    calls.append(timed(lambda lg: pause_sweep(cfg, lg), logs[-1]))
-    done = map_in_threads(calls)
     for t, task in enumerate(s3.tasks):
-        (rec, ex, secs, top), wall = done[t]
-        for line in logs[t]:
-            log(line)
+        t0 = time.perf_counter()
+        rec, ex, secs, top = run_task(cfg, t, planner, names, kinds, swipes, log, coarse)
         records += rec
         examples += ex
         best += top
@@ -174,7 +153,7 @@ def run_stage3(
             for d in task.demos
         }
         log(
-            f"stage 3: {task.name}: {len(rec)} imitations in {wall:.1f} s; "
+            f"stage 3: {task.name}: {len(rec)} imitations in {time.perf_counter() - t0:.1f} s; "
             + ", ".join(f"{k} {v:.2f} (precise {p:.2f})" for k, (v, p) in rates.items())
         )
         if top:
@@ -182,9 +161,12 @@ def run_stage3(
                    for d in task.demos}  # fmt: skip
             log(f"stage 3: {task.name}: the oracle on {len(top)} demonstrations: "
                 + ", ".join(f"{k} {v:.2f}" for k, v in won.items()))  # fmt: skip
-    (emulation, seconds["emulation_s"]), (sweep, seconds["sweep_s"]) = done[-2], done[-1]
-    for line in logs[-2] + logs[-1]:
-        log(line)
+    t0 = time.perf_counter()
+    emulation = emulation_study(cfg, planner, coarse, names, kinds, swipes, log)
+    seconds["emulation_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sweep = pause_sweep(cfg, log)
+    seconds["sweep_s"] = time.perf_counter() - t0
     oracle = summarize(best, s3.goal_tolerance) if best else {}
     budget = {"all": error_budget(records)}
     budget.update({t.name: error_budget([r for r in records if r["task"] == t.name])
