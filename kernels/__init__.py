@@ -3,6 +3,14 @@
 Every function here works on one world or one dataset; batch with ``jax.vmap`` in the caller.
 """
 
+from kernels.acquisition import (
+    bootstrap_counts,
+    committee_spread,
+    learning_progress,
+    margin_uncertainty,
+    select_diverse,
+    vote_disagreement,
+)
 from kernels.dtw import dtw_cluster, dtw_distance, dtw_matrix, kmedoids
 from kernels.em import em
 from kernels.kmeans import kmeans
@@ -24,6 +32,8 @@ from kernels.xmeans import xmeans
 
 __all__ = [
     "GridSearchResult",
+    "bootstrap_counts",
+    "committee_spread",
     "cv_predict",
     "dtw_cluster",
     "dtw_distance",
@@ -33,16 +43,20 @@ __all__ = [
     "kernel_matrix",
     "kmeans",
     "kmedoids",
+    "learning_progress",
     "linear_kernel",
+    "margin_uncertainty",
     "minjerk",
     "minjerk_via",
     "ovo_predict",
     "rbf_kernel",
     "scale_gamma",
+    "select_diverse",
     "smo_svc",
     "smo_svc_ovo",
     "smo_svr",
     "svc_decision",
     "svr_predict",
+    "vote_disagreement",
     "xmeans",
 ]
