@@ -1,4 +1,5 @@
-"""Pure JAX numerics for devjax (no MuJoCo import): trajectories, clustering, kernel machines.
+"""Pure JAX numerics for devjax (no MuJoCo import): trajectories, clustering, kernel machines,
+and the scores an active learner chooses its next executions by.
 
 Every function here works on one world or one dataset; batch with ``jax.vmap`` in the caller.
 """
