@@ -68,9 +68,17 @@ def blob_cases():
 
 
 def test_xmeans_finds_k_on_well_separated_blobs(blob_cases):
-    found = {
-        (k, d): int(xmeans(X, jax.random.key(0), kmax=20).n_clusters) for k, d, X, _ in blob_cases
-    }
+    # The cases of one dimension run as one vmapped call, each padded to the largest with
+    # points of weight 0 (which change no sum, count or draw): one compile per dimension
+    # instead of one per case, and the same labels as the unpadded calls.
+    found = {}
+    for d in sorted({d for _, d, _, _ in blob_cases}):
+        group = [(k, X) for k, dd, X, _ in blob_cases if dd == d]
+        n = max(len(X) for _, X in group)
+        Xs = np.stack([np.r_[X, np.zeros((n - len(X), d), np.float32)] for _, X in group])
+        Ws = np.stack([np.arange(n) < len(X) for _, X in group]).astype(np.float32)
+        out = jax.vmap(lambda X, w: xmeans(X, jax.random.key(0), kmax=20, weights=w))(Xs, Ws)
+        found.update({(k, d): int(c) for (k, _), c in zip(group, out.n_clusters, strict=True)})
     misses = {case: got for case, got in found.items() if got != case[0]}
     assert len(misses) <= 0.1 * len(found), misses
 
