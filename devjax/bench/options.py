@@ -78,7 +78,13 @@ def planning(ap) -> None:
         "--chunk",
         type=int,
         default=32,
-        help="goals vmapped at once (a beam search holds ~70 MB a goal)",
+        help="goals the grid search and the refinement vmap at once",
+    )
+    ap.add_argument(
+        "--beam-chunk",
+        type=int,
+        default=4,
+        help="goals the beam search vmaps at once (it holds about 300 MB a goal at the peak)",
     )
     ap.add_argument("--peer-goals", type=int, default=32, help="goals the NumPy peer plans")
 

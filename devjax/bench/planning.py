@@ -4,15 +4,16 @@ over a batch of goals, against the same grid search in NumPy (one goal at a time
 candidate of a goal in one vectorised kernel evaluation).
 
   devjax bench planning [--run RUN_DIR] [--goals 64] [--objects 2] [--depth 3]
-      [--beam 8] [--beam-goals 16] [--repeats 1]
+      [--beam 8] [--beam-goals 16] [--chunk 32] [--beam-chunk 4] [--repeats 1]
 
 The predictors: a run's Stage II models (``--run``), or by default random kernel machines
 of the paper configuration's sizes (77, 173 and 160 support vectors of 46 inputs, 4
 outputs; 50-65 for the detectors): the time depends on the sizes alone. Ends: the default
 grid (6 rings x 16 directions x 7 heights = 567 per primitive, 3 primitives). States and
-goals: random scenes of K objects, vmapped ``--chunk`` at a time (``lax.map`` over the
-chunks: memory). JAX: compile reported on its own (first call minus a
-timed one), then the best of ``--repeats`` timed calls ending in ``block_until_ready``.
+goals: random scenes of K objects, vmapped ``--chunk`` at a time, the beam search's
+``--beam-chunk`` (``lax.map`` over the chunks: memory). JAX: compile reported on its own
+(first call minus a timed one), then the best of ``--repeats`` timed calls ending in
+``block_until_ready``.
 Writes benchmarks/results/bench_planning-*.json (and regenerates RESULTS.md's summary).
 """
 
@@ -120,13 +121,13 @@ def run(args) -> Report:
     rng = np.random.default_rng(0)
     device = jax.devices()[0].device_kind
 
-    def batched(fn):
-        """fn over a batch of goals: vmapped, ``--chunk`` goals at a time (lax.map)."""
-        return jax.jit(lambda p, *xs: jax.lax.map(lambda a: fn(p, *a), xs, batch_size=args.chunk))
+    def batched(fn, chunk):
+        """fn over a batch of goals: vmapped, ``chunk`` goals at a time (lax.map)."""
+        return jax.jit(lambda p, *xs: jax.lax.map(lambda a: fn(p, *a), xs, batch_size=chunk))
 
-    grid = batched(best_step)
-    fine = batched(refine)
-    beam = batched(partial(beam_search, depth=args.depth, beam=args.beam))
+    grid = batched(best_step, args.chunk)
+    fine = batched(refine, args.chunk)
+    beam = batched(partial(beam_search, depth=args.depth, beam=args.beam), args.beam_chunk)
     runs, rows = [], []
     for g in args.goals:
         s, goal = (
@@ -159,7 +160,8 @@ def run(args) -> Report:
     payload = {
         "benchmark_name": "bench_planning", "source": source, "objects": args.objects,
         "ends_per_goal": ends * args.objects, "depth": args.depth, "beam": args.beam,
-        "runs": runs, "chunk": args.chunk, "numpy_goals_per_s": peer, "numpy_goals": n,
+        "runs": runs, "chunk": args.chunk, "beam_chunk": args.beam_chunk,
+        "numpy_goals_per_s": peer, "numpy_goals": n,
         "numpy_max_error_difference": agree,
     }  # fmt: skip
     figures = []
