@@ -328,8 +328,9 @@ def _planning(p: dict, others: list[dict]) -> list[Row]:
         peer = f"NumPy, one goal at a time: {p['numpy_goals_per_s']:.1f}"
         out.append((figure, f"{r['grid_goals_per_s']:.1f}", peer,
                     _ratio(r["grid_goals_per_s"], p["numpy_goals_per_s"])))  # fmt: skip
+        beam_goals = r.get("beam_goals", r["goals"])  # the beam plans at most --beam-goals
         out.append((f"Stage III beam-search goals/s, depth {p['depth']} width {p['beam']}, "
-                    f"{what}, {r['goals']:,} goals at once", f"{r['beam_goals_per_s']:.1f}",
+                    f"{what}, {beam_goals:,} goals", f"{r['beam_goals_per_s']:.1f}",
                     "-", "-"))  # fmt: skip
     return out
 

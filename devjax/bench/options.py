@@ -72,7 +72,7 @@ def planning(ap) -> None:
         "--beam-goals",
         type=int,
         default=16,
-        help="goals the beam search plans, at most (4-5 goals/s on two cores)",
+        help="goals the beam search plans, at most (a few goals/s on two cores)",
     )
     ap.add_argument(
         "--chunk",

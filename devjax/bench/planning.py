@@ -34,6 +34,7 @@ from devjax.stages.predictors import Predictors, SVMModel, load_predictors
 from devjax.stages.stage3 import beam_search, best_step, make_planner, refine
 
 NAMES = ("push", "release", "grasp")
+PEER_RUNS = 3  # the NumPy peer's timed runs; the best is its figure
 SIZES = {"push": (77, 50), "release": (173, 61), "grasp": (160, 65)}  # (effect, affordance)
 TARGETS = {"push": (0.014, -0.020, -0.012), "release": (0.019, 0.027, -0.009),
            "grasp": (0.017, 0.024, 0.001)}  # fmt: skip
@@ -151,9 +152,12 @@ def run(args) -> Report:
             rows.append((f"{part} search goals/s", f"{run[f'{part}_goals_per_s']:.1f}", str(g)))
     n = min(args.peer_goals, args.goals[0])
     s, goal = scenes(rng, n, args.objects), scenes(rng, n, args.objects)
-    t0 = time.perf_counter()
-    ref = numpy_grid(planner, s, goal)
-    peer = n / (time.perf_counter() - t0)
+    peer_s = []
+    for _ in range(PEER_RUNS):  # the best of a few: one cold run's time swung 2x
+        t0 = time.perf_counter()
+        ref = numpy_grid(planner, s, goal)
+        peer_s.append(time.perf_counter() - t0)
+    peer = n / min(peer_s)
     ours = np.asarray(grid(planner, jnp.asarray(s), jnp.asarray(goal), jnp.full(n, -1, jnp.int32),
                            jnp.asarray(s[:, :, 3])).error)  # fmt: skip
     agree = float(np.max(np.abs(ours - ref)))
