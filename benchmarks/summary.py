@@ -406,6 +406,16 @@ def _stage3_ablation(p: dict, others: list[dict]) -> list[Row]:
     return out
 
 
+def _acquisition(p: dict, others: list[dict]) -> list[Row]:
+    """One round of active exploration's scoring and batch (kernels/acquisition.py),
+    against the same arithmetic in NumPy in the same run."""
+    what = (f"{p['members']} SVCs on {p['train_rows']:,} rows, {p['candidates']:,} candidates, "
+            f"batch {p['batch']}")  # fmt: skip
+    return [(f"active-exploration round s: committee vote entropy and a diverse batch ({what})",
+             f"{p['round_s']:.3f}", f"NumPy, same arithmetic: {p['numpy_round_s']:.3f}",
+             _ratio(p["numpy_round_s"], p["round_s"]))]  # fmt: skip
+
+
 # In the table's order.
 HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_rollout": _rollout,
@@ -418,6 +428,7 @@ HEADLINES: dict[str, Callable[[dict, list[dict]], list[Row]]] = {
     "bench_svm": _svm,
     "bench_pipeline": _pipeline,
     "bench_planning": _planning,
+    "bench_acquisition": _acquisition,
     "bench_recording": _recording,
     "bench_teaching": _teaching,
     "bench_scaling": _scaling,

@@ -77,3 +77,19 @@ def test_a_bad_bench_option_is_a_clear_error(argv, message, tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and message in err and "Traceback" not in err
     assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+def test_the_acquisition_round_matches_its_numpy_peer(tmp_path, capsys):
+    """The round's scores and batch (kernels/acquisition.py) beside the same arithmetic in
+    NumPy: the same picks, scores within float32 rounding, and the JSON written."""
+    rc = cli.main(["bench", "acquisition", "--candidates", "3000", "--rows", "200",
+                   "--members", "3", "--batch", "8", "--repeats", "1",
+                   "--results", str(tmp_path)])  # fmt: skip
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "acquisition: the round" in text and "NumPy" in text
+    (path,) = tmp_path.glob("bench_acquisition-*.json")
+    payload = json.loads(path.read_text())
+    assert payload["picks_agree"] == 1.0
+    assert payload["max_score_difference"] < 1e-5
+    assert payload["round_s"] > 0 and payload["numpy_round_s"] > 0

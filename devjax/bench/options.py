@@ -89,6 +89,16 @@ def planning(ap) -> None:
     ap.add_argument("--peer-goals", type=int, default=32, help="goals the NumPy peer plans")
 
 
+def acquisition(ap) -> None:
+    ap.add_argument("--candidates", type=int, default=100_000, help="candidates scored")
+    ap.add_argument("--rows", type=int, default=1000, help="the committee's training rows")
+    ap.add_argument("--members", type=int, default=5, help="the committee's SVCs")
+    ap.add_argument("--batch", type=int, default=64, help="the executions picked")
+    ap.add_argument("--weight", type=float, default=0.5, help="the batch's diversity bonus")
+    ap.add_argument("--radius", type=float, default=1.0, help="where the bonus saturates")
+    ap.add_argument("--repeats", type=int, default=3)
+
+
 def add_arguments(name: str, p) -> None:
     """Benchmark ``name``'s options onto the parser ``p``."""
     globals()[name](p)
