@@ -8,8 +8,9 @@
       [--executor local|ray] [--address ADDR] [--workers N] [key=value ...]
   devjax view RUN_DIR [--web] [--web-port P] [--grpc-port P] [--bind ADDR]
   devjax check RUN_DIR
-  devjax bench [rollout|perception|xmeans|svm|planning|all] [--backend auto|cpu|mjx]
-      [--worlds N ...] [--results DIR] [--no-write] [the benchmark's options]
+  devjax bench [rollout|perception|xmeans|svm|planning|acquisition|all]
+      [--backend auto|cpu|mjx] [--worlds N ...] [--results DIR] [--no-write]
+      [the benchmark's options]
 
 ``--record`` (run, sweep) writes a rerun recording of the run, ``recording.rrd``, which
 ``devjax view`` opens.
@@ -38,7 +39,7 @@ def _enable_compilation_cache() -> str:
     jax.config.update("jax_compilation_cache_dir", path)
     # Every program, however quick to compile: a run compiles about a thousand, most of them
     # small (one array operation outside jit, per shape), and together they were a third
-    # of a cold run's time, all of it again in a warm run with JAX's 1 s default
+    # of a cold run's time, all of it again in a warm run under the 0.5 s floor this had
     # (docs/measured-choices.md).
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     return path
@@ -151,7 +152,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    """One benchmark, or all five with their defaults: the table of figures and peers, and
+    """One benchmark, or all of them with their defaults: the table of figures and peers, and
     a JSON file each (devjax/bench)."""
     import time
 

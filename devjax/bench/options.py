@@ -1,7 +1,7 @@
 """The options of each benchmark (``devjax bench NAME --help``), apart from the benchmarks
 so that building the command line imports nothing but the standard library. The defaults
-are the quick ones (``devjax bench all``: about a minute on two cores); a card's runs name
-their sizes (benchmarks/run_gpu.sh)."""
+are the quick ones (``devjax bench all``: about a minute and a half on two cores); a card's
+runs name their sizes (benchmarks/run_gpu.sh)."""
 
 from __future__ import annotations
 
