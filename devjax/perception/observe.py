@@ -22,8 +22,9 @@ one compiled function per object group and chunk size); inside a chunk the frame
 rendered ``frames_per_step`` at a time (``lax.map`` with a batch size), which bounds the
 memory of the ray casts (every ray is tested against every geom) whatever the chunk.
 
-Depth noise: each world's key is ``fold_in(key, row)`` of its row in the whole run, so the
-result does not depend on the chunking. Diverged worlds come back not visible with NaN
+Depth noise: each world's key is ``fold_in(key, row)`` of its row in the whole run (or,
+given a batch of keys, its own: observe_cpu.py ``row_keys``), so the result does not depend
+on the chunking. Diverged worlds come back not visible with NaN
 features.
 """
 
@@ -46,6 +47,24 @@ from devjax.perception.features import N_FEATURES, PerceptionConfig, image_featu
 from devjax.world.mjx_models import ModelTable, gather_model, padded_size
 from devjax.world.scene import Scene, WorldConfig, WorldIndex, build_model
 from kernels import sharding
+
+
+# Jitted: one program a shape instead of one for each array operation (the run's profile,
+# docs/run-time.md); the same bits as eager.
+@jax.jit
+def _keys_of(key, rows):
+    """(B,) keys ``fold_in(key, row)`` of the rows (B,)."""
+    return jax.vmap(lambda i: jax.random.fold_in(key, i))(rows)
+
+
+def row_keys(key, rows):
+    """(B,) the depth-noise keys of the rows (B,): ``fold_in(key, row)`` of one key, or
+    ``key[rows]`` of a batch of keys, one a world (a caller that batches several runs'
+    worlds in one call keeps each world's noise its own run's: stages/stage2/active.py)."""
+    typed = jax.dtypes.issubdtype(key.dtype, jax.dtypes.prng_key)
+    if key.ndim == (1 if typed else 2):
+        return key[jnp.asarray(rows)]
+    return _keys_of(key, jnp.asarray(rows))
 
 
 class Observation(NamedTuple):
@@ -276,8 +295,7 @@ class Observer:
             )
         object_index, rollouts = batch.swipes.object_index, batch.rollouts
         n = len(batch)
-        keys = np.asarray(jax.random.key_data(
-            jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(n))))  # fmt: skip
+        keys = np.asarray(jax.random.key_data(row_keys(key, np.arange(n))))
         T = rollouts.hand_traj.shape[1]
         out = Observation.blank(n, T)
         for start in range(0, n, self.batch):

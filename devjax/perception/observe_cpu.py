@@ -37,7 +37,7 @@ from devjax.perception import features_host
 from devjax.perception.camera import CameraConfig, RangeCamera, robot_geoms
 from devjax.perception.camera_mujoco import MujocoRangeCamera
 from devjax.perception.features import N_FEATURES, PerceptionConfig
-from devjax.perception.observe import Observation
+from devjax.perception.observe import Observation, row_keys
 from devjax.world.scene import Scene, WorldConfig, WorldIndex, build_model
 
 
@@ -61,15 +61,9 @@ def geoms_in_reach(model: mujoco.MjModel, world: WorldConfig, cfg: PerceptionCon
     return ~robot_geoms(model) & (~static | (top > floor))
 
 
-# The draws, and the keys they come from, are jitted: one program a shape instead of a
+# The draws (and the keys they come from, observe.py) are jitted: one program a shape instead of a
 # program for each of their array operations (the run's profile, docs/run-time.md); the
 # same bits as eager (checked when they were jitted: keys, images and frames alike).
-@jax.jit
-def _keys_of(key, rows):
-    """(B,) keys ``fold_in(key, row)`` of the rows (B,)."""
-    return jax.vmap(lambda i: jax.random.fold_in(key, i))(rows)
-
-
 @partial(jax.jit, static_argnames=("frames", "rays_full", "rays_vis"))
 def _noise_draws(keys, frames: int, rays_full: int, rays_vis: int):
     """observe.py's per-frame depth-noise draws of B worlds: keys (B,) -> full (B, 2, R),
@@ -288,7 +282,7 @@ class CpuObserver:
             rows = np.arange(start, min(n, start + self.chunk))
             nf = nv = None
             if noisy:
-                keys = _keys_of(key, jnp.asarray(rows))
+                keys = row_keys(key, rows)
                 nf, nv = (np.asarray(a) for a in _noise_draws(keys, T, r_full, r_vis))
             args = (object_index[rows], q_start[rows], q_final[rows], hand[rows], flex[rows],
                     obj[rows], nf, nv)  # fmt: skip
@@ -322,7 +316,7 @@ class CpuObserver:
             rows = np.arange(start, min(m, start + self.chunk))
             noise = None
             if self.cfg.depth_noise > 0:
-                keys = _keys_of(key, jnp.asarray(rows))
+                keys = row_keys(key, rows)
                 noise = np.asarray(_pose_noise(keys, r_full))
             jobs.append((rows, self._submit(pool, "images", object_index[rows], qpos[rows], noise)))
         out = np.zeros((m, self._here.perception.max_objects, N_FEATURES), np.float32)
