@@ -7,6 +7,7 @@ stage2/models.npz, models.json      the predictors (``load_predictors``)
 stage2/study.json                   the Fig. 13 study
 stage2/objects.json, executed.json  per object; the executed primitives
 stage2/ml_comparison.json           jitted kernels against scikit-learn (``ml.compare``)
+stage2/explore.json                 the rounds of active exploration (``stage2.explore``)
 stage2/fig11-13.png
 stage2/summary.json                 ``Stage2Summary``: a function of config and seed
 stage2/timings.json                 the wall time of each part (s)
@@ -52,6 +53,8 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> Stag
     ])  # fmt: skip
     if res.comparison is not None:
         write_json(out / "ml_comparison.json", res.comparison)
+    if res.explore_history:
+        write_json(out / "explore.json", res.explore_history)
     figures.learning_curves(res.affordance_curves, out / "fig11.png", "accuracy (%)",
                             "Affordance detection on unseen objects", percent=True)  # fmt: skip
     held = {f"{b} (in the hand)": c for b, c in res.in_hand_curves.items()}

@@ -28,6 +28,11 @@ CHANNELS = ("visibility", "position", "raw", "compact", "dtw")
 ZONES = ("separate", "merged")
 ML_BACKENDS = ("jax", "sklearn")
 SIGNATURE_SETS = ("all", "representatives")
+EXPLORE_MODES = ("random", "active")
+# Active exploration's rules (stages/stage2/active.py): random picks, the affordance SVM's
+# margin, the affordance committee's vote entropy, the effect committee's spread, both,
+# and learning progress per primitive.
+ACTIVE_RULES = ("random", "margin", "disagreement", "spread", "combined", "progress")
 DETECTORS = ("threshold", "minima")
 _IMITATION = ImitationSettings()
 
@@ -119,6 +124,64 @@ class Stage1Config:
 
 
 @dataclasses.dataclass(frozen=True)
+class ActiveConfig:
+    """Active exploration in Stage II (issue 51; stages/stage2/active.py): rounds of
+    ``batch`` executions, each round's chosen from candidates (placement, primitive, end)
+    by what the current learners know least.
+
+    Attributes:
+      rule: how candidates are scored: ``random`` (uniform picks from the same candidates),
+        ``margin`` (closeness to the affordance SVM's boundary), ``disagreement`` (the
+        affordance committee's vote entropy), ``spread`` (the effect committee's spread of
+        predicted displacement, times the committee's share of success votes: a failure
+        teaches the effect predictor nothing), ``combined`` (the last two, each over its
+        round's largest), ``progress`` (each primitive's share of the batch by the drop of
+        its prediction error on its newest executions over the last rounds, a ``floor``
+        for each; ``combined`` within a primitive).
+      batch: executions a round; the first round is random.
+      members: the committees' bootstrap members.
+      placements: perceived placements of each object in the candidate pool.
+      ends: random ends drawn per placement and primitive each round (candidates a round:
+        objects x placements x primitives x ends).
+      diversity: the weight of the distance bonus that keeps a batch from near-copies
+        (kernels/acquisition.py ``select_diverse``; scores are in [0, 1]); radius: where the
+        bonus saturates, in standardised inputs.
+      window: learning progress's window of rounds; floor: the least share of the batch
+        each primitive gets under ``progress``.
+      cv_growth: the hyper-parameters are chosen again by the learners' grouped CV once a
+        primitive's rows have grown by this factor since the last choice (between, the
+        models refit at the last choice): CV every round is most of a round's cost.
+    """
+
+    rule: str = "combined"
+    batch: int = 36
+    members: int = 5
+    placements: int = 8
+    ends: int = 16
+    diversity: float = 0.5
+    radius: float = 2.0
+    window: int = 2
+    floor: float = 0.2
+    cv_growth: float = 1.5
+
+    def __post_init__(self) -> None:
+        if self.rule not in ACTIVE_RULES:
+            raise ValueError(f"rule must be one of {list(ACTIVE_RULES)}, got {self.rule!r}")
+        for name in ("batch", "members", "placements", "ends", "window"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if self.members < 2:
+            raise ValueError(f"members must be >= 2 (a committee), got {self.members}")
+        if not self.diversity >= 0 or not self.radius > 0:
+            raise ValueError("diversity must be >= 0 and radius > 0")
+        if not 0 <= self.floor <= 1:
+            raise ValueError(f"floor must be in [0, 1], got {self.floor}")
+        if not self.cv_growth >= 1:
+            raise ValueError(f"cv_growth must be >= 1, got {self.cv_growth}")
+
+
+@dataclasses.dataclass(frozen=True)
 class Stage2Config:
     """Stage II: the primitives on many objects; affordance detectors and effect predictors.
 
@@ -176,6 +239,10 @@ class Stage2Config:
         primitive's own end height).
       batch: worlds per engine call and device (None: the engine's default; a call takes
         batch x devices worlds on the MJX engine, docs/scale.md).
+      explore: how Stage II.b's executions with a random end are chosen: ``random`` (the
+        paper's: every primitive ``effect_trials`` times on every object) or ``active``
+        (as many, in rounds chosen by ``active``: stages/stage2/active.py).
+      active: active exploration's settings.
     """
 
     objects: tuple[str, ...] = STAGE2_OBJECTS
@@ -200,8 +267,12 @@ class Stage2Config:
     study_reaches: tuple[float, ...] = (0.06, 0.12)
     study_heights: tuple[float, ...] | None = (0.02, 0.10)
     batch: int | None = None
+    explore: str = "random"
+    active: ActiveConfig = dataclasses.field(default_factory=ActiveConfig)
 
     def __post_init__(self) -> None:
+        if self.explore not in EXPLORE_MODES:
+            raise ValueError(f"explore must be one of {list(EXPLORE_MODES)}, got {self.explore!r}")
         if len(set(self.objects)) != len(self.objects):
             raise ValueError("objects must not repeat a name")
         for name in self.objects:
@@ -588,6 +659,50 @@ class TeachingConfig:
             raise ValueError("tremor must be in [0, 0.02] m")
 
 
+@dataclasses.dataclass(frozen=True)
+class ExplorationConfig:
+    """The exploration study (``devjax run --stages 5``; stages/stage2/exploration_study.py):
+    random exploration against each active rule at equal budgets, learning curves in
+    executions on objects no rule explores.
+
+    Attributes:
+      rules: the rules compared (``stage2.active.rule``'s names), all on the same seeds,
+        candidates and held-out executions.
+      seeds: runs of each rule.
+      budget_scale: the budget, in multiples of the paper's Stage II.b executions on the
+        training objects (``effect_trials`` x training objects x primitives).
+      rounds: rounds each run's budget is spent in (the batch is budget / rounds; the
+        other settings are ``stage2.active``'s).
+      test_trials: held-out executions of each primitive on each test object (random
+        placement and end), the same for every rule of a seed; the test objects are
+        ``stage2.test_objects`` drawn per seed.
+      plateau: a curve has reached its plateau at the first point after which it stays
+        within this share of its whole improvement of its last value (the development
+        order).
+    """
+
+    rules: tuple[str, ...] = ACTIVE_RULES
+    seeds: int = 10
+    budget_scale: int = 1
+    rounds: int = 10
+    test_trials: int = 20
+    plateau: float = 0.1
+
+    def __post_init__(self) -> None:
+        bad = [r for r in self.rules if r not in ACTIVE_RULES]
+        if not self.rules or bad or len(set(self.rules)) != len(self.rules):
+            raise ValueError(f"rules must be distinct names of {list(ACTIVE_RULES)}, got "
+                             f"{list(self.rules)}")  # fmt: skip
+        for name in ("seeds", "budget_scale", "rounds", "test_trials"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if self.rounds < 2:
+            raise ValueError(f"rounds must be >= 2 (the first is random), got {self.rounds}")
+        if not 0 < self.plateau < 1:
+            raise ValueError(f"plateau must be in (0, 1), got {self.plateau}")
+
+
 # The recording (devjax/record/) is made from a stage's artifacts after the stage, never
 # inside it: with ``enabled`` false nothing of it runs. The section is not part of a run's
 # identity (run/rundir.py VIEW_ONLY): recording a finished run runs no stage again.
@@ -645,6 +760,7 @@ class RunConfig:
     ml: MLConfig = dataclasses.field(default_factory=MLConfig)
     stage3: Stage3Config = dataclasses.field(default_factory=Stage3Config)
     teaching: TeachingConfig = dataclasses.field(default_factory=TeachingConfig)
+    exploration: ExplorationConfig = dataclasses.field(default_factory=ExplorationConfig)
     record: RecordConfig = dataclasses.field(default_factory=RecordConfig)
 
     def __post_init__(self) -> None:

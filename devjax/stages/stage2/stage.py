@@ -4,8 +4,10 @@ III-C and IV-B, Figs. 11-13), from Stage I's primitives to the predictors.
 1. **Stage II.a** (trials.py): every executed primitive on every object,
    ``affordance_trials`` times at random placements, success by the nearest signature.
 2. **Stage II.b**: every executed primitive on every object, ``effect_trials`` times with a
-   random three-dimensional ``end``, and ``in_hand_trials`` times starting with the object
-   in the hand (trials.py's ``execute_in_hand``; the rows flagged ``in_hand``).
+   random three-dimensional ``end`` (or as many executions chosen in rounds by an active
+   learner, ``stage2.explore: active``: active.py), and ``in_hand_trials`` times starting
+   with the object in the hand (trials.py's ``execute_in_hand``; the rows flagged
+   ``in_hand``).
 3. **Learning curves** (curves.py, Figs. 11, 12) on unseen objects, and the comparison of
    the jitted kernels with scikit-learn on the same splits; with ``in_hand_effect`` ``own``
    or ``follow``, the curves of the in-hand effect predictors too.
@@ -24,6 +26,7 @@ import numpy as np
 
 from devjax.stages.config import RunConfig
 from devjax.stages.predictors import Predictors
+from devjax.stages.stage2.active import explore_stage2
 from devjax.stages.stage2.curves import (
     affordance_curves,
     compare_backends,
@@ -108,6 +111,8 @@ class Stage2Result:
       comparison: the backends compared (None unless ``ml.compare``).
       objects: per object, success, displacement and falls (``object_table``).
       summary: the headline numbers; seconds: wall time of each part.
+      explore_history: with ``stage2.explore: active``, each round's executions per
+        primitive (active.py); empty for random exploration.
     """
 
     data: dict[str, dict[str, np.ndarray]]
@@ -122,6 +127,7 @@ class Stage2Result:
     summary: Stage2Summary
     seconds: dict[str, float]
     in_hand_curves: dict = dataclasses.field(default_factory=dict)
+    explore_history: list[dict] = dataclasses.field(default_factory=list)
 
 
 def object_table(aff: dict, eff: dict, executed: list[dict], objects: list[ObjectSpec], world):
@@ -157,18 +163,23 @@ def run_stage2(
     key = jax.random.key(cfg.seed)
     timings = {}
     data = {}
+    history: list[dict] = []  # active exploration's rounds (stage2.explore: active)
     for name, trials, stream, random_end in (
         ("affordance", s2.affordance_trials, STREAM_AFF, False),
         ("effect", s2.effect_trials, STREAM_EFF, True),
     ):
         t0 = time.perf_counter()
         k = jax.random.fold_in(key, stream)
-        obj, prim, params, origin = plan_trials(cfg, executed, objects, trials, k, random_end)
         parts = {}
-        key_seen = jax.random.fold_in(k, STREAM_PERCEPTION)
-        arrays = execute(cfg, objects, obj, prim, params, origin, key_seen, progress, parts, log)
+        if name == "effect" and s2.explore == "active":
+            arrays, history = explore_stage2(cfg, objects, executed, primitives, k, parts, log)
+        else:
+            obj, prim, params, origin = plan_trials(cfg, executed, objects, trials, k, random_end)
+            key_seen = jax.random.fold_in(k, STREAM_PERCEPTION)
+            arrays = execute(cfg, objects, obj, prim, params, origin, key_seen, progress, parts,
+                             log)  # fmt: skip
         if name == "effect":
-            arrays["in_hand"] = np.zeros(len(obj), bool)
+            arrays["in_hand"] = np.zeros(len(arrays["object"]), bool)
             held = execute_in_hand(cfg, objects, executed, s2.in_hand_trials,
                                    jax.random.fold_in(key, STREAM_IN_HAND), parts, log)  # fmt: skip
             if held is not None:
@@ -248,4 +259,5 @@ def run_stage2(
         ),
         seconds=timings,
         in_hand_curves=held_curves,
+        explore_history=history,
     )
