@@ -15,7 +15,7 @@ from pathlib import Path
 from devjax.run import integrity
 from devjax.run.rundir import CONFIG_NAME, TEACHING_CHECKPOINT, RunDir, RunDirError
 
-STAGE_DIRS = ("stage1", "stage2", "stage3", "teaching")
+STAGE_DIRS = ("stage1", "stage2", "stage3", "teaching", "exploration")
 
 
 def check(path: str | Path) -> tuple[list[str], bool]:

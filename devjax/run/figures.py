@@ -322,3 +322,32 @@ def attempts_to_success(summary: dict, path: Path) -> Path:
     ax.set_ylabel("tutors")
     ax.legend(fontsize=7)
     return _save(plt, fig, path)
+
+
+def exploration_curves(summary: dict, path: Path) -> Path:
+    """The exploration study's learning curves in executions: per primitive (columns) the
+    affordance accuracy and the effect error on held-out objects (rows), one line per rule
+    (the mean over seeds) with its 95 % interval shaded."""
+    plt = _pyplot()
+    names, x = summary["primitives"], summary["executions"]
+    fig, axes = plt.subplots(2, len(names), figsize=(4.2 * len(names), 6.4), squeeze=False)
+    for row, (metric, label) in enumerate((("affordance_accuracy", "accuracy (%)"),
+                                           ("effect_error_cm", "effect error (cm)"))):  # fmt: skip
+        for col, name in enumerate(names):
+            ax = axes[row, col]
+            scale = 100.0 if metric == "affordance_accuracy" else 1.0
+            for rule in summary["rules"]:
+                c = summary["curves"][rule][metric][name]
+                mean = np.asarray(c["mean"], float) * scale
+                ax.plot(x, mean, label=rule, lw=1.6 if rule == "random" else 1.1,
+                        color="k" if rule == "random" else None)  # fmt: skip
+                ax.fill_between(x, np.asarray(c["low"], float) * scale,
+                                np.asarray(c["high"], float) * scale, alpha=0.12)  # fmt: skip
+            ax.set_title(f"{name}")
+            ax.set_xlabel("executions")
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"Exploration on held-out objects ({summary['seeds']} seeds, mean and 95 % "
+                 f"interval)")  # fmt: skip
+    return _save(plt, fig, path)

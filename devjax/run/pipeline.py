@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from devjax.run import config as config_mod
-from devjax.run import recording, stage1, stage2, stage3, teaching
+from devjax.run import exploration, recording, stage1, stage2, stage3, teaching
 from devjax.run.rundir import RunDir
 from devjax.stages.config import RunConfig
 
@@ -40,6 +40,9 @@ STAGES: dict[int, Step] = {
     3: Step(stage3.NAME, stage3.execute, stage3.load_summary, stage3.report),
     # Not among the default stages: tutors who learn, a population study (--stages 4).
     4: Step(teaching.NAME, teaching.execute, teaching.load_summary, teaching.report),
+    # Nor this: random exploration against active rules, a study on Stage I's primitives
+    # (--stages 1,5).
+    5: Step(exploration.NAME, exploration.execute, exploration.load_summary, exploration.report),
 }
 
 
@@ -55,11 +58,12 @@ def run(
     profile=None,
 ) -> dict[int, object]:
     """Run the chosen stages, in order; returns each stage's summary (``Stage1Summary``,
-    ``Stage2Summary``, ``Stage3Summary``; the teaching study's as a dict). ``profile``: a
-    ``run.profile.RunProfile`` entered around the call, told which stage runs."""
+    ``Stage2Summary``, ``Stage3Summary``; the teaching and exploration studies' as dicts).
+    ``profile``: a ``run.profile.RunProfile`` entered around the call, told which stage
+    runs."""
     bad = [s for s in stages if s not in STAGES]
     if bad:
-        raise ValueError(f"stages are 1, 2, 3 and 4 (teaching), got {bad}")
+        raise ValueError(f"stages are 1, 2, 3, 4 (teaching) and 5 (exploration), got {bad}")
     rd = RunDir(out, config_mod.to_dict(cfg), force=force, lock=True)
     try:
         if rd.cleared_lock:

@@ -61,7 +61,9 @@ def _stage_of(path: Path) -> tuple[str, Path | None]:
     directory holding it, by its path (``("no stage", None)`` outside one)."""
     p = Path(path).resolve()
     for folder in p.parents:
-        if folder.name.startswith(("stage", "teaching", ".stage", ".teaching")):
+        if folder.name.startswith(
+            ("stage", "teaching", "exploration", ".stage", ".teaching", ".exploration")
+        ):
             return folder.name.lstrip(".").split(".partial")[0], folder.parent
     return "no stage", None
 
@@ -114,7 +116,7 @@ def config_text(resolved: dict) -> str:
 VIEW_ONLY = ("record", "devices")
 # Sections only one stage reads: part of that stage's identity alone, so that (say) another
 # teaching study on a run's predictors does not make its stages 1-3 another config's.
-STAGE_ONLY = {"teaching": ("teaching",)}
+STAGE_ONLY = {"teaching": ("teaching",), "exploration": ("exploration",)}
 
 
 def config_digest(resolved: dict, stage: str | None = None) -> str:

@@ -75,6 +75,19 @@ def metrics(summaries: dict[int, object]) -> dict[str, object]:
             out[f"teaching.{name}.understood"] = round(len(r["understood_at"]) /
                                                        max(r["tutors"], 1), 4)  # fmt: skip
             out[f"teaching.{name}.median_understood"] = r["median_understood"]
+    s5: dict | None = summaries.get(5)
+    if s5 is not None:
+        for rule in s5["rules"]:
+            for name in s5["primitives"]:
+                c = s5["curves"][rule]
+                out[f"exploration.{rule}.{name}.affordance_accuracy"] = round(
+                    c["affordance_accuracy"][name]["mean"][-1], 4)  # fmt: skip
+                out[f"exploration.{rule}.{name}.effect_error_cm"] = round(
+                    c["effect_error_cm"][name]["mean"][-1], 3)  # fmt: skip
+                share = s5["reach"].get(rule, {}).get(name, {}).get("share_of_budget")
+                out[f"exploration.{rule}.{name}.reaches_random"] = (
+                    None if share is None else round(share, 4))  # fmt: skip
+            out[f"exploration.{rule}.overhead"] = round(s5["overhead"][rule]["overhead"], 4)
     return out
 
 

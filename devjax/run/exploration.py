@@ -1,0 +1,91 @@
+"""The exploration study in a run directory (stage 5, ``--stages 5``): random exploration
+against each active rule on the run's Stage I primitives (stages/stage2/exploration_study.py).
+
+exploration/summary.json   per rule: the curves in executions (mean, 95 % interval, per
+                           seed), where each reaches random's final effect error, the
+                           development order, the rounds' overhead
+exploration/runs.json      each run's history: per round, its executions per primitive and
+                           its held-out metrics; its seconds
+exploration/fig_curves.png, timings.json
+
+The ``exploration`` section is this stage's identity alone (rundir.py STAGE_ONLY): another
+study on the same run's primitives runs no earlier stage again. A study killed mid-way
+starts over (rounds are minutes, not hours, at the paper's budget on two cores).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from devjax.run import figures
+from devjax.run.rundir import RunDir, read_json, write_json
+from devjax.run.stage1 import NAME as STAGE1
+from devjax.stages.config import RunConfig
+from devjax.stages.stage2.exploration_study import run_study
+
+NAME = "exploration"
+
+
+def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> dict:
+    """Run the study on the run's Stage I primitives and write it into ``out``."""
+    del progress
+    if not run.is_complete(STAGE1):
+        raise ValueError(
+            f"the exploration study needs stage 1's primitives in {run.path}; run stage 1 "
+            "first (--stages 1,5)"
+        )
+    primitives = read_json(run.stage_dir(STAGE1) / "primitives.json")
+    summary, runs, seconds = run_study(cfg, primitives, log)
+    write_json(out / "summary.json", summary)
+    write_json(out / "runs.json", [{"name": r.name, "rule": r.rule, "seed": r.group,
+                                    "history": r.history, "seconds": r.seconds}
+                                   for r in runs])  # fmt: skip
+    write_json(out / "timings.json", seconds)
+    figures.exploration_curves(summary, out / "fig_curves.png")
+    return summary
+
+
+def load_summary(d: Path) -> dict:
+    return read_json(d / "summary.json")
+
+
+def _cm(v) -> str:
+    return "-" if v is None else f"{v:.2f}"
+
+
+def report(d: Path) -> list[str]:
+    """The study's section of report.md."""
+    s = load_summary(d)
+    names = s["primitives"]
+    lines = [
+        "## Exploration: random against active rules (issue 51)",
+        "",
+        f"{len(s['rules'])} rules x {s['seeds']} seeds, {s['budget']} executions each in "
+        f"{s['rounds']} rounds, on {s['test_objects']} held-out objects a seed. Final "
+        "values are the mean over seeds at the whole budget; 'reaches random' is where the "
+        "rule's mean effect error first reaches random exploration's final one (share of "
+        "the budget).",
+        "",
+        "| rule | "
+        + " | ".join(f"{n} accuracy / error (cm)" for n in names)
+        + " | "
+        + " | ".join(f"{n} reaches random" for n in names)
+        + " | effect plateau order (seeds) | overhead |",
+        "| --- " * (2 + 2 * len(names)) + "| --- |",
+    ]
+    for rule in s["rules"]:
+        c = s["curves"][rule]
+        cells = [f"{100 * c['affordance_accuracy'][n]['mean'][-1]:.1f} % / "
+                 f"{_cm(c['effect_error_cm'][n]['mean'][-1])}" for n in names]  # fmt: skip
+        reach = s["reach"].get(rule, {})
+        shares = []
+        for n in names:
+            r = reach.get(n, {})
+            shares.append("-" if r.get("share_of_budget") is None
+                          else f"{100 * r['share_of_budget']:.0f} %")  # fmt: skip
+        o = s["development_order"][rule]["effect_error_cm"]
+        lines.append(f"| {rule} | " + " | ".join(cells) + " | " + " | ".join(shares)
+                     + f" | {o['modal'] or '-'} ({o['modal_seeds']}) | "
+                     f"{100 * s['overhead'][rule]['overhead']:.0f} % |")  # fmt: skip
+    lines += ["", "![exploration curves](exploration/fig_curves.png)", ""]
+    return lines

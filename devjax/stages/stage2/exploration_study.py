@@ -1,0 +1,233 @@
+"""The exploration study (issue 51; ``devjax run --stages 5``, the ``exploration`` section):
+random exploration against each active rule at equal budgets, every run of the study in
+one engine batch a round (stages/stage2/active.py).
+
+Per seed ``s`` of ``exploration.seeds``:
+
+- ``stage2.test_objects`` objects are held out (a random order of the seed): no rule
+  explores them. ``exploration.test_trials`` executions of each primitive on each (random
+  placement and end, as Stage II.b's) are the seed's held-out set, the same for every rule.
+- The other objects' candidate pool is perceived once (``candidate_pool``); every rule's
+  run of the seed chooses from the same candidates, and round 0 is the same random batch.
+
+The budget is ``budget_scale`` times the paper's Stage II.b executions on the training
+objects (``effect_trials`` x objects x primitives), spent in ``rounds`` rounds. After each
+round every run's learners (member 0 of its committees: committee.py) are scored on its
+seed's held-out set: per primitive, the affordance accuracy (usable rows) and the effect
+error (cm, between predicted and measured final position over the successful rows seen
+after, as curves.py measures it; a primitive without a model predicts no motion).
+
+The summary: per rule and primitive the curves in executions (mean over seeds and the 95 %
+t-interval), where each rule's mean curve first reaches random exploration's final value
+(the share of the budget it took), the development order (the order in which each run's
+primitives reach their plateau: the first round after which the curve stays within
+``plateau`` of its whole improvement of its last value), and the rounds' overhead: the
+choice and the learning over the physics.
+"""
+
+from __future__ import annotations
+
+import time
+
+import jax
+import numpy as np
+from scipy import stats
+
+from devjax.stages.config import RunConfig
+from devjax.stages.stage2.active import Learners, Run, candidate_pool, explore, primitive_table
+from devjax.stages.stage2.curves import effect_targets, usable
+from devjax.stages.stage2.trials import (
+    Log,
+    execute,
+    executed_primitives,
+    label_success,
+    placements,
+)
+from devjax.world.swipe import take_params
+
+STREAM_EXPLORE = 28  # the study's stream of the run's seed (trials.py lists Stage II's)
+METRICS = ("affordance_accuracy", "effect_error_cm")
+
+
+def study_budget(cfg: RunConfig, n_prims: int) -> tuple[int, int]:
+    """(budget, batch) of each run: ``budget_scale`` x the paper's Stage II.b executions
+    on the training objects, in ``rounds`` rounds."""
+    s2, ex = cfg.stage2, cfg.exploration
+    budget = ex.budget_scale * s2.effect_trials * (s2.n_objects - s2.test_objects) * n_prims
+    return budget, -(-budget // ex.rounds)
+
+
+def split_objects(cfg: RunConfig, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(test objects, training objects) of the study's seed ``seed``."""
+    rng = np.random.default_rng([cfg.seed, STREAM_EXPLORE, seed])
+    order = rng.permutation(cfg.stage2.n_objects)
+    return np.sort(order[: cfg.stage2.test_objects]), np.sort(order[cfg.stage2.test_objects :])
+
+
+def held_out(cfg: RunConfig, objects, executed, primitives, tests: list[np.ndarray], key):
+    """Each seed's held-out executions (one engine call for all): ``test_trials`` of each
+    primitive on each test object, random placement and end."""
+    from devjax.stages.primitives import random_ends
+
+    n_prims, trials = len(executed), cfg.exploration.test_trials
+    obj = np.concatenate([np.repeat(t, n_prims * trials) for t in tests]).astype(np.int32)
+    prim = np.concatenate([np.tile(np.repeat(np.arange(n_prims), trials), len(t))
+                           for t in tests]).astype(np.int32)  # fmt: skip
+    k_place, k_end, k_seen = jax.random.split(key, 3)
+    params = take_params(primitive_table(executed, cfg), prim)
+    params = params._replace(end=random_ends(k_end, params, cfg))
+    origin = placements(k_place, objects, obj, cfg)
+    arrays = execute(cfg, objects, obj, prim, params, origin, k_seen)
+    label_success(arrays, executed, primitives, cfg)
+    start = np.cumsum([0] + [len(t) * n_prims * trials for t in tests])
+    return [{k: v[start[i] : start[i + 1]] for k, v in arrays.items()} for i in range(len(tests))]
+
+
+def evaluate(run: Run, test: dict, executed: list[dict]) -> dict:
+    """The run's learners on its held-out set: per primitive name, the affordance accuracy
+    and the effect error (cm)."""
+    ok = usable(test)
+    acc, err = {}, {}
+    for b, p in enumerate(executed):
+        rows = np.flatnonzero(ok & (test["primitive"] == b))
+        lr = run.learners[b] if b < len(run.learners) else Learners()
+        y = test["success"][rows]
+        if lr.affordance is not None and len(rows):
+            pred = lr.affordance.predict(test["feat_before"][rows])[0, 0] > 0
+        else:
+            pred = np.zeros(len(rows), bool)
+        acc[p["name"]] = float((pred == y).mean()) if len(rows) else None
+        eff = rows[y]
+        X, Y, measured = effect_targets(test, eff)
+        pos = measured[1]
+        if not pos.any():
+            err[p["name"]] = None
+            continue
+        moved = lr.effect.predict(X)[0, 1:4] if lr.effect is not None else np.zeros((3, len(eff)))
+        err[p["name"]] = float(100 * np.linalg.norm(moved - Y[1:4], axis=0)[pos].mean())
+    return {"affordance_accuracy": acc, "effect_error_cm": err}
+
+
+def _interval(values: np.ndarray) -> tuple[float, float, float]:
+    """(mean, low, high): the mean over seeds (rows) and its 95 % t-interval."""
+    v = values[np.isfinite(values)]
+    if not len(v):
+        return (float("nan"),) * 3
+    mean = float(v.mean())
+    if len(v) < 2:
+        return mean, mean, mean
+    half = float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)))
+    return mean, mean - half, mean + half
+
+
+def plateau_at(executions: list[int], values: list[float], share: float,
+               higher_better: bool = False) -> int | None:  # fmt: skip
+    """The executions at which a curve reached its plateau: the first point after which it
+    stays within ``share`` of its whole improvement (first point to last) of its last
+    value; the first point where it never improved; None for a curve with gaps."""
+    v = np.asarray(values, float)
+    if not len(v) or not np.isfinite(v).all():
+        return None
+    if higher_better:
+        v = -v
+    gain = v[0] - v[-1]
+    if gain <= 0:
+        return int(executions[0])
+    within = v - v[-1] <= share * gain
+    # the first index from which every later point is within
+    later = np.flip(np.cumprod(np.flip(within))).astype(bool)
+    return int(executions[int(np.argmax(later))])
+
+
+def summarize(cfg: RunConfig, runs: list[Run], executed: list[dict], budget: int) -> dict:
+    """The study's summary (module docstring)."""
+    ex = cfg.exploration
+    names = [p["name"] for p in executed]
+    executions = [h["executions"] for h in runs[0].history]
+    curves, reach, order, overhead = {}, {}, {}, {}
+    for rule in ex.rules:
+        mine = [r for r in runs if r.rule == rule]
+        curves[rule] = {}
+        for metric in METRICS:
+            curves[rule][metric] = {}
+            for name in names:
+                table = np.array([[np.nan if h[metric][name] is None else h[metric][name]
+                                   for h in r.history] for r in mine], float)  # fmt: skip
+                cells = [_interval(table[:, i]) for i in range(table.shape[1])]
+                curves[rule][metric][name] = {
+                    "mean": [c[0] for c in cells], "low": [c[1] for c in cells],
+                    "high": [c[2] for c in cells], "per_seed": np.round(table, 4).tolist(),
+                }  # fmt: skip
+        orders = {}
+        for metric in METRICS:
+            seeds = []
+            for r in mine:
+                at = {n: plateau_at(executions, [h[metric][n] for h in r.history], ex.plateau,
+                                    metric == "affordance_accuracy")
+                      for n in names}  # fmt: skip
+                known = sorted((v, n) for n, v in at.items() if v is not None)
+                seeds.append({"plateau_at": at, "order": [n for _, n in known]})
+            counts: dict[str, int] = {}
+            for s in seeds:
+                counts[" < ".join(s["order"])] = counts.get(" < ".join(s["order"]), 0) + 1
+            modal = max(counts.items(), key=lambda kv: kv[1]) if counts else ("", 0)
+            orders[metric] = {"per_seed": seeds, "orders": counts, "modal": modal[0],
+                              "modal_seeds": modal[1]}  # fmt: skip
+        order[rule] = orders
+        sec = {k: sum(r.seconds[k] for r in mine) for k in ("choice_s", "learn_s", "physics_s")}
+        sec["overhead"] = (sec["choice_s"] + sec["learn_s"]) / max(sec["physics_s"], 1e-9)
+        overhead[rule] = sec
+    if "random" in ex.rules:
+        for rule in ex.rules:
+            reach[rule] = {}
+            for name in names:
+                target = curves["random"]["effect_error_cm"][name]["mean"][-1]
+                mean = np.asarray(curves[rule]["effect_error_cm"][name]["mean"], float)
+                hit = np.flatnonzero(np.isfinite(mean) & (mean <= target))
+                at = int(executions[hit[0]]) if len(hit) else None
+                reach[rule][name] = {
+                    "random_final_cm": target,
+                    "executions": at,
+                    "share_of_budget": None if at is None else at / budget,
+                }
+    return {
+        "rules": list(ex.rules), "seeds": ex.seeds, "budget": budget,
+        "budget_scale": ex.budget_scale, "rounds": len(executions), "executions": executions,
+        "primitives": names, "test_objects": cfg.stage2.test_objects,
+        "test_trials": ex.test_trials, "curves": curves, "reach": reach,
+        "development_order": order, "overhead": overhead,
+    }  # fmt: skip
+
+
+def run_study(
+    cfg: RunConfig, primitives: list[dict], log: Log = print
+) -> tuple[dict, list[Run], dict]:
+    """(summary, runs, seconds) of the study of ``cfg.exploration`` on Stage I's
+    ``primitives``."""
+    ex = cfg.exploration
+    objects = list(cfg.stage2.object_specs())
+    executed = executed_primitives(primitives)
+    if not executed:
+        raise ValueError("Stage I found no primitive but no-touch: nothing to explore")
+    budget, batch = study_budget(cfg, len(executed))
+    key = jax.random.fold_in(jax.random.key(cfg.seed), STREAM_EXPLORE)
+    seconds = {}
+    t0 = time.perf_counter()
+    splits = [split_objects(cfg, s) for s in range(ex.seeds)]
+    pools = [candidate_pool(cfg, objects, train, jax.random.fold_in(key, 3 * s))
+             for s, (_, train) in enumerate(splits)]  # fmt: skip
+    seconds["pools_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    tests = held_out(cfg, objects, executed, primitives, [t for t, _ in splits],
+                     jax.random.fold_in(key, 1_000_003))  # fmt: skip
+    seconds["held_out_s"] = time.perf_counter() - t0
+    log(f"explore: {ex.seeds} seeds, {sum(len(p.obj) for p in pools)} placements perceived in "
+        f"{seconds['pools_s']:.1f} s; {sum(len(t['object']) for t in tests)} held-out "
+        f"executions in {seconds['held_out_s']:.1f} s")  # fmt: skip
+    runs = [Run(f"{rule}/{s}", rule, pools[s], jax.random.fold_in(key, 3 * s + 1), group=s)
+            for s in range(ex.seeds) for rule in ex.rules]  # fmt: skip
+    t0 = time.perf_counter()
+    explore(cfg, objects, executed, primitives, runs, budget, batch,
+            evaluate=lambda run: evaluate(run, tests[run.group], executed), log=log)  # fmt: skip
+    seconds["rounds_s"] = time.perf_counter() - t0
+    return summarize(cfg, runs, executed, budget), runs, seconds

@@ -1,0 +1,182 @@
+"""Active exploration (stages/stage2/active.py, committee.py, exploration_study.py,
+run/exploration.py): the committee's member 0 against scikit-learn at the same grid point,
+the rules' arithmetic, and the tiny run's Stage II explored actively and its exploration
+study (stage 5): artifacts, equal budgets, shared first rounds, determinism, errors."""
+
+import json
+
+import jax
+import numpy as np
+import pytest
+from sklearn.svm import SVC, SVR
+
+from canonical import tiny_stage3 as tiny
+from devjax.run import config, pipeline
+from devjax.stages.config import ActiveConfig, ExplorationConfig, MLConfig, RunConfig
+from devjax.stages.learners import fit_models, grouped_folds
+from devjax.stages.stage2 import active, committee, exploration_study
+from devjax.stages.stage2.committee import Choice
+
+ML = MLConfig()
+# float32 SMO against libsvm's float64 at tol 1e-3 (tests/test_svm.py's tolerance)
+DECISION_TOL = 2e-2
+
+
+def _problem(n=60, d=5, seed=0):
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(n, d))
+    y = (X[:, 0] + 0.5 * X[:, 1] ** 2 + 0.3 * rng.normal(size=n) > 0.4).astype(float)
+    return X, y, rng.integers(0, 6, n)
+
+
+def test_member_zero_is_scikit_learns_svc_and_svr_at_the_same_point():
+    X, y, groups = _problem()
+    choice = Choice(np.array([10.0], np.float32), np.array([0.05], np.float32),
+                    np.array([0.1], np.float32), len(X))  # fmt: skip
+    c = committee.fit_committee("svc", X, y[None], np.ones((1, len(X)), bool), groups, 3,
+                                jax.random.key(0), ML, choice=choice)  # fmt: skip
+    Z = (X - X.mean(0)) / X.std(0)
+    ref = SVC(C=10.0, gamma=0.05, tol=1e-3).fit(Z, y)
+    f = c.predict(X[:20])[0, 0]
+    np.testing.assert_allclose(f, ref.decision_function(Z[:20]), atol=DECISION_TOL)
+    assert c.predict(X).shape == (4, 1, len(X))
+    t = X[:, 2] - X[:, 3] + 0.1 * X[:, 0] ** 2
+    c = committee.fit_committee("svr", X, t[None], np.ones((1, len(X)), bool), groups, 2,
+                                jax.random.key(0), ML, choice=choice)  # fmt: skip
+    ref = SVR(C=10.0, gamma=0.05, epsilon=0.1, tol=1e-3).fit(Z, (t - t.mean()) / t.std())
+    pred = c.predict(X[:20])[0, 0]
+    want = ref.predict(Z[:20]) * t.std() + t.mean()
+    np.testing.assert_allclose(pred, want, atol=DECISION_TOL * t.std())
+
+
+def test_a_committee_chooses_by_grouped_cv_and_one_class_is_a_constant():
+    X, y, groups = _problem()
+    c = committee.fit_committee("svc", X, y[None], np.ones((1, len(X)), bool), groups, 3,
+                                jax.random.key(1), ML)  # fmt: skip
+    assert c.choice.rows == len(X)
+    # the grid point Stage II's learner picks on the same rows and object folds
+    folds = grouped_folds(groups, np.unique(groups), ML.folds)
+    _, best, _ = fit_models("svc", X, y[None], np.ones((1, len(X)), bool), folds, ML)
+    assert np.isclose(c.choice.C[0], ML.Cs[best[0, 0]])
+    assert np.isclose(c.choice.gamma[0], ML.gammas[best[0, 1]])
+    ones = np.ones(len(X))
+    c = committee.fit_committee("svc", X, ones[None], np.ones((1, len(X)), bool), groups, 3,
+                                jax.random.key(1), ML)  # fmt: skip
+    assert (c.predict(X[:7]) > 0).all()  # every member says success
+    few = committee.fit_committee("svr", X[:3], y[None, :3], np.ones((1, 3), bool),
+                                  groups[:3], 2, jax.random.key(1), ML)  # fmt: skip
+    np.testing.assert_allclose(few.predict(X[:4]), y[:3].mean(), atol=1e-6)  # the mean
+
+
+def test_split_counts_and_arm_shares():
+    assert active.split_counts(np.array([0.5, 0.25, 0.25]), 10).tolist() == [5, 3, 2]
+    assert active.split_counts(np.array([1 / 3] * 3), 7).sum() == 7
+    flat = [np.array([5.0, 5.0, 5.0])] * 4
+    np.testing.assert_allclose(active.arm_shares(flat, 2, 0.2), 1 / 3)  # no progress: even
+    np.testing.assert_allclose(active.arm_shares(flat[:3], 2, 0.2), 1 / 3)  # too few rounds
+    learning = [np.array([9.0, 5.0, np.nan]), np.array([8.0, 5.0, np.nan]),
+                np.array([5.0, 5.0, 4.0]), np.array([3.0, 5.0, np.nan])]  # fmt: skip
+    shares = active.arm_shares(learning, 2, 0.3)
+    assert shares[0] > shares[1] == shares[2] == pytest.approx(0.1)  # the floor, evenly
+    assert shares.sum() == pytest.approx(1.0)
+
+
+def test_plateau_is_where_the_curve_stays_near_its_end():
+    x = [10, 20, 30, 40, 50]
+    assert exploration_study.plateau_at(x, [10, 6, 4.2, 4.5, 4.0], 0.1) == 30
+    assert exploration_study.plateau_at(x, [10, 6, 4.2, 5, 4.0], 0.1) == 50  # 5 is not within 0.6
+    assert exploration_study.plateau_at(x, [0.5, 0.7, 0.9, 0.9, 0.9], 0.1, True) == 30
+    assert exploration_study.plateau_at(x, [4, 5, 6, 6, 6], 0.1) == 10  # never improved
+    assert exploration_study.plateau_at(x, [4, None, 6, 6, 6], 0.1) is None
+
+
+def test_bad_exploration_settings_are_named():
+    with pytest.raises(ValueError, match="rule must be one of"):
+        ActiveConfig(rule="greedy")
+    with pytest.raises(ValueError, match="members must be >= 2"):
+        ActiveConfig(members=1)
+    with pytest.raises(ValueError, match="rules must be distinct"):
+        ExplorationConfig(rules=("random", "random"))
+    with pytest.raises(ValueError, match="rounds must be >= 2"):
+        ExplorationConfig(rounds=1)
+    with pytest.raises(config.ConfigError, match="explore"):
+        config.load(RunConfig, None, ["stage2.explore=clever"])
+
+
+STUDY = [
+    "stage2.explore=active",
+    "stage2.active.batch=8",
+    "stage2.active.placements=2",
+    "stage2.active.ends=2",
+    "exploration.seeds=2",
+    "exploration.rules=[random,combined,progress]",
+    "exploration.rounds=2",
+    "exploration.test_trials=1",
+]
+
+
+@pytest.fixture(scope="module")
+def explored(tmp_path_factory):
+    out = tmp_path_factory.mktemp("explored")
+    lines = []
+    pipeline.run(tiny(*STUDY), out, stages=[1, 2, 5], log=lines.append)
+    return out, lines
+
+
+def _read(path):
+    return json.loads(path.read_text())
+
+
+def test_stage2_explored_actively_spends_the_random_budget(explored):
+    out, lines = explored
+    cfg = tiny(*STUDY)
+    executed = _read(out / "stage2" / "executed.json")
+    rounds = _read(out / "stage2" / "explore.json")
+    budget = cfg.stage2.effect_trials * cfg.stage2.n_objects * len(executed)
+    assert rounds[-1]["executions"] == budget
+    assert sum(rounds[-1]["per_primitive"]) == budget
+    eff = np.load(out / "stage2" / "effect.npz")
+    assert (~eff["in_hand"]).sum() == budget  # the in-hand executions follow as before
+    assert any(line.startswith("explore: round") for line in lines)
+
+
+def test_the_study_compares_rules_on_equal_budgets_and_the_same_first_round(explored):
+    out, _ = explored
+    cfg = tiny(*STUDY)
+    s = _read(out / "exploration" / "summary.json")
+    runs = _read(out / "exploration" / "runs.json")
+    budget, _ = exploration_study.study_budget(cfg, len(s["primitives"]))
+    assert s["budget"] == budget and s["executions"][-1] == budget
+    assert len(runs) == 2 * 3 and {r["rule"] for r in runs} == {"random", "combined", "progress"}
+    for seed in (0, 1):
+        first = [r["history"][0] for r in runs if r["seed"] == seed]
+        assert all(h == first[0] for h in first)  # round 0: the same random batch
+    for rule in s["rules"]:
+        for name in s["primitives"]:
+            c = s["curves"][rule]["effect_error_cm"][name]
+            ok = np.isfinite(np.asarray(c["mean"], float))
+            assert (np.asarray(c["low"])[ok] <= np.asarray(c["mean"])[ok] + 1e-9).all()
+        assert s["overhead"][rule]["physics_s"] > 0
+    assert (out / "exploration" / "fig_curves.png").stat().st_size > 0
+    assert "## Exploration" in (out / "report.md").read_text()
+
+
+def test_the_study_is_deterministic_and_its_own_identity(explored, tmp_path):
+    out, _ = explored
+    again = tmp_path / "again"
+    # Stage I and II copied: only the study runs again, from the same primitives.
+    pipeline.run(tiny(*STUDY), again, stages=[1], log=lambda s: None)
+    pipeline.run(tiny(*STUDY), again, stages=[5], log=lambda s: None)
+    a = _read(out / "exploration" / "summary.json")
+    b = _read(again / "exploration" / "summary.json")
+    for k in ("curves", "reach", "executions", "development_order"):
+        assert a[k] == b[k], k
+    # Another study on the same primitives leaves stage 1 complete for its config.
+    more = tiny(*STUDY, "exploration.seeds=1")
+    done = pipeline.run(more, again, stages=[1, 5], resume=True, log=lambda s: None)
+    assert done[5]["seeds"] == 1
+
+
+def test_the_study_needs_stage_one(tmp_path):
+    with pytest.raises(ValueError, match="needs stage 1's primitives"):
+        pipeline.run(tiny(*STUDY), tmp_path / "empty", stages=[5], log=lambda s: None)
