@@ -12,8 +12,10 @@ from sklearn.svm import SVC, SVR
 
 from canonical import tiny_stage3 as tiny
 from devjax.run import config, pipeline
+from devjax.stages import stage1_active
 from devjax.stages.config import ActiveConfig, ExplorationConfig, MLConfig, RunConfig
 from devjax.stages.learners import fit_models, grouped_folds
+from devjax.stages.stage1 import kind_of
 from devjax.stages.stage2 import active, committee, exploration_study
 from devjax.stages.stage2.committee import Choice
 
@@ -104,6 +106,7 @@ def test_bad_exploration_settings_are_named():
 
 
 STUDY = [
+    "stage1.active.batch=4",
     "stage2.explore=active",
     "stage2.active.batch=8",
     "stage2.active.placements=2",
@@ -180,3 +183,48 @@ def test_the_study_is_deterministic_and_its_own_identity(explored, tmp_path):
 def test_the_study_needs_stage_one(tmp_path):
     with pytest.raises(ValueError, match="needs stage 1's primitives"):
         pipeline.run(tiny(*STUDY), tmp_path / "empty", stages=[5], log=lambda s: None)
+
+
+def test_label_entropy_against_numpy():
+    rng = np.random.default_rng(3)
+    cand, done = rng.normal(size=(40, 4)), rng.normal(size=(25, 4))
+    labels = rng.integers(0, 3, 25)
+    got = stage1_active.label_entropy(cand, done, labels, 5)
+    d = ((cand[:, None] - done[None]) ** 2).sum(-1)
+    want = []
+    for row in d:
+        p = np.bincount(labels[np.argsort(row)[:5]], minlength=3) / 5
+        want.append(-(p[p > 0] * np.log2(p[p > 0])).sum() / np.log2(5))
+    np.testing.assert_allclose(got, want, atol=1e-5)
+    assert (stage1_active.label_entropy(cand, done, np.zeros(25, int), 5) == 0).all()
+
+
+def test_merged_rounds_have_one_explore_calls_layout():
+    a = {"rerun_of": np.array([-1, -1, 0]), "x": np.array([0, 1, 10])}
+    b = {"rerun_of": np.array([-1, -1, -1, 1, 2]), "x": np.array([2, 3, 4, 13, 14])}
+    m = stage1_active._merged(a, b)
+    assert m["x"].tolist() == [0, 1, 2, 3, 4, 10, 13, 14]
+    assert m["rerun_of"].tolist() == [-1, -1, -1, -1, -1, 0, 3, 4]
+
+
+def test_stage1_random_rounds_end_at_stage1s_own_primitives(explored):
+    out, _ = explored
+    kinds = sorted({kind_of(p["name"]) for p in _read(out / "stage1" / "primitives.json")})
+    s = _read(out / "exploration" / "summary.json")["stage1"]
+    seed0 = s["rules"]["random"]["seeds"][0]
+    assert seed0["seed"] == 0 and seed0["history"][-1]["swipes"] == tiny().stage1.n
+    assert seed0["history"][-1]["kinds"] == kinds
+    assert set(s["rules"]) == {"random", "active"}
+    assert all(len(r["seeds"]) == 2 for r in s["rules"].values())
+
+
+def test_stage1_explored_actively_chooses_its_swipes(tmp_path):
+    cfg = tiny("stage1.explore=active", "stage1.active.batch=4")
+    swipes, history = stage1_active.active_swipes(cfg)
+    assert len(swipes) == cfg.stage1.n and [h["swipes"] for h in history] == [4, 8]
+    random_swipes, _ = stage1_active.active_swipes(cfg, "random")
+    # round 0 is the sampler's for both; the active round is chosen, not the sampler's
+    np.testing.assert_array_equal(swipes.params.target[:4], random_swipes.params.target[:4])
+    assert not np.allclose(swipes.params.target[4:], random_swipes.params.target[4:])
+    with pytest.raises(ValueError, match="rule must be one of"):
+        stage1_active.active_swipes(cfg, "greedy")

@@ -7,6 +7,8 @@ exploration/summary.json   per rule: the curves in executions (mean, 95 % interv
 exploration/runs.json      each run's history: per round, its executions per primitive and
                            its held-out metrics; its seconds
 exploration/fig_curves.png, timings.json
+exploration/fig_stage1.png  Stage I's study (``exploration.stage1``): when the four kinds
+                           appear from random and from active swipes
 
 The ``exploration`` section is this stage's identity alone (rundir.py STAGE_ONLY): another
 study on the same run's primitives runs no earlier stage again. A study killed mid-way
@@ -42,6 +44,8 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> dict
                                    for r in runs])  # fmt: skip
     write_json(out / "timings.json", seconds)
     figures.exploration_curves(summary, out / "fig_curves.png")
+    if "stage1" in summary:
+        figures.exploration_stage1(summary["stage1"], out / "fig_stage1.png")
     return summary
 
 
@@ -88,4 +92,18 @@ def report(d: Path) -> list[str]:
                      + f" | {o['modal'] or '-'} ({o['modal_seeds']}) | "
                      f"{100 * s['overhead'][rule]['overhead']:.0f} % |")  # fmt: skip
     lines += ["", "![exploration curves](exploration/fig_curves.png)", ""]
+    if "stage1" in s:
+        st = s["stage1"]
+        lines += [
+            f"Stage I: {st['n']} swipes in rounds of {st['batch']}, over the same seeds: how "
+            "many seeds' clusters name the paper's four kinds (no-touch, push, grasp, "
+            "release) at the end, and the median swipes at which they first did.",
+            "",
+            "| rule | four kinds at the end (seeds) | first at (median swipes) |",
+            "| --- | --- | --- |",
+        ]
+        for rule, r in st["rules"].items():
+            first = "-" if r["median_first_four"] is None else f"{r['median_first_four']:g}"
+            lines.append(f"| {rule} | {r['four_at_end']} of {len(r['seeds'])} | {first} |")
+        lines += ["", "![Stage I](exploration/fig_stage1.png)", ""]
     return lines

@@ -351,3 +351,20 @@ def exploration_curves(summary: dict, path: Path) -> Path:
     fig.suptitle(f"Exploration on held-out objects ({summary['seeds']} seeds, mean and 95 % "
                  f"interval)")  # fmt: skip
     return _save(plt, fig, path)
+
+
+def exploration_stage1(stage1: dict, path: Path) -> Path:
+    """Stage I's exploration study: per rule, the share of seeds whose clusters name the
+    paper's four kinds after each round, against the swipes so far."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.2, 3.4))
+    for rule, r in stage1["rules"].items():
+        ax.plot(r["swipes"], 100 * np.asarray(r["share_with_four"]), marker="o", label=rule,
+                color="k" if rule == "random" else None)  # fmt: skip
+    ax.set_xlabel("swipes")
+    ax.set_ylabel("seeds with the four kinds (%)")
+    ax.set_ylim(-5, 105)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title("Stage I: when the primitives appear")
+    return _save(plt, fig, path)

@@ -38,6 +38,33 @@ _IMITATION = ImitationSettings()
 
 
 @dataclasses.dataclass(frozen=True)
+class Stage1ActiveConfig:
+    """Stage I's active exploration (stages/stage1_active.py): rounds of ``batch`` swipes;
+    the first is the sampler's, each later one chosen from ``candidates`` uniform swipes
+    where the executed swipes nearest in the parameters (target and end side: the
+    ``neighbours`` nearest) fall in the most different clusters of the channel, kept
+    ``diversity`` apart (kernels/acquisition.py ``select_diverse``, ``radius`` in the
+    parameters scaled to [-1, 1]).
+    """
+
+    batch: int = 8
+    candidates: int = 4096
+    neighbours: int = 5
+    diversity: float = 0.5
+    radius: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("batch", "candidates", "neighbours"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"active.{name} must be an integer >= 1, got {value!r}")
+        if self.neighbours < 2:
+            raise ValueError(f"active.neighbours must be >= 2, got {self.neighbours}")
+        if not self.diversity >= 0 or not self.radius > 0:
+            raise ValueError("active.diversity must be >= 0 and active.radius > 0")
+
+
+@dataclasses.dataclass(frozen=True)
 class Stage1Config:
     """Stage I: exploration of the swipe on one object, clustering, behaviour primitives.
 
@@ -73,6 +100,10 @@ class Stage1Config:
       perceive: run the camera (False leaves out the visibility and position channels and
         the features; on the CPU engine the camera costs less than the physics,
         docs/measured-choices.md, "Perception").
+      explore: how the ``n`` swipes are chosen: ``random`` (the paper's stratified sampler)
+        or ``active`` (in rounds, where the tactile clusters are least certain:
+        stages/stage1_active.py, ``active``'s settings).
+      active: Stage I's active exploration.
     """
 
     n: int = 64
@@ -94,8 +125,12 @@ class Stage1Config:
     batch: int | None = None
     perceive: bool = True
     sampler: Stage1Sampler = dataclasses.field(default_factory=Stage1Sampler)
+    explore: str = "random"
+    active: Stage1ActiveConfig = dataclasses.field(default_factory=Stage1ActiveConfig)
 
     def __post_init__(self) -> None:
+        if self.explore not in EXPLORE_MODES:
+            raise ValueError(f"explore must be one of {list(EXPLORE_MODES)}, got {self.explore!r}")
         if isinstance(self.n, bool) or self.n < 1:
             raise ValueError(f"n must be >= 1, got {self.n}")
         get_object(self.object)
@@ -679,6 +714,9 @@ class ExplorationConfig:
       plateau: a curve has reached its plateau at the first point after which it stays
         within this share of its whole improvement of its last value (the development
         order).
+      stage1: also Stage I's study: the ``stage1.n`` swipes chosen at random (the
+        sampler's) and actively (``stage1.active``), seeds ``seed`` to ``seed + seeds - 1``,
+        the kinds the clusters name after each round (stages/stage1_active.py).
     """
 
     rules: tuple[str, ...] = ACTIVE_RULES
@@ -687,6 +725,7 @@ class ExplorationConfig:
     rounds: int = 10
     test_trials: int = 20
     plateau: float = 0.1
+    stage1: bool = True
 
     def __post_init__(self) -> None:
         bad = [r for r in self.rules if r not in ACTIVE_RULES]

@@ -87,14 +87,22 @@ def explore(
     nthread: int | None = None,
     progress: bool = False,
     log: Callable[[str], None] | None = None,
+    swipes: Swipes | None = None,
 ) -> tuple[dict[str, np.ndarray], dict]:
     """Run Stage I's exploration of ``cfg``; returns (arrays, sidecar) of the dataset.
 
     ``progress`` shows a bar; ``log``, when given, gets a line every 10 s or so and after
-    each pass (the first swipes, then the re-runs of grasps)."""
+    each pass (the first swipes, then the re-runs of grasps). ``swipes``: the first pass
+    (None: ``stage1_swipes``, the sampler's; with ``stage1.explore: active``, those its
+    rounds chose: stages/stage1_active.py)."""
     s1 = cfg.stage1
     obj = get_object(s1.object)
-    swipes = stage1_swipes(cfg)
+    if swipes is None and s1.explore == "active":
+        from devjax.stages.stage1_active import active_swipes
+
+        swipes, _ = active_swipes(cfg, log=log)
+    swipes = stage1_swipes(cfg) if swipes is None else swipes
+    n = len(swipes)
     key = jax.random.key(cfg.seed)
     run = simulate(
         cfg.world,
@@ -114,7 +122,7 @@ def explore(
     )
     batch, rolls = run.batch, run.batch.rollouts
     params = batch.executed_params
-    closed = grasped(batch.take(slice(0, s1.n)))
+    closed = grasped(batch.take(slice(0, n)))
     arrays = {
         "init": params.init,
         "target": params.target,
@@ -128,7 +136,7 @@ def explore(
         "obj_final": rolls.obj_final,
         "origin": batch.swipes.origin.astype(np.float32),
         "object": batch.swipes.object_index.astype(np.int32),
-        "rerun_of": np.concatenate([np.full(s1.n, -1, np.int32), closed.astype(np.int32)]),
+        "rerun_of": np.concatenate([np.full(n, -1, np.int32), closed.astype(np.int32)]),
         "pattern": contact_pattern(rolls.tactile),
         "diverged": rolls.diverged,
         **({} if run.seen is None else run.seen._asdict()),

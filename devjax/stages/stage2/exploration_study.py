@@ -17,6 +17,9 @@ seed's held-out set: per primitive, the affordance accuracy (usable rows) and th
 error (cm, between predicted and measured final position over the successful rows seen
 after, as curves.py measures it; a primitive without a model predicts no motion).
 
+With ``exploration.stage1``, Stage I's study first (``stage1_study``: when the four
+kinds appear from random and from active swipes, stage1_active.py).
+
 The summary: per rule and primitive the curves in executions (mean over seeds and the 95 %
 t-interval), where each rule's mean curve first reaches random exploration's final value
 (the share of the budget it took), the development order (the order in which each run's
@@ -199,6 +202,42 @@ def summarize(cfg: RunConfig, runs: list[Run], executed: list[dict], budget: int
     }  # fmt: skip
 
 
+def stage1_study(cfg: RunConfig, log: Log = print) -> dict:
+    """Stage I's study: per seed, ``stage1.n`` swipes at random and actively
+    (stage1_active.py), each round's kinds; per rule, when the paper's four kinds first
+    appeared and from when they stayed (None: not at the last round)."""
+    from devjax.stages.stage1_active import RULES, active_swipes
+
+    out = {"n": cfg.stage1.n, "batch": cfg.stage1.active.batch, "rules": {}}
+    for rule in RULES:
+        seeds = []
+        for s in range(cfg.exploration.seeds):
+            _, history = active_swipes(cfg, rule, seed=cfg.seed + s)
+            four = [h["paper_kinds"] for h in history]
+            swipes = [h["swipes"] for h in history]
+            first = next((n for n, ok in zip(swipes, four, strict=True) if ok), None)
+            stays = np.flip(np.cumprod(np.flip(four))).astype(bool)
+            seeds.append({"seed": cfg.seed + s, "history": history, "first_four": first,
+                          "four_from": int(swipes[int(np.argmax(stays))]) if stays.any()
+                          else None})  # fmt: skip
+        at_end = [s["history"][-1]["paper_kinds"] for s in seeds]
+        firsts = [s["first_four"] for s in seeds if s["first_four"] is not None]
+        out["rules"][rule] = {
+            "seeds": seeds,
+            "four_at_end": int(sum(at_end)),
+            "median_first_four": float(np.median(firsts)) if firsts else None,
+            "share_with_four": [
+                float(np.mean([s["history"][r]["paper_kinds"] for s in seeds]))
+                for r in range(len(seeds[0]["history"]))
+            ],  # fmt: skip
+            "swipes": [h["swipes"] for h in seeds[0]["history"]],
+        }
+        log(f"explore: stage 1 {rule}: the four kinds at {cfg.stage1.n} swipes in "
+            f"{sum(at_end)} of {len(seeds)} seeds, first at a median of "
+            f"{out['rules'][rule]['median_first_four']} swipes")  # fmt: skip
+    return out
+
+
 def run_study(
     cfg: RunConfig, primitives: list[dict], log: Log = print
 ) -> tuple[dict, list[Run], dict]:
@@ -212,6 +251,11 @@ def run_study(
     budget, batch = study_budget(cfg, len(executed))
     key = jax.random.fold_in(jax.random.key(cfg.seed), STREAM_EXPLORE)
     seconds = {}
+    first = None
+    if ex.stage1:
+        t0 = time.perf_counter()
+        first = stage1_study(cfg, log)
+        seconds["stage1_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     splits = [split_objects(cfg, s) for s in range(ex.seeds)]
     pools = [candidate_pool(cfg, objects, train, jax.random.fold_in(key, 3 * s))
@@ -230,4 +274,7 @@ def run_study(
     explore(cfg, objects, executed, primitives, runs, budget, batch,
             evaluate=lambda run: evaluate(run, tests[run.group], executed), log=log)  # fmt: skip
     seconds["rounds_s"] = time.perf_counter() - t0
-    return summarize(cfg, runs, executed, budget), runs, seconds
+    summary = summarize(cfg, runs, executed, budget)
+    if first is not None:
+        summary["stage1"] = first
+    return summary, runs, seconds
