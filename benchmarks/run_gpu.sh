@@ -174,6 +174,16 @@ for s in "${steps[@]}"; do
       --cold-only --set backend=cpu --set ml.solver=pallas ;;
     stage2-mjx) step stage2-mjx 560 python3 benchmarks/bench_pipeline.py --stages 1,2 \
       --cold-only --set backend=mjx ;;
+    # Issue 51's exploration study at ten times the paper's Stage II budget (3,600
+    # executions a run in 20 rounds): the host's CPU engine runs the physics, the card the
+    # learners, as stage2 above. EXPLORE_SET narrows it to fit a call (rules, seeds); the
+    # study's summary and figures come back in explore10x.tgz.
+    explore-10x) step explore-10x 560 python3 -m devjax.cli run configs/paper.yaml \
+      --stages 1,5 --quiet --out runs/explore10x backend=cpu stage1.compare=false \
+      exploration.budget_scale=10 exploration.rounds=20 exploration.stage1=false \
+      ${EXPLORE_SET:-}
+      (cd runs && find explore10x \( -name '*.json' -o -name '*.png' -o -name '*.md' \) \
+        -print0 | tar czf "$OUT/explore10x.tgz" --null -T -) ;;
     # Scenes of K objects (issue 32): the rollout at K = 1, 2, 3 on the card and on the
     # host's cores (what a second object costs each engine per step), and MJX against the
     # CPU engine on two-object sequences (contact patterns, step by step).

@@ -318,10 +318,12 @@ def explore(
     batch: int,
     evaluate: Callable[[Run], dict] | None = None,
     log: Log | None = None,
+    on_round: Callable[[list[Run]], None] | None = None,
 ) -> list[Run]:
     """Spend ``budget`` executions of every run in rounds of ``batch`` (the last round the
     rest), all runs' batches in one engine call a round. ``evaluate(run)``, after each
-    round's learning, gives the metrics its history keeps. A run's ``key`` seeds its
+    round's learning, gives the metrics its history keeps; ``on_round(runs)`` is called
+    after each round (the study logs its metrics so far). A run's ``key`` seeds its
     candidates, its round 0, its depth noise and its committees' resamples: runs of one
     key choose from the same candidates, and a run's executions are the same whatever
     runs share its rounds."""
@@ -379,6 +381,8 @@ def explore(
                 f"explore: round {r + 1}/{rounds}, {len(runs)} runs at {done} executions, "
                 f"{start[-1]} swipes in {physics:.1f} s, round {time.perf_counter() - t0:.1f} s"
             )
+        if on_round is not None:
+            on_round(runs)
     return runs
 
 

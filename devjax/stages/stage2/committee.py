@@ -11,7 +11,7 @@ when the caller asks (``choose``), else the last choice. Constant models as lear
 makes them: a target of one class, or of fewer rows than folds, is that class (or its
 mean); a member whose resample holds one class votes that class.
 
-Shapes are padded to multiples of ``BUCKET`` rows, so that a growing dataset compiles a
+Shapes are padded to geometric sizes (``bucket``), so that a growing dataset compiles a
 handful of programs, not one a round.
 """
 
@@ -29,12 +29,19 @@ from devjax.stages.learners import grouped_folds
 from kernels.acquisition import bootstrap_counts
 from kernels.svm import rbf_kernel, smo_svc, smo_svr
 
-BUCKET = 32  # rows: datasets and candidate sets are padded to a multiple of this
+BUCKET = 32  # rows: the smallest padded size
 
 
 def bucket(n: int, size: int = BUCKET) -> int:
-    """n rounded up to a multiple of ``size`` (at least one ``size``)."""
-    return max(size, -(-n // size) * size)
+    """The padded size of n rows: the least of ``size`` x 2^k and ``size`` x 1.5 x 2^k that
+    holds them. Geometric, so that a dataset growing by a batch a round compiles a new
+    program every few rounds, not every round (on a card each compile of the CV grid is
+    seconds: docs/active-exploration.md); at most 1.5x the rows, 2.25x their kernel."""
+    size = max(int(size), 1)
+    while size < n:
+        half = size // 2
+        size = size + half if half and size + half >= n else 2 * size
+    return size
 
 
 class Choice(NamedTuple):

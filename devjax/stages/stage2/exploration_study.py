@@ -111,6 +111,20 @@ def evaluate(run: Run, test: dict, executed: list[dict]) -> dict:
     return {"affordance_accuracy": acc, "effect_error_cm": err}
 
 
+def round_line(runs: list[Run], rules, executed: list[dict]) -> str:
+    """The last round's mean effect error (cm) of each rule and primitive over its seeds:
+    a study cut off mid-way still says how far each rule got."""
+    parts = []
+    for rule in rules:
+        last = [r.history[-1]["effect_error_cm"] for r in runs if r.rule == rule]
+        cells = []
+        for p in executed:
+            v = [h[p["name"]] for h in last if h[p["name"]] is not None]
+            cells.append(f"{p['name']} {np.mean(v):.2f}" if v else f"{p['name']} -")
+        parts.append(f"{rule} " + ", ".join(cells))
+    return "explore: effect error (cm) " + "; ".join(parts)
+
+
 def _interval(values: np.ndarray) -> tuple[float, float, float]:
     """(mean, low, high): the mean over seeds (rows) and its 95 % t-interval."""
     v = values[np.isfinite(values)]
@@ -272,7 +286,8 @@ def run_study(
             for s in range(ex.seeds) for rule in ex.rules]  # fmt: skip
     t0 = time.perf_counter()
     explore(cfg, objects, executed, primitives, runs, budget, batch,
-            evaluate=lambda run: evaluate(run, tests[run.group], executed), log=log)  # fmt: skip
+            evaluate=lambda run: evaluate(run, tests[run.group], executed), log=log,
+            on_round=lambda runs: log(round_line(runs, ex.rules, executed)))  # fmt: skip
     seconds["rounds_s"] = time.perf_counter() - t0
     summary = summarize(cfg, runs, executed, budget)
     if first is not None:
