@@ -11,7 +11,8 @@ import pytest
 from sklearn.svm import SVC, SVR
 
 from canonical import tiny_stage3 as tiny
-from devjax.run import config, pipeline
+from devjax.run import config, pipeline, sweep_point
+from devjax.run.check import check
 from devjax.stages import stage1_active
 from devjax.stages.config import ActiveConfig, ExplorationConfig, MLConfig, RunConfig
 from devjax.stages.learners import fit_models, grouped_folds
@@ -162,6 +163,11 @@ def test_the_study_compares_rules_on_equal_budgets_and_the_same_first_round(expl
         assert s["overhead"][rule]["physics_s"] > 0
     assert (out / "exploration" / "fig_curves.png").stat().st_size > 0
     assert "## Exploration" in (out / "report.md").read_text()
+    row = sweep_point.metrics({5: s})  # a sweep's summary.csv columns
+    name = s["primitives"][0]
+    assert 0 < row[f"exploration.random.{name}.reaches_random"] <= 1  # its own final, at last
+    assert set(row) >= {f"exploration.{rule}.overhead" for rule in s["rules"]}
+    assert check(out)[1]  # the stage's artifacts as it wrote them
 
 
 def test_the_study_is_deterministic_and_its_own_identity(explored, tmp_path):
