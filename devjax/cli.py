@@ -256,7 +256,11 @@ def _run_options(p: argparse.ArgumentParser, out_help: str) -> None:
     """The options ``run`` and ``sweep`` share."""
     p.add_argument("overrides", nargs="*", help="key.path=value config overrides")
     p.add_argument("--out", default=None, help=out_help)
-    p.add_argument("--stages", default="1,2,3", help="stages to run, e.g. 1 or 1,2")
+    p.add_argument(
+        "--stages",
+        default="1,2,3",
+        help="stages to run, e.g. 1 or 1,2; 4 is the teaching study, 5 the exploration study",
+    )
     p.add_argument("--resume", action="store_true", help="skip stages already complete")
     p.add_argument("--force", action="store_true", help="replace another config's run")
     p.add_argument(
