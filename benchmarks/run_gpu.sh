@@ -176,8 +176,9 @@ for s in "${steps[@]}"; do
       --cold-only --set backend=mjx ;;
     # Issue 51's exploration study at ten times the paper's Stage II budget (3,600
     # executions a run in 20 rounds): the host's CPU engine runs the physics, the card the
-    # learners, as stage2 above. EXPLORE_SET narrows it to fit a call (rules, seeds); the
-    # study's summary and figures come back in explore10x.tgz.
+    # learners, as stage2 above. EXPLORE_SET narrows it to fit a call (rules, seeds); with
+    # "--resume" in it, a call on the warm machine goes on from the last call's last round
+    # (the study's checkpoint). The study's summary and figures come back in explore10x.tgz.
     explore-10x) step explore-10x 560 python3 -m devjax.cli run configs/paper.yaml \
       --stages 1,5 --quiet --out runs/explore10x backend=cpu stage1.compare=false \
       exploration.budget_scale=10 exploration.rounds=20 exploration.stage1=false \

@@ -66,7 +66,13 @@ def _explore(args: argparse.Namespace) -> int:
                  if v is not None]  # fmt: skip
     try:
         cfg = config.load(RunConfig, args.config, [*overrides, *args.overrides])
-        arrays, meta = ex.write(cfg, args.out, nthread=args.threads, progress=not args.quiet)
+        swipes = None
+        if cfg.stage1.explore == "active":
+            from devjax.stages.stage1_active import active_swipes
+
+            swipes, _ = active_swipes(cfg, log=None if args.quiet else print)
+        arrays, meta = ex.write(cfg, args.out, nthread=args.threads, progress=not args.quiet,
+                                swipes=swipes)  # fmt: skip
     except ValueError as e:
         print(f"devjax explore: error: {e}", file=sys.stderr)
         return 2

@@ -15,6 +15,7 @@ from devjax.run import config, pipeline, sweep_point
 from devjax.run.check import check
 from devjax.stages import stage1_active
 from devjax.stages.config import ActiveConfig, ExplorationConfig, MLConfig, RunConfig
+from devjax.stages.exploration import explore
 from devjax.stages.learners import fit_models, grouped_folds
 from devjax.stages.stage1 import kind_of
 from devjax.stages.stage2 import active, committee, exploration_study
@@ -142,6 +143,7 @@ def test_stage2_explored_actively_spends_the_random_budget(explored):
     eff = np.load(out / "stage2" / "effect.npz")
     assert (~eff["in_hand"]).sum() == budget  # the in-hand executions follow as before
     assert any(line.startswith("explore: round") for line in lines)
+    assert "chosen actively, in" in (out / "report.md").read_text()
 
 
 def test_the_study_compares_rules_on_equal_budgets_and_the_same_first_round(explored):
@@ -179,7 +181,7 @@ def test_the_study_is_deterministic_and_its_own_identity(explored, tmp_path):
     a = _read(out / "exploration" / "summary.json")
     b = _read(again / "exploration" / "summary.json")
     for k in ("curves", "reach", "executions", "development_order"):
-        assert a[k] == b[k], k
+        assert json.dumps(a[k]) == json.dumps(b[k]), k
     # Another study on the same primitives leaves stage 1 complete for its config.
     more = tiny(*STUDY, "exploration.seeds=1")
     done = pipeline.run(more, again, stages=[1, 5], resume=True, log=lambda s: None)
@@ -234,3 +236,63 @@ def test_stage1_explored_actively_chooses_its_swipes(tmp_path):
     assert not np.allclose(swipes.params.target[4:], random_swipes.params.target[4:])
     with pytest.raises(ValueError, match="rule must be one of"):
         stage1_active.active_swipes(cfg, "greedy")
+    with pytest.raises(ValueError, match="pass them as swipes="):
+        explore(cfg)  # the module below the rounds does not choose them itself
+    # The run's Stage I explores the swipes the rounds chose.
+    pipeline.run(cfg, tmp_path / "run", stages=[1], log=lambda s: None)
+    d = np.load(tmp_path / "run" / "stage1" / "explore" / "explore.npz")
+    first = d["rerun_of"] < 0
+    np.testing.assert_allclose(d["target"][first], swipes.params.target, atol=1e-6)
+
+
+class _Killed(Exception):
+    pass
+
+
+class _Memory:
+    """A checkpoint in memory, through JSON as the file's is, that kills the study after
+    its ``kill_after``-th save."""
+
+    def __init__(self, kill_after=None):
+        self.saved, self.saves, self.kill_after = None, 0, kill_after
+
+    def save(self, state, arrays):
+        self.saved = (json.loads(json.dumps(state)), {k: np.array(v) for k, v in arrays.items()})
+        self.saves += 1
+        if self.saves == self.kill_after:
+            raise _Killed
+
+    def load(self):
+        return self.saved
+
+
+def test_a_killed_study_resumes_to_the_same_result(explored):
+    out, _ = explored
+    cfg = tiny(*STUDY, "exploration.rounds=3")
+    prims = _read(out / "stage1" / "primitives.json")
+    whole, _, _ = exploration_study.run_study(cfg, prims, lambda s: None)
+    memory = _Memory(kill_after=1)
+    with pytest.raises(_Killed):
+        exploration_study.run_study(cfg, prims, lambda s: None, memory)
+    lines = []
+    again, _, _ = exploration_study.run_study(cfg, prims, lines.append, memory)
+    assert any("resuming after round 1" in line for line in lines)
+    for k in ("curves", "reach", "executions", "development_order", "stage1"):
+        assert json.dumps(again[k]) == json.dumps(whole[k]), k  # (NaN: a seed without rows)
+
+
+def test_the_rounds_file_keeps_one_configs_state(tmp_path):
+    from devjax.run.exploration import RoundsFile
+    from devjax.run.rundir import RunDir
+
+    rd = RunDir(tmp_path / "r", config.to_dict(tiny(*STUDY)))
+    f = RoundsFile(rd)
+    assert f.load() is None
+    f.save({"runs": [1, 2]}, {"run0__x": np.arange(3)})
+    state, arrays = f.load()
+    assert state == {"runs": [1, 2]} and arrays["run0__x"].tolist() == [0, 1, 2]
+    other = RoundsFile(rd)
+    other.digest = "another study's"
+    assert other.load() is None  # another study's rounds: it starts over
+    f.path.write_bytes(b"not an npz")
+    assert f.load() is None

@@ -107,8 +107,8 @@ def test_unwritable_directory_is_an_error(tmp_path):
     blocker.write_text("not a folder")
     with pytest.raises(RunDirError, match="not writable"):
         pipeline.run(tiny(), blocker / "run", stages=[1], log=lambda s: None)
-    with pytest.raises(ValueError, match=r"stages are 1, 2, 3 and 4 \(teaching\)"):
-        pipeline.run(tiny(), tmp_path, stages=[5], log=lambda s: None)
+    with pytest.raises(ValueError, match=r"stages are 1, 2, 3, 4 \(teaching\) and 5"):
+        pipeline.run(tiny(), tmp_path, stages=[6], log=lambda s: None)
 
 
 def test_cli_run(first_run, tmp_path, capsys):

@@ -12,20 +12,27 @@ exploration/fig_stage1.png  Stage I's study (``exploration.stage1``): when the f
 
 The ``exploration`` section is this stage's identity alone (rundir.py STAGE_ONLY): another
 study on the same run's primitives runs no earlier stage again. A study killed mid-way
-starts over (rounds are minutes, not hours, at the paper's budget on two cores).
+resumes from its last complete round to the same result: the state after each round
+(every run's executions and CV choices, the pools and the held-out executions) is kept in
+``DIR/.exploration.rounds.npz`` with the stage's config digest until the stage is complete.
 """
 
 from __future__ import annotations
 
+import json
+import os
 from pathlib import Path
 
+import numpy as np
+
 from devjax.run import figures
-from devjax.run.rundir import RunDir, read_json, write_json
+from devjax.run.rundir import EXPLORATION_CHECKPOINT, RunDir, read_json, write_json
 from devjax.run.stage1 import NAME as STAGE1
 from devjax.stages.config import RunConfig
 from devjax.stages.stage2.exploration_study import run_study
 
 NAME = "exploration"
+STATE_KEY = "state.json"  # the checkpoint's JSON state, beside its arrays
 
 
 def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> dict:
@@ -37,7 +44,8 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> dict
             "first (--stages 1,5)"
         )
     primitives = read_json(run.stage_dir(STAGE1) / "primitives.json")
-    summary, runs, seconds = run_study(cfg, primitives, log)
+    checkpoint = RoundsFile(run)
+    summary, runs, seconds = run_study(cfg, primitives, log, checkpoint)
     write_json(out / "summary.json", summary)
     write_json(out / "runs.json", [{"name": r.name, "rule": r.rule, "seed": r.group,
                                     "history": r.history, "seconds": r.seconds}
@@ -46,7 +54,37 @@ def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> dict
     figures.exploration_curves(summary, out / "fig_curves.png")
     if "stage1" in summary:
         figures.exploration_stage1(summary["stage1"], out / "fig_stage1.png")
+    checkpoint.path.unlink(missing_ok=True)  # the stage's own folder holds it all now
     return summary
+
+
+class RoundsFile:
+    """The study's checkpoint in the run directory (``DIR/.exploration.rounds.npz``): the
+    state after its last complete round, with the stage's config digest; another config's
+    is ignored (the study starts over)."""
+
+    def __init__(self, run: RunDir):
+        self.path = run.path / EXPLORATION_CHECKPOINT
+        self.digest = run.stage_digest(NAME)
+
+    def save(self, state: dict, arrays: dict[str, np.ndarray]) -> None:
+        text = json.dumps({"config": self.digest, "state": state})
+        tmp = self.path.with_name(f"{self.path.stem}.tmp-{os.getpid()}.npz")
+        np.savez(tmp, **arrays, **{STATE_KEY: np.array(text)})
+        os.replace(tmp, self.path)
+
+    def load(self) -> tuple[dict, dict[str, np.ndarray]] | None:
+        if not self.path.exists():
+            return None
+        try:
+            with np.load(self.path, allow_pickle=False) as f:
+                arrays = {k: f[k] for k in f.files}
+            saved = json.loads(str(arrays.pop(STATE_KEY)))
+        except (OSError, ValueError, KeyError):
+            return None
+        if saved.get("config") != self.digest:
+            return None
+        return saved["state"], arrays
 
 
 def load_summary(d: Path) -> dict:

@@ -6,6 +6,7 @@ atomically, resumable.
   DIR/report.md          what the stages found
   DIR/.teaching.rounds.json  the teaching study's state after its last complete round,
                          until its stage is complete (run/teaching.py; hours at scale)
+  DIR/.exploration.rounds.npz  the exploration study's, likewise (run/exploration.py)
 
 A stage writes into ``DIR/.stage1.partial-<pid>`` and, once everything is there, renames
 it to ``DIR/stage1`` with a ``done.json`` inside (one ``os.replace``, atomic on a POSIX
@@ -38,6 +39,7 @@ from devjax.run import integrity
 from devjax.stages.dataset import ensure_writable_dir
 
 TEACHING_CHECKPOINT = ".teaching.rounds.json"
+EXPLORATION_CHECKPOINT = ".exploration.rounds.npz"
 
 CONFIG_NAME = "config.yaml"
 LOCK_NAME = ".lock"

@@ -18,6 +18,7 @@ from devjax.run.rundir import RunDir, read_json, write_json
 from devjax.stages import dataset
 from devjax.stages.config import CHANNELS, RunConfig
 from devjax.stages.stage1 import Stage1Summary, kind_of, run_stage1, xmeans_options
+from devjax.stages.stage1_active import active_swipes
 
 NAME = "stage1"
 
@@ -25,7 +26,10 @@ NAME = "stage1"
 def execute(cfg: RunConfig, run: RunDir, out: Path, log, progress: bool) -> Stage1Summary:
     """Run Stage I and write its artifacts into ``out`` (the stage's partial folder)."""
     del run  # Stage I reads nothing of earlier stages
-    res = run_stage1(cfg, log, progress)
+    swipes = None
+    if cfg.stage1.explore == "active":  # the swipes chosen in rounds first
+        swipes, _ = active_swipes(cfg, log=log)
+    res = run_stage1(cfg, log, progress, swipes)
     t0 = time.perf_counter()
     dataset.save(out / "explore", res.arrays, res.meta)
     log(f"stage 1: dataset written in {time.perf_counter() - t0:.1f} s")

@@ -84,6 +84,21 @@ def _pct(v) -> str:
     return "-" if v is None else f"{100 * v:.0f} %"
 
 
+def _explored(d: Path, names) -> list[str]:
+    """A line on Stage II.b's active exploration (``stage2.explore: active``), where it ran."""
+    if not (d / "explore.json").exists():
+        return []
+    rounds = read_json(d / "explore.json")
+    per = rounds[-1]["per_primitive"]
+    return [
+        f"The random-end executions were chosen actively, in {len(rounds)} rounds "
+        f"(stage2/explore.json; docs/active-exploration.md): "
+        f"{', '.join(f'{n} {k}' for n, k in zip(names, per, strict=True))} of "
+        f"{rounds[-1]['executions']}.",
+        "",
+    ]
+
+
 def report(d: Path) -> list[str]:
     """Stage II's section of report.md, from its complete folder ``d``."""
     summary = load_summary(d)
@@ -105,6 +120,7 @@ def report(d: Path) -> list[str]:
         f"on {len(objects)} objects; stage time {done['seconds']:.1f} s "
         f"(ML backend {summary.ml_backend}).",
         "",
+        *_explored(d, names),
         "Where the time went (s): "
         + ", ".join(
             f"{k.removesuffix('_s').replace('_', ' ')} {v:.1f}" for k, v in _timings(d).items()

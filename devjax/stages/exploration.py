@@ -93,14 +93,14 @@ def explore(
 
     ``progress`` shows a bar; ``log``, when given, gets a line every 10 s or so and after
     each pass (the first swipes, then the re-runs of grasps). ``swipes``: the first pass
-    (None: ``stage1_swipes``, the sampler's; with ``stage1.explore: active``, those its
-    rounds chose: stages/stage1_active.py)."""
+    (None: ``stage1_swipes``, the sampler's; with ``stage1.explore: active`` the caller
+    passes those its rounds chose, stages/stage1_active.py ``active_swipes``: that module
+    runs this one, so it is called from above, run/stage1.py and the CLI)."""
     s1 = cfg.stage1
     obj = get_object(s1.object)
     if swipes is None and s1.explore == "active":
-        from devjax.stages.stage1_active import active_swipes
-
-        swipes, _ = active_swipes(cfg, log=log)
+        raise ValueError("stage1.explore: active: the swipes are chosen in rounds by "
+                         "stages/stage1_active.active_swipes; pass them as swipes=")  # fmt: skip
     swipes = stage1_swipes(cfg) if swipes is None else swipes
     n = len(swipes)
     key = jax.random.key(cfg.seed)
@@ -185,11 +185,13 @@ def summary(arrays: dict[str, np.ndarray]) -> dict:
 
 
 def write(
-    cfg: RunConfig, out_dir, *, nthread: int | None = None, progress: bool = False
-) -> tuple[dict, dict]:
-    """Explore and save the dataset into ``out_dir`` (checked writable before any work)."""
+    cfg: RunConfig, out_dir, *, nthread: int | None = None, progress: bool = False,
+    swipes: Swipes | None = None,
+) -> tuple[dict, dict]:  # fmt: skip
+    """Explore (``swipes`` as ``explore`` takes them) and save the dataset into ``out_dir``
+    (checked writable before any work)."""
     dataset.ensure_writable_dir(out_dir)
-    arrays, meta = explore(cfg, nthread=nthread, progress=progress)
+    arrays, meta = explore(cfg, nthread=nthread, progress=progress, swipes=swipes)
     meta["summary"] = summary(arrays)
     dataset.save(out_dir, arrays, meta)
     return arrays, meta

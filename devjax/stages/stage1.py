@@ -385,10 +385,12 @@ def form_primitives(arrays: dict[str, np.ndarray], clusters: Clusters, zones: st
 
 
 def run_stage1(
-    cfg: RunConfig, log: Callable[[str], None] = print, progress: bool = False
-) -> Stage1Result:
-    """Explore, cluster every channel, form the primitives."""
-    arrays, meta = explore(cfg, progress=progress, log=log)
+    cfg: RunConfig, log: Callable[[str], None] = print, progress: bool = False,
+    swipes=None,
+) -> Stage1Result:  # fmt: skip
+    """Explore (``swipes``: exploration.py ``explore``'s, None for the sampler's), cluster
+    every channel, form the primitives."""
+    arrays, meta = explore(cfg, progress=progress, log=log, swipes=swipes)
     meta["summary"] = summary(arrays)
     log(
         f"stage 1: explored {len(arrays['diverged'])} executions on {meta['backend']} "

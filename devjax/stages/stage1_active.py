@@ -33,8 +33,20 @@ import numpy as np
 
 from devjax.engine.batch import Swipes
 from devjax.stages.config import RunConfig
+from devjax.stages.exploration import explore, stage1_swipes
+from devjax.stages.stage1 import (
+    _STREAM_XMEANS,
+    ChannelScore,
+    Clusters,
+    _dense,
+    channels,
+    form_primitives,
+    kind_of,
+    xmeans_options,
+)
 from devjax.world.objects import get_object
 from devjax.world.swipe import SwipeParams, as_swipe_params, mirror_x
+from kernels import xmeans
 from kernels.acquisition import select_diverse
 
 PAPER_KINDS = frozenset({"no-touch", "push", "grasp", "release"})
@@ -112,18 +124,6 @@ def _cluster(arrays: dict, cfg: RunConfig) -> tuple[np.ndarray, np.ndarray, list
     """(rows, labels, kinds): the channel's X-means clusters of the executions that did
     not diverge (Stage I's key of the run's seed), and the primitive kinds their
     signatures name."""
-    from devjax.stages.stage1 import (
-        _STREAM_XMEANS,
-        ChannelScore,
-        Clusters,
-        _dense,
-        channels,
-        form_primitives,
-        kind_of,
-        xmeans_options,
-    )
-    from kernels import xmeans
-
     s1 = cfg.stage1
     ok = np.flatnonzero(~arrays["diverged"])
     X = channels(arrays, s1.zones)[s1.channel][ok]
@@ -159,8 +159,6 @@ def active_swipes(
     """The ``stage1.n`` first-pass swipes of ``rule`` (``random`` or ``active``) and each
     round's record (swipes so far, clusters, the kinds they named). ``seed``: None, the
     run's (the sampler's swipes are then Stage I's own)."""
-    from devjax.stages.exploration import explore, stage1_swipes
-
     if rule not in RULES:
         raise ValueError(f"rule must be one of {list(RULES)}, got {rule!r}")
     s1, a = cfg.stage1, cfg.stage1.active

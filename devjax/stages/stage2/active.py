@@ -32,6 +32,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -304,6 +305,38 @@ def learn(run: Run, n_prims: int, members: int, ml, key, cv_growth: float) -> No
                 lr.effect = c
 
 
+def run_state(run: Run) -> tuple[dict, dict[str, np.ndarray]]:
+    """(JSON-able state, arrays) of a run after a round: what ``restore`` needs to go on
+    as if it had not stopped (its executions, its CV choices, its errors, its history)."""
+    choices = [{task: {"C": c.C.tolist(), "gamma": c.gamma.tolist(),
+                       "epsilon": c.epsilon.tolist(), "rows": c.rows}
+                for task, c in lr.choices.items()} for lr in run.learners]  # fmt: skip
+    state = {"name": run.name, "history": run.history, "seconds": run.seconds,
+             "errors": [e.tolist() for e in run.errors], "choices": choices}  # fmt: skip
+    return state, dict(run.data or {})
+
+
+def restore(run: Run, state: dict, data: dict[str, np.ndarray], n_prims: int, cfg: RunConfig
+            ) -> None:  # fmt: skip
+    """Put a saved state (``run_state``) back into ``run`` (its name, rule and pool as
+    made for the same config): its committees are refitted at the saved choices with the
+    keys of its last round, so that they are the ones it had."""
+    if state["name"] != run.name:
+        raise ValueError(f"checkpoint of run {state['name']!r} given to {run.name!r}")
+    run.history, run.seconds = state["history"], dict(state["seconds"])
+    run.errors = [np.asarray(e, float) for e in state["errors"]]
+    run.data = {k: np.asarray(v) for k, v in data.items()} or None
+    f32 = partial(np.asarray, dtype=np.float32)
+    run.learners = [Learners(choices={
+        task: Choice(f32(c["C"]), f32(c["gamma"]), f32(c["epsilon"]), int(c["rows"]))
+        for task, c in saved.items()}) for saved in state["choices"]]  # fmt: skip
+    if run.data is not None and run.history:
+        r = len(run.history) - 1
+        a = cfg.stage2.active
+        learn(run, n_prims, a.members, cfg.ml, jax.random.fold_in(run.key, 10_000 + r),
+              a.cv_growth)  # fmt: skip
+
+
 def _append(a: dict | None, b: dict) -> dict:
     return dict(b) if a is None else {k: np.concatenate([a[k], b[k]]) for k in a}
 
@@ -330,7 +363,8 @@ def explore(
     a = cfg.stage2.active
     n_prims = len(executed)
     rounds = -(-budget // batch)
-    for r in range(rounds):
+    # Runs restored from a checkpoint (``restore``) go on after the rounds they hold.
+    for r in range(len(runs[0].history), rounds):
         size = min(batch, budget - r * batch)
         t0 = time.perf_counter()
         picks, parts = [], []

@@ -31,13 +31,23 @@ choice and the learning over the physics.
 from __future__ import annotations
 
 import time
+from typing import Protocol
 
 import jax
 import numpy as np
 from scipy import stats
 
 from devjax.stages.config import RunConfig
-from devjax.stages.stage2.active import Learners, Run, candidate_pool, explore, primitive_table
+from devjax.stages.stage2.active import (
+    Learners,
+    Pool,
+    Run,
+    candidate_pool,
+    explore,
+    primitive_table,
+    restore,
+    run_state,
+)
 from devjax.stages.stage2.curves import effect_targets, usable
 from devjax.stages.stage2.trials import (
     Log,
@@ -252,11 +262,28 @@ def stage1_study(cfg: RunConfig, log: Log = print) -> dict:
     return out
 
 
-def run_study(
-    cfg: RunConfig, primitives: list[dict], log: Log = print
-) -> tuple[dict, list[Run], dict]:
+class Checkpoint(Protocol):
+    """Where a study keeps its state between rounds: ``save(state, arrays)`` after each
+    round, ``load()`` at the start (None: begin afresh). run/exploration.py keeps it in
+    the run directory, one file replaced atomically."""
+
+    def save(self, state: dict, arrays: dict[str, np.ndarray]) -> None: ...
+
+    def load(self) -> tuple[dict, dict[str, np.ndarray]] | None: ...
+
+
+SEP = "__"  # a saved array's name: the part it belongs to, SEP, its field
+
+
+def _unpack(arrays: dict[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
+    return {k.split(SEP, 1)[1]: v for k, v in arrays.items() if k.split(SEP, 1)[0] == prefix}
+
+
+def run_study(cfg: RunConfig, primitives: list[dict], log: Log = print,
+              checkpoint: Checkpoint | None = None) -> tuple[dict, list[Run], dict]:  # fmt: skip
     """(summary, runs, seconds) of the study of ``cfg.exploration`` on Stage I's
-    ``primitives``."""
+    ``primitives``. With a ``checkpoint``, the state after every round is saved there, and
+    a study that stopped goes on from its last complete round to the same result."""
     ex = cfg.exploration
     objects = list(cfg.stage2.object_specs())
     executed = executed_primitives(primitives)
@@ -264,31 +291,57 @@ def run_study(
         raise ValueError("Stage I found no primitive but no-touch: nothing to explore")
     budget, batch = study_budget(cfg, len(executed))
     key = jax.random.fold_in(jax.random.key(cfg.seed), STREAM_EXPLORE)
-    seconds = {}
-    first = None
-    if ex.stage1:
+    saved = checkpoint.load() if checkpoint is not None else None
+    seconds = {} if saved is None else dict(saved[0]["seconds"])
+    if saved is None:
+        first = None
+        if ex.stage1:
+            t0 = time.perf_counter()
+            first = stage1_study(cfg, log)
+            seconds["stage1_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        first = stage1_study(cfg, log)
-        seconds["stage1_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    splits = [split_objects(cfg, s) for s in range(ex.seeds)]
-    pools = [candidate_pool(cfg, objects, train, jax.random.fold_in(key, 3 * s))
-             for s, (_, train) in enumerate(splits)]  # fmt: skip
-    seconds["pools_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    tests = held_out(cfg, objects, executed, primitives, [t for t, _ in splits],
-                     jax.random.fold_in(key, 1_000_003))  # fmt: skip
-    seconds["held_out_s"] = time.perf_counter() - t0
-    log(f"explore: {ex.seeds} seeds, {sum(len(p.obj) for p in pools)} placements perceived in "
-        f"{seconds['pools_s']:.1f} s; {sum(len(t['object']) for t in tests)} held-out "
-        f"executions in {seconds['held_out_s']:.1f} s")  # fmt: skip
+        splits = [split_objects(cfg, s) for s in range(ex.seeds)]
+        pools = [candidate_pool(cfg, objects, train, jax.random.fold_in(key, 3 * s))
+                 for s, (_, train) in enumerate(splits)]  # fmt: skip
+        seconds["pools_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        tests = held_out(cfg, objects, executed, primitives, [t for t, _ in splits],
+                         jax.random.fold_in(key, 1_000_003))  # fmt: skip
+        seconds["held_out_s"] = time.perf_counter() - t0
+        log(f"explore: {ex.seeds} seeds, {sum(len(p.obj) for p in pools)} placements "
+            f"perceived in {seconds['pools_s']:.1f} s; {sum(len(t['object']) for t in tests)} "
+            f"held-out executions in {seconds['held_out_s']:.1f} s")  # fmt: skip
+    else:
+        state, arrays = saved
+        first = state["stage1"]
+        pools = [Pool(**_unpack(arrays, f"pool{s}")) for s in range(ex.seeds)]
+        tests = [_unpack(arrays, f"test{s}") for s in range(ex.seeds)]
     runs = [Run(f"{rule}/{s}", rule, pools[s], jax.random.fold_in(key, 3 * s + 1), group=s)
             for s in range(ex.seeds) for rule in ex.rules]  # fmt: skip
+    if saved is not None:
+        for j, run in enumerate(runs):
+            restore(run, state["runs"][j], _unpack(arrays, f"run{j}"), len(executed), cfg)
+        log(f"explore: resuming after round {len(runs[0].history)} of the checkpoint")
+    fixed = {f"pool{s}{SEP}{k}": v for s, pool in enumerate(pools)
+             for k, v in pool._asdict().items()}  # fmt: skip
+    fixed.update({f"test{s}{SEP}{k}": v for s, t in enumerate(tests) for k, v in t.items()})
+
+    def after_round(runs: list[Run]) -> None:
+        log(round_line(runs, ex.rules, executed))
+        if checkpoint is None:
+            return
+        states, arrays = [], dict(fixed)
+        for j, run in enumerate(runs):
+            st, data = run_state(run)
+            states.append(st)
+            arrays.update({f"run{j}{SEP}{k}": v for k, v in data.items()})
+        checkpoint.save({"stage1": first, "seconds": seconds, "runs": states}, arrays)
+
     t0 = time.perf_counter()
     explore(cfg, objects, executed, primitives, runs, budget, batch,
             evaluate=lambda run: evaluate(run, tests[run.group], executed), log=log,
-            on_round=lambda runs: log(round_line(runs, ex.rules, executed)))  # fmt: skip
-    seconds["rounds_s"] = time.perf_counter() - t0
+            on_round=after_round)  # fmt: skip
+    seconds["rounds_s"] = seconds.get("rounds_s", 0.0) + time.perf_counter() - t0
     summary = summarize(cfg, runs, executed, budget)
     if first is not None:
         summary["stage1"] = first
