@@ -12,6 +12,7 @@ from sklearn.svm import SVC, SVR
 
 from canonical import tiny_stage3 as tiny
 from devjax.run import config, pipeline, sweep_point
+from devjax.run import stage2 as stage2_run
 from devjax.run.check import check
 from devjax.stages import stage1_active
 from devjax.stages.config import ActiveConfig, ExplorationConfig, MLConfig, RunConfig
@@ -20,6 +21,7 @@ from devjax.stages.learners import fit_models, grouped_folds
 from devjax.stages.stage1 import kind_of
 from devjax.stages.stage2 import active, committee, exploration_study
 from devjax.stages.stage2.committee import Choice
+from devjax.stages.stage2.trials import executed_primitives
 
 ML = MLConfig()
 # float32 SMO against libsvm's float64 at tol 1e-3 (tests/test_svm.py's tolerance)
@@ -122,9 +124,10 @@ STUDY = [
 
 @pytest.fixture(scope="module")
 def explored(tmp_path_factory):
+    """The tiny run's Stage I and the exploration study on it (Stage II is not needed)."""
     out = tmp_path_factory.mktemp("explored")
     lines = []
-    pipeline.run(tiny(*STUDY), out, stages=[1, 2, 5], log=lines.append)
+    pipeline.run(tiny(*STUDY), out, stages=[1, 5], log=lines.append)
     return out, lines
 
 
@@ -132,18 +135,38 @@ def _read(path):
     return json.loads(path.read_text())
 
 
-def test_stage2_explored_actively_spends_the_random_budget(explored):
-    out, lines = explored
+def test_stage2_explored_actively_spends_the_random_budget(explored, tmp_path):
+    out, _ = explored
     cfg = tiny(*STUDY)
-    executed = _read(out / "stage2" / "executed.json")
-    rounds = _read(out / "stage2" / "explore.json")
+    prims = _read(out / "stage1" / "primitives.json")
+    executed = executed_primitives(prims)
+    lines = []
+    data, rounds = active.explore_stage2(cfg, list(cfg.stage2.object_specs()), executed,
+                                         prims, jax.random.key(0), log=lines.append)  # fmt: skip
     budget = cfg.stage2.effect_trials * cfg.stage2.n_objects * len(executed)
-    assert rounds[-1]["executions"] == budget
+    assert rounds[-1]["executions"] == budget == len(data["object"])
+    assert [r["executions"] for r in rounds] == [min(8 * (i + 1), budget)
+                                                 for i in range(len(rounds))]  # fmt: skip
     assert sum(rounds[-1]["per_primitive"]) == budget
-    eff = np.load(out / "stage2" / "effect.npz")
-    assert (~eff["in_hand"]).sum() == budget  # the in-hand executions follow as before
+    assert "success" not in data  # labelled by run_stage2, with the in-hand rows
     assert any(line.startswith("explore: round") for line in lines)
-    assert "chosen actively, in" in (out / "report.md").read_text()
+    d = tmp_path / "stage2"
+    d.mkdir()
+    (d / "explore.json").write_text(json.dumps(rounds))
+    assert f"in {len(rounds)} rounds" in stage2_run._explored(d, [p["name"] for p in executed])[0]
+
+
+def test_the_pipelines_stage2_explored_actively(tmp_path):
+    """Stage II of a run with stage2.explore: active: the rounds' executions, then the
+    in-hand ones as before, and the report's line."""
+    cfg = tiny(*STUDY)
+    pipeline.run(cfg, tmp_path, stages=[1, 2], log=lambda s: None)
+    executed = _read(tmp_path / "stage2" / "executed.json")
+    rounds = _read(tmp_path / "stage2" / "explore.json")
+    budget = cfg.stage2.effect_trials * cfg.stage2.n_objects * len(executed)
+    eff = np.load(tmp_path / "stage2" / "effect.npz")
+    assert rounds[-1]["executions"] == budget == (~eff["in_hand"]).sum()
+    assert "chosen actively, in" in (tmp_path / "report.md").read_text()
 
 
 def test_the_study_compares_rules_on_equal_budgets_and_the_same_first_round(explored):
@@ -268,7 +291,7 @@ class _Memory:
 
 def test_a_killed_study_resumes_to_the_same_result(explored):
     out, _ = explored
-    cfg = tiny(*STUDY, "exploration.rounds=3")
+    cfg = tiny(*STUDY, "exploration.rounds=3", "exploration.seeds=1")
     prims = _read(out / "stage1" / "primitives.json")
     whole, _, _ = exploration_study.run_study(cfg, prims, lambda s: None)
     memory = _Memory(kill_after=1)
