@@ -26,6 +26,10 @@ t-interval), where each rule's mean curve first reaches random exploration's fin
 primitives reach their plateau: the first round after which the curve stays within
 ``plateau`` of its whole improvement of its last value), and the rounds' overhead: the
 choice and the learning over the physics.
+
+With a ``Checkpoint`` (run/exploration.py keeps one in the run directory) the state after
+every round is saved, and a study that stopped resumes from its last complete round to the
+same result; its ``rounds_s`` is then the time since the resume.
 """
 
 from __future__ import annotations
