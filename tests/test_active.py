@@ -269,7 +269,7 @@ def test_stage1_explored_actively_chooses_its_swipes(tmp_path):
 
 
 class _Killed(Exception):
-    pass
+    """The study stopped mid-way, as a kill would stop it."""
 
 
 class _Memory:

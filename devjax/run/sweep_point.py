@@ -21,11 +21,9 @@ from pathlib import Path
 from devjax.run import config, integrity, pipeline
 from devjax.run.rundir import RunDir
 from devjax.stages.config import RunConfig
-from devjax.stages.stage1 import Stage1Summary
+from devjax.stages.stage1 import PAPER_KINDS, Stage1Summary
 from devjax.stages.stage2 import Stage2Summary
 from devjax.stages.stage3.stage import Stage3Summary
-
-PAPER_KINDS = ("grasp", "no-touch", "push", "release")
 
 
 def text_of(v) -> str:

@@ -79,7 +79,7 @@ def _moments(A: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, np.where(std > 1e-12, std, 1.0)
 
 
-def _constant_models(task: str, Y: np.ndarray, masks: np.ndarray, n_folds: int) -> np.ndarray:
+def constant_models(task: str, Y: np.ndarray, masks: np.ndarray, n_folds: int) -> np.ndarray:
     """(...) for problems Y, masks (..., N): the constant each problem's model is, or -1
     where it is fitted. A classifier of one class is that class; a problem of fewer
     training rows than folds is its majority class (ties: 0), or for regression 0 (the
@@ -152,7 +152,7 @@ def fit_curve_point(
     else:
         raise ValueError(f"backend must be 'jax' or 'sklearn', got {backend!r}")
     seconds = time.perf_counter() - t0
-    const = _constant_models(task, Ys, masks, ml.folds)
+    const = constant_models(task, Ys, masks, ml.folds)
     pred = np.where(const[..., None] >= 0, const[..., None], pred)
     best = np.where(const[..., None] >= 0, -1, best)
     if task == "svr":
@@ -344,7 +344,7 @@ def fit_models(
     bias = np.zeros(B)
     gamma = np.full(B, grid["gammas"][0], np.float64)
     best = np.full((B, 3), -1, np.int32)
-    const = _constant_models(task, Yn, mr, ml.folds)
+    const = constant_models(task, Yn, mr, ml.folds)
     if task == "svc":  # the decision's sign is the class; an SVR's bias 0 is the mean
         bias[const >= 0] = np.where(const[const >= 0] == 1, 1.0, -1.0)
     fit = np.flatnonzero(const < 0)

@@ -46,6 +46,7 @@ from devjax.stages.config import RunConfig
 from devjax.stages.exploration import explore, summary
 
 TAIL = 5  # control steps at the end over which a contact "lasts to the end"
+PAPER_KINDS = ("grasp", "no-touch", "push", "release")  # the paper's four, sorted
 _STREAM_XMEANS, _STREAM_DTW, _STREAM_COMPARE = 11, 12, 13
 
 # The uncapped criteria Stage I reports beside its own (``stage1.compare``): name ->

@@ -36,9 +36,9 @@ from devjax.stages.config import RunConfig
 from devjax.stages.exploration import explore, stage1_swipes
 from devjax.stages.stage1 import (
     _STREAM_XMEANS,
-    ChannelScore,
-    Clusters,
+    PAPER_KINDS,
     _dense,
+    _scored,
     channels,
     form_primitives,
     kind_of,
@@ -49,7 +49,6 @@ from devjax.world.swipe import SwipeParams, as_swipe_params, mirror_x
 from kernels import xmeans
 from kernels.acquisition import select_diverse
 
-PAPER_KINDS = frozenset({"no-touch", "push", "grasp", "release"})
 RULES = ("random", "active")
 STREAM_ACTIVE = 14  # the candidates' stream of the seed (stage1.py's are 11-13)
 
@@ -129,7 +128,7 @@ def _cluster(arrays: dict, cfg: RunConfig) -> tuple[np.ndarray, np.ndarray, list
     X = channels(arrays, s1.zones)[s1.channel][ok]
     key = jax.random.fold_in(jax.random.key(cfg.seed), _STREAM_XMEANS)
     labels = _dense(np.asarray(xmeans(X, key, **xmeans_options(s1)).labels))
-    clusters = Clusters(ok, labels, ChannelScore(int(labels.max()) + 1, 0.0, 0.0, len(ok)))
+    clusters = _scored(ok, labels, arrays["pattern"])
     prims = form_primitives(arrays, clusters, s1.zones)
     return ok, labels, sorted({kind_of(p["name"]) for p in prims})
 
@@ -197,7 +196,7 @@ def active_swipes(
             "round": r, "swipes": int(len(state.swipes)),
             "executions": int(len(state.arrays["diverged"])),
             "clusters": int(state.labels.max()) + 1, "kinds": kinds,
-            "paper_kinds": PAPER_KINDS <= set(kinds),
+            "paper_kinds": set(PAPER_KINDS) <= set(kinds),
         })  # fmt: skip
         if log is not None:
             log(f"stage 1: {rule} round {r + 1}/{rounds}: {len(state.swipes)} swipes, "

@@ -77,9 +77,13 @@ class Candidates(NamedTuple):
     placement: np.ndarray
     prim: np.ndarray
     end: np.ndarray
-    x_aff: np.ndarray
     x_eff: np.ndarray
     x_div: np.ndarray
+
+    @property
+    def x_aff(self) -> np.ndarray:
+        """(M, 43) the affordance inputs: the effect inputs' features."""
+        return self.x_eff[:, :FEATURES]
 
 
 def candidate_pool(cfg: RunConfig, objects: list[ObjectSpec], train: np.ndarray, key
@@ -109,9 +113,8 @@ def round_candidates(cfg: RunConfig, pool: Pool, executed: list[dict], key) -> C
     prim = np.tile(np.repeat(np.arange(A), E), P).astype(np.int32)
     base = take_params(primitive_table(executed, cfg), prim)
     end = random_ends(key, base, cfg)
-    x_aff = pool.feat[placement]
-    x_eff = np.c_[x_aff, end].astype(np.float32)
-    return Candidates(placement, prim, end, x_aff, x_eff, _diversity_space(pool, x_eff, prim, A))
+    x_eff = np.c_[pool.feat[placement], end].astype(np.float32)
+    return Candidates(placement, prim, end, x_eff, _diversity_space(pool, x_eff, prim, A))
 
 
 def primitive_table(executed: list[dict], cfg: RunConfig) -> SwipeParams:
@@ -158,6 +161,23 @@ class Run:
                                                                "physics_s": 0.0})  # fmt: skip
 
 
+def learners_of(run: Run, b: int) -> Learners:
+    """Primitive b's learners in ``run`` (none yet before its first rows)."""
+    return run.learners[b] if b < len(run.learners) else Learners()
+
+
+def position_error_cm(effect: Committee | None, arrays: dict, rows: np.ndarray) -> float | None:
+    """The mean distance (cm) between the final position member 0 of ``effect`` predicts
+    and the measured one, over the (successful) ``rows`` seen after, as curves.py measures
+    it; without a model, no motion is predicted. None where no row is seen after."""
+    X, Y, measured = effect_targets(arrays, rows)
+    pos = measured[1]
+    if not pos.any():
+        return None
+    moved = effect.predict(X)[0, 1:4] if effect is not None else np.zeros((3, len(rows)))
+    return float(100 * np.linalg.norm(moved - Y[1:4], axis=0)[pos].mean())
+
+
 def scores(run: Run, cand: Candidates, n_prims: int) -> dict[str, np.ndarray]:
     """(M,) each rule's score of the candidates in [0, 1] (higher: more wanted):
     ``margin`` 1 - |f| / max |f| of the affordance model; ``disagreement`` the affordance
@@ -169,7 +189,7 @@ def scores(run: Run, cand: Candidates, n_prims: int) -> dict[str, np.ndarray]:
     spread, p_success = np.full(m, np.nan), np.ones(m)
     for b in range(n_prims):
         rows = np.flatnonzero(cand.prim == b)
-        lr = run.learners[b] if b < len(run.learners) else Learners()
+        lr = learners_of(run, b)
         if lr.affordance is not None and len(rows):
             f = lr.affordance.predict(cand.x_aff[rows])[:, 0]  # (M_members, K)
             margin[rows] = np.abs(f[0])
@@ -183,7 +203,7 @@ def scores(run: Run, cand: Candidates, n_prims: int) -> dict[str, np.ndarray]:
     top = np.max(margin[np.isfinite(margin)], initial=0.0)
     margin_score = 1.0 - margin / top if top > 0 else np.ones(m)
     for b in range(n_prims):  # no affordance model: unknown, scores 1
-        lr = run.learners[b] if b < len(run.learners) else Learners()
+        lr = learners_of(run, b)
         if lr.affordance is None:
             margin_score[cand.prim == b] = 1.0
     weighted = np.where(have, np.nan_to_num(spread) * p_success, 0.0)
@@ -262,14 +282,10 @@ def _arm_errors(run: Run, new: dict, n_prims: int) -> np.ndarray:
     ok = usable(new) & new["success"]
     for b in range(n_prims):
         rows = np.flatnonzero(ok & (new["primitive"] == b))
-        lr = run.learners[b] if b < len(run.learners) else Learners()
-        if not len(rows) or lr.effect is None:
-            continue
-        X, Y, measured = effect_targets(new, rows)
-        pos = measured[1]
-        if pos.any():
-            pred = lr.effect.predict(X)[0, 1:4]
-            err[b] = 100 * np.linalg.norm(pred - Y[1:4], axis=0)[pos].mean()
+        effect = learners_of(run, b).effect
+        if len(rows) and effect is not None:
+            e = position_error_cm(effect, new, rows)
+            err[b] = np.nan if e is None else e
     return err
 
 

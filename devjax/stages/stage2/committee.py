@@ -25,7 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from devjax.stages.config import MLConfig
-from devjax.stages.learners import grouped_folds
+from devjax.stages.learners import constant_models, grouped_folds
 from kernels.acquisition import bootstrap_counts
 from kernels.svm import rbf_kernel, smo_svc, smo_svr
 
@@ -157,7 +157,6 @@ def fit_committee(
     key: jax.Array,
     ml: MLConfig,
     choice: Choice | None = None,
-    fold_order: np.ndarray | None = None,
 ) -> Committee:
     """The committee of one primitive's rows.
 
@@ -167,7 +166,6 @@ def fit_committee(
         each row's object (the CV's folds deal objects).
       members: bootstrap members besides the model of all rows; key: their resamples.
       choice: the hyper-parameters to fit at (None: choose them by CV now).
-      fold_order: the order objects are dealt to folds in (None: by index).
     """
     X = np.asarray(X, np.float64)
     Y = np.asarray(Y, np.float64)
@@ -191,21 +189,14 @@ def fit_committee(
     Yn[:, :n] = np.nan_to_num((Y - y_mean[:, None]) / y_scale[:, None])
     if task == "svc":
         Yn[:, :n] = np.where(Y > 0.5, 1.0, -1.0)
-    # A target of fewer rows than folds, or (SVC) of one class, is a constant model.
-    counts = mask.sum(1)
-    const = np.full(T, np.nan)
-    if task == "svc":
-        ones = (mask & (Yn > 0)).sum(1)
-        const = np.where(ones == counts, 1.0, np.where(ones == 0, -1.0, np.nan))
-        small = counts < ml.folds
-        const = np.where(np.isnan(const) & small, np.where(2 * ones > counts, 1.0, -1.0), const)
-    else:
-        const = np.where(counts < ml.folds, 0.0, np.nan)
+    # Stage II's learners' rule for a constant model (learners.py): its class 0/1 (a
+    # decision of -1/+1 here) or 0 for regression; -1 where the target is fitted.
+    c = constant_models(task, (Yn > 0).astype(int), mask, ml.folds)
+    const = np.where(c < 0, np.nan, 2.0 * c - 1.0 if task == "svc" else 0.0)
     fit = np.flatnonzero(np.isnan(const))
     if choice is None:
-        order = np.unique(groups) if fold_order is None else fold_order
-        folds = np.zeros(size, np.int32)
-        folds[:n] = np.maximum(grouped_folds(groups, order, ml.folds), 0)
+        folds = np.zeros(size, np.int32)  # the objects dealt to folds in index order
+        folds[:n] = np.maximum(grouped_folds(groups, np.unique(groups), ml.folds), 0)
         choice = _cv_choice(task, Z, Yn if task == "svr" else (Yn > 0), mask, folds, fit, ml, n)
     weights = np.zeros((1 + members, size), np.float32)
     weights[0, :n] = 1.0

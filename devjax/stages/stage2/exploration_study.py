@@ -43,16 +43,17 @@ from scipy import stats
 
 from devjax.stages.config import RunConfig
 from devjax.stages.stage2.active import (
-    Learners,
     Pool,
     Run,
     candidate_pool,
     explore,
+    learners_of,
+    position_error_cm,
     primitive_table,
     restore,
     run_state,
 )
-from devjax.stages.stage2.curves import effect_targets, usable
+from devjax.stages.stage2.curves import usable
 from devjax.stages.stage2.trials import (
     Log,
     execute,
@@ -107,21 +108,14 @@ def evaluate(run: Run, test: dict, executed: list[dict]) -> dict:
     acc, err = {}, {}
     for b, p in enumerate(executed):
         rows = np.flatnonzero(ok & (test["primitive"] == b))
-        lr = run.learners[b] if b < len(run.learners) else Learners()
+        lr = learners_of(run, b)
         y = test["success"][rows]
         if lr.affordance is not None and len(rows):
             pred = lr.affordance.predict(test["feat_before"][rows])[0, 0] > 0
         else:
             pred = np.zeros(len(rows), bool)
         acc[p["name"]] = float((pred == y).mean()) if len(rows) else None
-        eff = rows[y]
-        X, Y, measured = effect_targets(test, eff)
-        pos = measured[1]
-        if not pos.any():
-            err[p["name"]] = None
-            continue
-        moved = lr.effect.predict(X)[0, 1:4] if lr.effect is not None else np.zeros((3, len(eff)))
-        err[p["name"]] = float(100 * np.linalg.norm(moved - Y[1:4], axis=0)[pos].mean())
+        err[p["name"]] = position_error_cm(lr.effect, test, rows[y])
     return {"affordance_accuracy": acc, "effect_error_cm": err}
 
 
