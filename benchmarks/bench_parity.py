@@ -1,8 +1,11 @@
 """MJX against the CPU engine on the same swipes: agreement, speed and their ratio, per
 physics setting.
 
-  python benchmarks/bench_parity.py --n 4096 --threads 16 \
+  python benchmarks/bench_parity.py --n 4096 --threads 16 [--engine mjx|mjx-warp] \
       --variant "full:" --variant "cap16:max_contact_points=16" ...
+
+``--engine`` picks MJX's implementation: ``mjx`` (JAX, the default) or ``mjx-warp`` (MuJoCo
+Warp; the JSON's name gets ``-mjx-warp``).
 
 For each variant (a label and WorldConfig overrides, given to both engines alike; MuJoCo C
 ignores the MJX contact budget), on the same N Stage I swipes of the 5 cm box:
@@ -29,7 +32,7 @@ import numpy as np
 
 import _results
 from devjax.bench.rollout import parse_settings
-from devjax.engine import CpuEngine, MjxEngine, Swipes
+from devjax.engine import CpuEngine, Swipes, make_engine
 from devjax.perception import contact_pattern
 from devjax.world import WorldConfig, get_object, sample_stage1
 
@@ -76,6 +79,7 @@ def main() -> None:
     p.add_argument("--object", default="box5")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--variant", action="append", default=[], help="label:key=val,key=val")
+    p.add_argument("--engine", default="mjx", choices=("mjx", "mjx-warp"))
     p.add_argument("--no-write", action="store_true")
     p.add_argument(
         "--no-warmup",
@@ -102,7 +106,7 @@ def main() -> None:
             c_cfg = dataclasses.replace(cfg, **{k: None for k in _MJX_ONLY})
             refs[c_key] = cpu_reference(c_cfg, spec, params, origin, args.threads, settle)
         cpu, cpu_wall, chaotic = refs[c_key]
-        eng = MjxEngine(cfg, [spec], batch=n)
+        eng = make_engine(args.engine, cfg, [spec], batch=n)
         compile_s = eng.compile(n, settle_steps=settle)
         mjx, mjx_wall = _timed(lambda eng=eng: eng.run(swipes, settle_steps=settle).rollouts)
         pc, pm = contact_pattern(cpu.tactile), contact_pattern(mjx.tactile)
@@ -129,6 +133,7 @@ def main() -> None:
             "ratio_mjx_over_cpu": cpu_wall / mjx_wall,
             "mjx_compile_s": compile_s,
             "cpu_threads": args.threads,
+            "engine": args.engine,
         }
         results.append(res)
         frac = [np.round(res[k], 3).tolist() for k in ("fractions_cpu", "fractions_mjx")]
@@ -158,7 +163,7 @@ def main() -> None:
         ]
     if not args.no_write:
         path = _results.write(
-            "bench_parity",
+            "bench_parity" + ("" if args.engine == "mjx" else f"-{args.engine}"),
             {"device": jax.devices()[0].device_kind, "object": args.object, "variants": results},
             rows,
         )

@@ -22,6 +22,16 @@ mkdir -p "$OUT"
 nvidia-smi --query-gpu=name,memory.total --format=csv | tee "$OUT/card.txt"
 # The figures of merit are the package's (devjax bench); the studies stay scripts here.
 BENCH="python3 -m devjax.cli bench"
+# NVIDIA Warp for the mjx-warp steps: benchmarks/pack_warp.sh's two parts, carried in two
+# calls in a row (.warp/ is ignored, so the first call's part waits on the warm machine),
+# unpacked once into .warp/site; Warp's compiled kernels are kept beside it.
+if [[ -f .warp/warp.tar.xz.part-00 && -f .warp/warp.tar.xz.part-01 && ! -d .warp/site/warp ]]; then
+  mkdir -p .warp/site && cat .warp/warp.tar.xz.part-00 .warp/warp.tar.xz.part-01 | python3 -c \
+    "import sys, tarfile; tarfile.open(fileobj=sys.stdin.buffer, mode='r|xz').extractall('.warp/site')"
+fi
+if [[ -d .warp/site/warp ]]; then
+  export PYTHONPATH="$PWD/.warp/site:$PYTHONPATH" WARP_CACHE_PATH="$PWD/.warp/cache"
+fi
 python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
 
 # Only this call's result files, as one archive (and live.log): the device returns at most 8
@@ -218,6 +228,35 @@ for s in "${steps[@]}"; do
     # seen; the same total work and per-card batch at every count).
     scaling) step scaling 560 python3 benchmarks/bench_scaling.py --swipes 65536 \
       --per-device 4096 --perceive --xmeans 1000000x400 --svm 2000 --tag cards ;;
+    # Issue 52's table, one card: MuJoCo C on the host's cores (its rate is flat beyond a
+    # thousand worlds), MJX-JAX and MJX-Warp at 4,096, 16,384 and 65,536 worlds (warmed up
+    # at 4,096, which also builds MJX-Warp's kernels; the first run after the ahead-of-time
+    # build above it), and each GPU engine's contact patterns against MuJoCo C on 512 swipes.
+    # engines-jax and engines-warp fit a call each; engines-warp needs Warp (above).
+    engines-jax) step engines-host 60 $BENCH rollout --backend cpu --batches 1024 \
+      --threads "$(nproc)" --no-peer --tag engines-host
+      step engines-mjx 330 $BENCH rollout --backend mjx --batches 4096 16384 65536 \
+      --warmup-max 4096 --no-peer --tag engines
+      step parity512-mjx 120 python3 benchmarks/bench_parity.py --n 512 \
+      --threads "$(nproc)" --engine mjx ;;
+    engines-warp) step engines-warp 420 $BENCH rollout --backend mjx-warp \
+      --batches 4096 16384 65536 --warmup-max 4096 --no-peer --tag engines
+      step parity512-warp 150 python3 benchmarks/bench_parity.py --n 512 \
+      --threads "$(nproc)" --engine mjx-warp ;;
+    # Scenes of K = 1, 2, 4 objects on the MJX engines (issue 52), 4,096 worlds.
+    scenes-mjx) for k in 1 2 4; do
+        step "rollout-k$k-mjx" 110 $BENCH rollout --backend mjx --batches 4096 --no-warmup \
+          --no-peer --objects "$k" --tag "k$k"
+      done ;;
+    scenes-warp) for k in 1 2 4; do
+        step "rollout-k$k-warp" 110 $BENCH rollout --backend mjx-warp --batches 4096 \
+          --no-peer --objects "$k" --tag "k$k"
+      done ;;
+    # The paper configuration end to end with the physics on each GPU engine (issue 52).
+    paper-mjx) step paper-mjx 560 python3 benchmarks/bench_pipeline.py --cold-only \
+      --set backend=mjx ;;
+    paper-warp) step paper-warp 560 python3 benchmarks/bench_pipeline.py --cold-only \
+      --set backend=mjx-warp ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done

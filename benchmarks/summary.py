@@ -56,10 +56,14 @@ def _ratio(a: float, b: float) -> str:
     return f"{a / b:.2f}x" if b else "-"
 
 
+# The engines' names in the summary, by their backend.
+ENGINE_NAMES = {"cpu": "CPU engine", "mjx": "MJX engine", "mjx-warp": "MJX-Warp engine"}
+
+
 def _scene_rollout(p: dict, others: list[dict]) -> list[Row]:
     """A world of K > 1 objects against K = 1 on the same engine, card, date and batch."""
     k = p["objects"]
-    name = "MJX engine" if p["backend"] == "mjx" else "CPU engine"
+    name = ENGINE_NAMES[p["backend"]]
     out = []
     for r in p["runs"]:
         peers = [
@@ -84,7 +88,7 @@ def _scene_rollout(p: dict, others: list[dict]) -> list[Row]:
 def _rollout(p: dict, others: list[dict]) -> list[Row]:
     if p.get("objects", 1) > 1:
         return _scene_rollout(p, others)
-    if p["backend"] != "mjx" or _is_baseline(p):
+    if p["backend"] == "cpu" or _is_baseline(p):
         return []  # the CPU engine, or the code before a change, is an MJX row's peer
     best = max(p["runs"], key=lambda r: r["swipes_per_s"])
     peers = [
@@ -97,7 +101,8 @@ def _rollout(p: dict, others: list[dict]) -> list[Row]:
         and o["date"] == p["date"]
         and (o.get("settings") or {}) == (p.get("settings") or {})
     ]
-    figure = f"MJX engine swipes/s, box5, {best['batch']:,} worlds ({_settings(p)})"
+    figure = (f"{ENGINE_NAMES[p['backend']]} swipes/s, box5, {best['batch']:,} worlds "
+              f"({_settings(p)})")  # fmt: skip
     value = f"{best['swipes_per_s']:.1f}"
     before = [
         run
@@ -166,7 +171,8 @@ def _sequences(p: dict, others: list[dict]) -> list[Row]:
 def _parity(p: dict, others: list[dict]) -> list[Row]:
     return [
         (
-            f"MJX-CPU contact-pattern agreement, {v['n']} swipes ({v['label']})",
+            f"{'MJX-Warp' if v.get('engine') == 'mjx-warp' else 'MJX'}-CPU contact-pattern "
+            f"agreement, {v['n']} swipes ({v['label']})",
             f"{100 * v['agreement']:.1f} %",
             "MuJoCo C (the reference)",
             "-",

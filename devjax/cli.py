@@ -29,7 +29,7 @@ import sys
 from contextlib import nullcontext
 from pathlib import Path
 
-BACKENDS = "auto, cpu or mjx"  # the config checks the value (stages/config.py)
+BACKENDS = "auto, cpu, mjx or mjx-warp"  # the config checks the value (stages/config.py)
 
 
 def _enable_compilation_cache() -> str:
@@ -291,8 +291,9 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument(
         "--backend",
         default=None,
-        help=f"physics engine, {BACKENDS}: mjx (MuJoCo MJX), cpu (MuJoCo C) or auto (mjx "
-        "where JAX sees an accelerator, else cpu; the default)",
+        help=f"physics engine, {BACKENDS}: mjx (MuJoCo MJX), mjx-warp (MJX's MuJoCo Warp "
+        "implementation: pip install '.[warp]'), cpu (MuJoCo C) or auto (mjx where JAX "
+        "sees an accelerator, else cpu; the default)",
     )
     e.add_argument("--object", default=None, help="stage1.object, a library name (box5)")
     e.add_argument("--threads", type=int, default=None, help="CPU threads (default: all)")

@@ -19,12 +19,16 @@ def rollout(p) -> None:
         "--objects",
         type=int,
         default=1,
-        choices=[1, 2, 3],
+        choices=[1, 2, 3, 4],
         help="objects in each world (the swiped one and K - 1 boxes beside it)",
     )
     p.add_argument("--set", action="append", default=[], help="WorldConfig override key=value")
     p.add_argument("--tag", default="", help="suffix for the results file name")
     p.add_argument("--no-warmup", action="store_true", help="time the first run after the build")
+    p.add_argument("--warmup-max", type=int, default=None,
+                   help="warm up only at batch sizes up to this (the larger ones time the "
+                   "first run after the build); for MJX-Warp, whose kernels build at the "
+                   "first run, the smallest size's warm-up builds them for every size")  # fmt: skip
     p.add_argument("--no-peer", action="store_true", help="skip the MuJoCo C peer")
 
 

@@ -1,13 +1,14 @@
 """Swipes per second and physics steps per second of the rollout engines.
 
-  devjax bench rollout [--backend auto|cpu|mjx] [--worlds 256 | 4096 16384 65536]
+  devjax bench rollout [--backend auto|cpu|mjx|mjx-warp] [--worlds 256 | 4096 16384 65536]
       [--threads K] [--objects K] [--set iterations=6 --set max_contact_points=16 ...]
       [--tag NAME] [--no-warmup] [--no-peer]
 
 Stage I swipes on the 5 cm box (4 s simulated per swipe plus the settling time after it).
-``--objects K`` (1-3) puts K - 1 more boxes on the table beside it (SECOND_OBJECTS, at
+``--objects K`` (1-4) puts K - 1 more boxes on the table beside it (SECOND_OBJECTS, at
 fixed spots 20 cm to either side of the placement area, where a swipe's hand and forearm
-can reach them), so that a run measures what more objects cost each engine per step.
+can reach them, and a fourth 12 cm beyond its +x end), so that a run measures what more
+objects cost each engine per step.
 For each batch size: compile first (reported on its own: the MJX rollout's ahead-of-time
 build, or the CPU engine's jitted controller), one warm-up run of the same shape, then one
 timed run ending in ``block_until_ready`` (the engines return numpy arrays, which waits for
@@ -43,7 +44,7 @@ from devjax.world import WorldConfig, get_object, sample_stage1
 from devjax.world.placement import scene_qpos
 
 # The boxes beside the swiped one in a scene of K objects, and where they stand (x, y).
-SECOND_OBJECTS = (("box6", (0.05, 0.20)), ("box4", (-0.05, -0.20)))
+SECOND_OBJECTS = (("box6", (0.05, 0.20)), ("box4", (-0.05, -0.20)), ("box8", (0.22, 0.0)))
 CPU_PEER_WORLDS = 1024  # the most worlds MJX's CPU-engine peer runs (its rate is flat there)
 
 
@@ -95,17 +96,19 @@ def bench(
     settle: int,
     obj: str,
     over: dict,
-    warmup: bool = True,
+    warmup: bool | int = True,
     objects: int = 1,
     keep_engine: bool = False,
 ) -> Iterator[dict]:
     """One result row per batch size, yielded as soon as it is measured (``keep_engine``:
-    the CPU engine, its controls recorded, in the row's ``_engine``, for the peer)."""
+    the CPU engine, its controls recorded, in the row's ``_engine``, for the peer).
+    ``warmup``: True, False, or the largest batch size that gets a warm-up run."""
     cfg = WorldConfig(**over)
     spec = get_object(obj)
     others = SECOND_OBJECTS[: objects - 1]
     scene = (spec, *(get_object(name) for name, _ in others))
     for n in batches:
+        warm = warmup if isinstance(warmup, bool) else n <= warmup
         params, placement = sample_stage1(jax.random.key(n), n)
         origin = np.c_[placement, np.full(n, spec.half_height)]
         swipes = Swipes(np.zeros(n, int), params, origin)
@@ -119,19 +122,22 @@ def bench(
                 start = scene_qpos(cfg, engine.models[0].qpos0, engine.index, scene, centres,
                                    origin + params.init)  # fmt: skip
                 swipes = Swipes(swipes.object_index, params, origin, start=start)
-            if backend == "mjx":
+            if backend != "cpu":  # the MJX engines build ahead of time
                 compile_s = engine.compile(n, settle_steps=settle)
             else:
                 compile_s = engine.warmup(n)
             first_s = None
-            if warmup:  # same shape; timed too, to show what skipping it would have read
+            if warm:  # same shape; timed too, to show what skipping it would have read
                 t0 = time.perf_counter()
                 engine.run(swipes, settle_steps=settle)
                 first_s = time.perf_counter() - t0
             t0 = time.perf_counter()
             out = engine.run(swipes, settle_steps=settle).rollouts
             wall = time.perf_counter() - t0
-            mem = _memory(engine, n) if backend == "mjx" else {}
+            mem = _memory(engine, n) if backend != "cpu" else {}
+            if backend == "mjx-warp":  # what MJWarp's buffers held, and were sized to
+                mem["warp_buffer_peak_per_world"] = list(engine.buffer_peak)
+                mem["warp_capacity_per_world"] = dataclasses.asdict(engine.capacity)
         steps = n * (cfg.n_control + settle) * cfg.substeps
         row = {
             "backend": backend,
@@ -139,7 +145,7 @@ def bench(
             "objects": objects,
             "wall_s": wall,
             "compile_s": compile_s,
-            "warmed_up": warmup,
+            "warmed_up": warm,
             "warmup_wall_s": first_s,
             "swipes_per_s": n / wall,
             "steps_per_s": steps / wall,
@@ -183,7 +189,7 @@ def peer_run(row: dict, threads: int, settle: int, obj: str, over: dict, objects
     bare MuJoCo C open loop for the CPU engine)."""
     cfg = WorldConfig(**over)
     n = row["batch"]
-    if row["backend"] == "mjx":  # its rate is flat beyond a thousand worlds or so
+    if row["backend"] != "cpu":  # its rate is flat beyond a thousand worlds or so
         m = min(n, CPU_PEER_WORLDS)
         cpu = next(bench("cpu", [m], threads, settle, obj, over, warmup=True, objects=objects))
         return {
@@ -201,7 +207,7 @@ def header(backend: str, threads: int, settle: int, obj: str, over: dict) -> dic
     cfg = WorldConfig(**over)
     return {
         "backend": backend,
-        "device": jax.devices()[0].device_kind if backend == "mjx" else "cpu",
+        "device": jax.devices()[0].device_kind if backend != "cpu" else "cpu",
         "threads": threads if backend == "cpu" else None,
         "object": obj,
         "settings": over,
@@ -226,7 +232,8 @@ def run(args) -> Report:
     res["objects"] = args.objects
     rows, figures = [], []
     for row in bench(backend, args.worlds, args.threads, args.settle_steps, args.object, over,
-                     warmup=not args.no_warmup, objects=args.objects,
+                     warmup=(not args.no_warmup if args.warmup_max is None
+                             else args.warmup_max), objects=args.objects,
                      keep_engine=not args.no_peer):  # fmt: skip
         if not args.no_peer:
             row["peer"] = peer_run(row, args.threads, args.settle_steps, args.object, over,

@@ -1,10 +1,13 @@
 """The choice of an engine.
 
-Two engines run the same world and the same controller (controller.py):
+Three backends run the same world and the same controller (controller.py):
 
 - ``cpu`` (cpu.py): MuJoCo C, threaded, one control interval per ``rollout`` call;
-- ``mjx`` (mjx.py): MuJoCo MJX, ``jax.vmap`` over worlds and ``lax.scan`` over time, one
-  jitted call per chunk of worlds.
+- ``mjx`` (mjx.py): MuJoCo MJX's JAX implementation, ``jax.vmap`` over worlds and
+  ``lax.scan`` over time, one jitted call per chunk of worlds;
+- ``mjx-warp`` (mjx.py with ``impl="warp"``, warp.py): the same engine on MJX's MuJoCo Warp
+  implementation, one Warp launch over a chunk's worlds per physics step; it needs NVIDIA
+  Warp (``pip install '.[warp]'``).
 
 ``auto`` picks MJX where JAX sees an accelerator and the CPU engine otherwise.
 """
@@ -18,9 +21,10 @@ import jax
 from devjax.engine.chunks import Engine
 from devjax.engine.cpu import CpuEngine
 from devjax.engine.mjx import MjxEngine
+from devjax.engine.warp import require_warp
 from devjax.world.scene import Scene, WorldConfig
 
-BACKENDS = ("auto", "cpu", "mjx")
+BACKENDS = ("auto", "cpu", "mjx", "mjx-warp")
 
 
 def accelerator() -> str | None:
@@ -30,9 +34,12 @@ def accelerator() -> str | None:
 
 
 def resolve_backend(backend: str) -> tuple[str, str]:
-    """(engine name, why) for a requested backend: ``auto``, ``cpu`` or ``mjx``."""
+    """(engine name, why) for a requested backend: ``auto``, ``cpu``, ``mjx`` or
+    ``mjx-warp`` (which must have Warp installed: ``warp.WarpMissing`` otherwise)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "mjx-warp":
+        require_warp()
     if backend != "auto":
         return backend, "requested"
     acc = accelerator()
@@ -50,14 +57,16 @@ def make_engine(
     nthread: int | None = None,
     devices: int | None = 1,
 ) -> Engine:
-    """An engine of the named backend (``cpu`` or ``mjx``; resolve ``auto`` first).
+    """An engine of the named backend (``cpu``, ``mjx`` or ``mjx-warp``; resolve ``auto``
+    first).
 
     ``batch`` None keeps the engine's own default; ``nthread`` is for the CPU engine only,
     ``devices`` (how many of JAX's devices a call's worlds are split over, None: all) for
-    MJX only."""
+    the MJX engines only."""
     kw = {} if batch is None else {"batch": batch}
     if backend == "cpu":
         return CpuEngine(cfg, objects, nthread=nthread, **kw)
-    if backend == "mjx":
-        return MjxEngine(cfg, objects, devices=devices, **kw)
-    raise ValueError(f"make_engine needs backend 'cpu' or 'mjx', got {backend!r}")
+    if backend in ("mjx", "mjx-warp"):
+        impl = "jax" if backend == "mjx" else "warp"
+        return MjxEngine(cfg, objects, devices=devices, impl=impl, **kw)
+    raise ValueError(f"make_engine needs backend 'cpu', 'mjx' or 'mjx-warp', got {backend!r}")

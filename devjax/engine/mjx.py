@@ -1,5 +1,9 @@
 """The batched MJX engine: thousands of swipes at once, one jitted call per chunk of worlds.
 
+It runs either of MJX's implementations of the physics (``impl``): ``jax`` (backend
+``mjx``) or MuJoCo Warp (``warp``, backend ``mjx-warp``; engine/warp.py says what differs).
+Everything here but the Data's buffers and the overflow check is the same for both.
+
 One world's swipe is a pure function (``_swipe``): a ``lax.scan`` over the T control steps,
 each running the shared controller (controller.py) and then ``substeps`` physics steps of
 ``mjx.step`` (another scan) under a zero-order hold, exactly as the CPU engine does with
@@ -27,6 +31,7 @@ keep the batch's solver iterating); its trajectories and final pose come back Na
 from __future__ import annotations
 
 import dataclasses
+import logging
 import time
 from collections.abc import Sequence
 from functools import partial
@@ -46,6 +51,13 @@ from devjax.engine.controller import (
     initial_state,
 )
 from devjax.engine.touch import proximity_touch, scene_shapes, zone_shapes
+from devjax.engine.warp import (
+    MAX_CAPACITY,
+    Capacity,
+    capacity_bits,
+    overflow_names,
+    require_warp,
+)
 from devjax.world.mjx_models import ModelTable, gather_model, padded_size
 from devjax.world.scene import Scene, WorldConfig, WorldIndex, build_model, scene_objects
 from devjax.world.swipe import SwipeParams, take_params
@@ -54,6 +66,8 @@ from kernels import sharding
 # On JAX's CPU backend larger chunks hung after compilation (docs/measured-choices.md,
 # "Engines"), so chunks there are at most this size: MJX on a CPU is for tests and parity.
 CPU_MAX_BATCH = 32
+
+log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,29 +93,41 @@ class _RolloutStatic:
     zone_quat_sensors: tuple[tuple[int, ...], ...]
     # The object group's one shape kind (kernels.distance): the distance traces one formula.
     object_kind: int | None = None
+    impl: str = "jax"  # MJX's implementation: "jax" or "warp"
+    capacity_bits: int = 0  # warp: the overflow bits that mean a buffer ran out
 
 
-def _step_interval(st: _RolloutStatic, m, d, diverged: Array):
+def _buffer_use(st: _RolloutStatic, d) -> Array:
+    """(2,) int32 what MJWarp's buffers hold after a step: the contacts in the call's pool
+    (every world's, ``nacon``) and this world's constraint rows (``nefc``); zeros for MJX's
+    JAX implementation, which has no such buffers."""
+    if st.impl != "warp":
+        return jnp.zeros(2, jnp.int32)
+    return jnp.stack([d._impl.nacon.reshape(()), d._impl.nefc.reshape(())]).astype(jnp.int32)
+
+
+def _step_interval(st: _RolloutStatic, m, d, diverged: Array, use: Array):
     """``substeps`` physics steps under the current ctrl; with force touch, the largest palm
     and finger forces sensed over them (-inf otherwise); the divergence check and, for a
-    diverged world, the restart at rest.
+    diverged world, the restart at rest; the most MJWarp's buffers held (``_buffer_use``).
 
-    Shapes (one world): diverged (), forces () each.
+    Shapes (one world): diverged (), forces () each, use (2,) int32.
     """
     from devjax._mjx import mjx
 
     def substep(carry, _):
-        d, palm, finger = carry
+        d, palm, finger, use = carry
         d = mjx.step(m, d)
         if st.touch == "force":  # against any object
             palm = jnp.maximum(palm, d.sensordata[jnp.array(st.palm_sensor)].max())
             finger = jnp.maximum(finger, d.sensordata[jnp.array(st.finger_sensors)].max())
-        return (d, palm, finger), None
+        return (d, palm, finger, jnp.maximum(use, _buffer_use(st, d))), None
 
     start = d
     with jax.named_scope("physics"):
-        (d, palm, finger), _ = jax.lax.scan(
-            substep, (d, jnp.float32(-jnp.inf), jnp.float32(-jnp.inf)), None, length=st.substeps
+        inf = jnp.float32(-jnp.inf)
+        (d, palm, finger, use), _ = jax.lax.scan(
+            substep, (d, inf, inf, use), None, length=st.substeps
         )
     bad = ~(jnp.isfinite(d.qpos).all() & jnp.isfinite(d.qvel).all())
     bad |= jnp.abs(d.qvel).max() > MAX_SPEED
@@ -114,7 +140,7 @@ def _step_interval(st: _RolloutStatic, m, d, diverged: Array):
         qvel=jnp.where(diverged, 0.0, d.qvel),
         qacc_warmstart=jnp.where(diverged, 0.0, d.qacc_warmstart),
     )
-    return d, palm, finger, diverged
+    return d, palm, finger, diverged, use
 
 
 def _touching(st: _RolloutStatic, zones, shape, d) -> Array:
@@ -146,7 +172,9 @@ def _swipe(
     Returns:
       tactile (T, 2) bool, obj_traj (T, 7), hand_traj (T, 3), flex_traj (T, F),
       obj_final (7,), qpos_final (nq,), close (), diverged (), hand_closed () bool,
-      touching (K,) bool (Rollouts' order).
+      touching (K,) bool (Rollouts' order); then overflow () int32, the capacity bits of
+      MJWarp's overflow mask set during the swipe, and use (2,) int32, the most its
+      buffers held (``_buffer_use``; both 0 for ``jax``).
     """
     d = d0.replace(
         qpos=qpos.astype(d0.qpos.dtype),
@@ -155,6 +183,8 @@ def _swipe(
         ctrl=jnp.zeros_like(d0.ctrl),
         time=jnp.zeros_like(d0.time),
     )
+    if st.impl == "warp":  # MJWarp ORs into the mask and never clears it: start clean
+        d = d.tree_replace({"_impl.overflow": jnp.zeros_like(d0._impl.overflow)})
     mount_q = jnp.array(st.mount_qpos)
     obj_at = jnp.array(st.objects_qpos)[actor]
 
@@ -166,12 +196,14 @@ def _swipe(
     flex_span = jnp.array(st.flex_closed, jnp.float32) - flex_open
 
     def control(carry, _):
-        d, cstate, palm, finger, diverged = carry
+        d, cstate, palm, finger, diverged, use = carry
         with jax.named_scope("controller"):
             cmd, cstate = controller_step(st.ccfg, cstate, palm, finger, params, origin)
             ctrl = d.ctrl.at[jnp.array(st.mount_ctrl)].set(cmd.mount)
             ctrl = ctrl.at[jnp.array(st.flex_ctrl)].set(flex_open + cmd.flex * flex_span)
-        d, f_palm, f_finger, diverged = _step_interval(st, m, d.replace(ctrl=ctrl), diverged)
+        d, f_palm, f_finger, diverged, use = _step_interval(
+            st, m, d.replace(ctrl=ctrl), diverged, use
+        )
         if st.touch == "force":
             palm = f_palm > st.threshold
             finger = f_finger > st.threshold
@@ -188,21 +220,25 @@ def _swipe(
                     st.object_kind,
                 )
         out = (jnp.stack([palm, finger]), obj_pose(d.qpos), d.qpos[mount_q], d.qpos[flex_q])
-        return (d, cstate, palm, finger, diverged), out
+        return (d, cstate, palm, finger, diverged, use), out
 
     no = jnp.zeros((), bool)
-    carry = (d, initial_state(hand_closed), no, no, no)
+    carry = (d, initial_state(hand_closed), no, no, no, jnp.zeros(2, jnp.int32))
     carry, (tactile, obj_traj, hand_traj, flex_traj) = jax.lax.scan(
         control, carry, None, length=st.ccfg.n_control
     )
-    d, cstate, _, _, diverged = carry
+    d, cstate, _, _, diverged, use = carry
 
     def settle(carry, _):  # the hand holds its last command while the scene comes to rest
-        d, diverged = carry
-        d, _, _, diverged = _step_interval(st, m, d, diverged)
-        return (d, diverged), None
+        d, diverged, use = carry
+        d, _, _, diverged, use = _step_interval(st, m, d, diverged, use)
+        return (d, diverged, use), None
 
-    (d, diverged), _ = jax.lax.scan(settle, (d, diverged), None, length=st.settle_steps)
+    (d, diverged, use), _ = jax.lax.scan(settle, (d, diverged, use), None, length=st.settle_steps)
+    if st.impl == "warp":
+        overflow = (d._impl.overflow & st.capacity_bits).astype(jnp.int32).reshape(())
+    else:
+        overflow = jnp.zeros((), jnp.int32)
     return (
         tactile,
         obj_traj,
@@ -214,6 +250,8 @@ def _swipe(
         diverged,
         cstate.closed & ~cstate.opened,
         _touching(st, zones, shape, d) & ~diverged,
+        overflow,
+        use,
     )
 
 
@@ -254,7 +292,9 @@ def _rollout_chunk(
 
 
 class MjxEngine(Engine):
-    """Runs batches of swipes on MuJoCo MJX (JAX implementation) on JAX's devices.
+    """Runs batches of swipes on MuJoCo MJX on JAX's devices, in MJX's JAX implementation
+    (``impl="jax"``, backend ``mjx``) or MuJoCo Warp's (``impl="warp"``, backend
+    ``mjx-warp``; needs NVIDIA Warp, the ``[warp]`` extra).
 
     Args:
       cfg: the world (the same physics options as the CPU engine gets).
@@ -266,14 +306,28 @@ class MjxEngine(Engine):
         None: all; kernels/sharding.py). At one ``batch``, two or more devices give the
         same rollouts bit for bit whatever their count; one device (an unsplit program)
         the same up to float rounding, which contact can amplify (docs/scale.md).
+      impl: ``jax`` or ``warp``.
+      capacity: ``warp`` only, MJWarp's contact and constraint buffers per world (None:
+        ``Capacity()``); doubled, and the chunk run again, when a chunk overflows them.
     """
 
-    name = "mjx"
-
     def __init__(self, cfg: WorldConfig, objects: Sequence[Scene], batch: int = 4096,
-                 devices: int | None = 1):  # fmt: skip
+                 devices: int | None = 1, impl: str = "jax",
+                 capacity: Capacity | None = None):  # fmt: skip
         if batch < 1:
             raise ValueError(f"batch must be >= 1, got {batch}")
+        if impl not in ("jax", "warp"):
+            raise ValueError(f"impl must be 'jax' or 'warp', got {impl!r}")
+        if capacity is not None and impl != "warp":
+            raise ValueError("capacity sizes MJWarp's buffers: it needs impl='warp'")
+        if impl == "warp":
+            require_warp()
+        self.impl = impl
+        self.name = "mjx" if impl == "jax" else "mjx-warp"
+        self.capacity = (capacity or Capacity()) if impl == "warp" else None
+        # warp: the most MJWarp's buffers held so far, per world: (contacts in the pool
+        # over the worlds that share it, constraint rows of the fullest world).
+        self.buffer_peak: tuple[float, int] = (0.0, 0)
         self.cfg = cfg
         self.objects = object_table(objects)
         mesh = sharding.mesh(devices)
@@ -285,7 +339,10 @@ class MjxEngine(Engine):
         self.batch = per_device * self.devices  # a chunk: the engine's unit of work
         self.models = [build_model(cfg, o) for o in self.objects]
         self.index = WorldIndex.of(self.models[0], cfg)
-        self._table = ModelTable(self.models)
+        try:
+            self._table = ModelTable(self.models, impl=impl)
+        except NotImplementedError as e:  # MJWarp names the model feature it lacks
+            raise NotImplementedError(f"backend 'mjx-warp' cannot run this world: {e}") from e
         idx = self.index
         self._static = _RolloutStatic(
             ccfg=controller_config(cfg),
@@ -305,6 +362,8 @@ class MjxEngine(Engine):
             finger_sensors=tuple(tuple(int(i) for i in r) for r in idx.finger_sensors),
             zone_pos_sensors=tuple(tuple(int(i) for i in r) for r in idx.zone_pos_sensors),
             zone_quat_sensors=tuple(tuple(int(i) for i in r) for r in idx.zone_quat_sensors),
+            impl=impl,
+            capacity_bits=capacity_bits() if impl == "warp" else 0,
         )
         # Force touch never reads them, but one signature serves both sensings.
         self._zones = zone_shapes(self.models[0], idx, cfg.hand.palm_pad)
@@ -342,8 +401,16 @@ class MjxEngine(Engine):
         kind = self._object_shapes.take(rows).common_kind()
         return dataclasses.replace(self._static, settle_steps=int(settle_steps), object_kind=kind)
 
+    def _data(self, g: int, size: int):
+        """The mjx.Data a chunk of ``size`` worlds of group ``g`` starts from (for ``warp``,
+        its buffers sized for one device's share at the current capacity)."""
+        if self.impl == "jax":
+            return self._table.data(g)
+        cap = self.capacity
+        return self._table.data(g, size // self.devices, cap.contacts, cap.constraints)
+
     def _executable(self, st: _RolloutStatic, g: int, size: int):
-        key = (st, g, size)
+        key = (st, g, size, self.capacity)
         if key not in self._compiled:
             group = self._table.groups[g]
             rows = {} if self.mesh is None else {"sharding": sharding.row_spec(self.mesh)}
@@ -363,7 +430,7 @@ class MjxEngine(Engine):
                 group.varying,
                 group.shared,
                 group.stacked,
-                group.data,
+                self._data(g, size),
                 self._zones,
                 shapes,
                 f32((size,), jnp.int32),
@@ -412,9 +479,37 @@ class MjxEngine(Engine):
             )
             batched = (jax.tree.map(jnp.asarray, batched) if self.mesh is None
                        else sharding.rows_tree(batched, self.mesh))  # fmt: skip
-            res = self._executable(self._static_for(int(g), settle_steps), int(g), size)(
-                group.shared, group.stacked, group.data, self._zones, *batched
-            )
+            st_g = self._static_for(int(g), settle_steps)
+            while True:
+                res = self._executable(st_g, int(g), size)(
+                    group.shared, group.stacked, self._data(int(g), size), self._zones, *batched
+                )
+                *res, overflow, use = res
+                overflow = np.asarray(sharding.gathered(overflow))[: len(rows)]
+                if not overflow.any():
+                    break
+                self._grow(overflow)
+            if self.impl == "warp":  # the pool is one device's share of the chunk's worlds
+                use = np.asarray(sharding.gathered(use)).max(axis=0)
+                contacts, rows = use[0] / (size // self.devices), int(use[1])
+                self.buffer_peak = (max(self.buffer_peak[0], contacts),
+                                    max(self.buffer_peak[1], rows))  # fmt: skip
             for field, value in zip(dataclasses.fields(Rollouts), res, strict=True):
                 getattr(out, field.name)[rows] = sharding.gathered(value)[: len(rows)]
         return out.quarantine()
+
+    def _grow(self, overflow: np.ndarray) -> None:
+        """After a chunk that ran out of MJWarp's buffers (``overflow`` (n,) int32 each
+        world's capacity bits): double the capacity, or raise past ``MAX_CAPACITY``."""
+        names = overflow_names(int(np.bitwise_or.reduce(overflow)))
+        grown = self.capacity.doubled()
+        if grown.contacts > MAX_CAPACITY.contacts or grown.constraints > MAX_CAPACITY.constraints:
+            raise RuntimeError(
+                f"MJWarp's buffers overflowed ({', '.join(names)}) in "
+                f"{int((overflow != 0).sum())} worlds at {self.capacity}, the most this engine "
+                "allows: the world makes more contacts than a swipe should"
+            )
+        log.warning("mjx-warp: %s in %d of %d worlds at %s; running the chunk again at %s",
+                    ", ".join(names), int((overflow != 0).sum()), len(overflow), self.capacity,
+                    grown)  # fmt: skip
+        self.capacity = grown

@@ -12,6 +12,12 @@ object turned in its body (a yawed box, a lying cylinder) has its inertia off th
 axes, which changes the sparsity of MuJoCo's mass matrix (``nC``): turned boxes are one more
 structure, and a mesh upright and lying are two. The
 rollout engine (engine/mjx.py) and the perception pass (perception/observe.py) both use it.
+
+The table serves either of MJX's implementations (``impl``): ``jax``, or ``warp`` (MJWarp,
+engine/warp.py). Grouping and gathering are the same for both: every model field that
+differs between the library's objects is one MJWarp batches per world. What differs is the
+Data: MJWarp's holds fixed contact and constraint buffers sized by the worlds of a call, so
+it is made per chunk size (``data``), not once per group.
 """
 
 from __future__ import annotations
@@ -57,12 +63,27 @@ def padded_size(n: int, batch: int) -> int:
     return batch if n >= batch else min(batch, max(MIN_CHUNK, 1 << (n - 1).bit_length()))
 
 
-def _normalized(model):
-    """The mjx.Model with ``_impl.geom_rbound_hfield`` zeroed. That field is static in MJX
-    (part of the compiled code's identity) but read only for height fields, which this
-    world has none of, and it differs with every object's size: without this, every box
-    would need its own compile."""
-    return model.tree_replace({"_impl.geom_rbound_hfield": np.zeros(model.ngeom)})
+IMPLS = ("jax", "warp")
+
+
+def _normalized(model, impl: str = "jax"):
+    """The mjx.Model with the static fields that differ with every object's size but that
+    this world never reads set to one value, so that objects of one shape share one
+    compile. Static fields are part of the compiled code's identity.
+
+    - ``jax``: ``_impl.geom_rbound_hfield``, read only for height fields (this world has none).
+    - ``warp``: ``_impl.dof_length``, read only by MJWarp's sleeping, which this world never
+      enables (``WorldConfig`` builds no sleep flag; checked here). Its warning prints are
+      off too (``opt._impl.warn_overflow``): the engine reads the overflow mask itself.
+    """
+    if impl == "jax":
+        return model.tree_replace({"_impl.geom_rbound_hfield": np.zeros(model.ngeom)})
+    if model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP):
+        raise ValueError("MJWarp models with sleeping enabled cannot share a compile")
+    return model.tree_replace({
+        "_impl.dof_length": np.ones_like(model._impl.dof_length),
+        "opt._impl.warn_overflow": 0,
+    })  # fmt: skip
 
 
 def gather_model(treedef, varying: tuple[int, ...], shared: list, stacked: list, row: Array):
@@ -78,28 +99,33 @@ class ModelTable:
 
     Args:
       models: one compiled MjModel per object (the same world around each object).
+      impl: MJX's implementation, ``jax`` or ``warp`` (MJWarp: needs NVIDIA Warp).
 
     Attributes:
-      groups: the ModelGroups.
+      groups: the ModelGroups (``data`` None for ``warp``: see ``data``).
       group_of: (n_objects,) int64 the group of each object.
       row_of: (n_objects,) int32 each object's row in its group's stacked leaves.
     """
 
-    def __init__(self, models: Sequence[mujoco.MjModel]):
+    def __init__(self, models: Sequence[mujoco.MjModel], impl: str = "jax"):
         from devjax._mjx import mjx
 
         if not models:
             raise ValueError("a model table needs at least one model")
+        if impl not in IMPLS:
+            raise ValueError(f"impl must be one of {IMPLS}, got {impl!r}")
+        self.impl = impl
+        self._mj = list(models)
         # On this process's first device: MJX's default, jax.devices()[0], is process 0's
         # in a multi-host run (docs/scale.md), which other processes cannot read.
-        local = jax.local_devices()[0]
-        mx_models = [mjx.put_model(m, impl="jax", device=local) for m in models]
+        local = self._device = jax.local_devices()[0]
+        mx_models = [_normalized(mjx.put_model(m, impl=impl, device=local), impl) for m in models]
         by_key: dict[object, list[int]] = {}
         for i, m in enumerate(mx_models):
-            by_key.setdefault(jax.tree_util.tree_structure(_normalized(m)), []).append(i)
+            by_key.setdefault(jax.tree_util.tree_structure(m), []).append(i)
         self.groups: list[ModelGroup] = []
         for members in by_key.values():
-            first = _normalized(mx_models[members[0]])
+            first = mx_models[members[0]]
             leaves, treedef = jax.tree_util.tree_flatten(first)
             others = [jax.tree_util.tree_leaves(mx_models[j]) for j in members]
             varying = tuple(
@@ -114,9 +140,11 @@ class ModelTable:
                     shared=leaves,
                     varying=varying,
                     stacked=[jnp.stack([o[k] for o in others]) for k in varying],
-                    data=mjx.make_data(first, device=local),
+                    data=mjx.make_data(first, device=local) if impl == "jax" else None,
                 )
             )
+        self._mesh = None
+        self._warp_data: dict = {}
         self.group_of = np.empty(len(models), np.int64)
         self.row_of = np.empty(len(models), np.int32)
         for g, group in enumerate(self.groups):
@@ -126,11 +154,35 @@ class ModelTable:
     def __len__(self) -> int:
         return len(self.groups)
 
+    def data(self, g: int, worlds: int = 1, contacts: int = 0, constraints: int = 0):
+        """An mjx.Data of group ``g``'s structure, its state to be overwritten per world.
+
+        ``jax``: the group's one Data, whatever the arguments. ``warp``: a Data whose
+        buffers hold ``worlds`` worlds (one device's share of a chunk) of ``contacts``
+        contacts (the pool, ``naconmax``, is their product) and ``constraints`` constraint
+        rows each (``njmax``); made once per such size and kept."""
+        if self.impl == "jax":
+            return self.groups[g].data
+        key = (g, worlds, contacts, constraints)
+        if key not in self._warp_data:
+            from devjax._mjx import mjx
+
+            m = self._mj[self.groups[g].members[0]]
+            d = mjx.make_data(m, impl="warp", device=self._device,
+                              naconmax=worlds * contacts, njmax=constraints)  # fmt: skip
+            if self._mesh is not None:
+                from kernels import sharding
+
+                d = sharding.replicated_tree(d, self._mesh)
+            self._warp_data[key] = d
+        return self._warp_data[key]
+
     def replicate(self, mesh) -> None:
         """Put every group's model leaves and data whole on each device of ``mesh``
         (kernels/sharding.py), once, so that a split call sends none of them."""
         from kernels import sharding
 
+        self._mesh = mesh
         self.groups = [
             dataclasses.replace(g, **{f: sharding.replicated_tree(getattr(g, f), mesh)
                                       for f in ("shared", "stacked", "data")})
