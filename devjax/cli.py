@@ -144,6 +144,7 @@ def _run(args: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"devjax run: error: {e}", file=sys.stderr)
         return 2
+
     finally:
         if scratch is not None:
             import shutil

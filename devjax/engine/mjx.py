@@ -491,9 +491,9 @@ class MjxEngine(Engine):
                 self._grow(overflow)
             if self.impl == "warp":  # the pool is one device's share of the chunk's worlds
                 use = np.asarray(sharding.gathered(use)).max(axis=0)
-                contacts, rows = use[0] / (size // self.devices), int(use[1])
+                contacts, constraints = use[0] / (size // self.devices), int(use[1])
                 self.buffer_peak = (max(self.buffer_peak[0], contacts),
-                                    max(self.buffer_peak[1], rows))  # fmt: skip
+                                    max(self.buffer_peak[1], constraints))  # fmt: skip
             for field, value in zip(dataclasses.fields(Rollouts), res, strict=True):
                 getattr(out, field.name)[rows] = sharding.gathered(value)[: len(rows)]
         return out.quarantine()

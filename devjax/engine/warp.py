@@ -36,8 +36,10 @@ from devjax.world.scene import WorldConfig
 INSTALL = "pip install '.[warp]'  (from a checkout; or: pip install 'devjax[warp]')"
 
 
-class WarpMissing(ImportError):
-    """The ``mjx-warp`` backend was asked for where NVIDIA Warp is not installed."""
+class WarpMissing(ImportError, ValueError):
+    """The ``mjx-warp`` backend was asked for where NVIDIA Warp is not installed: a missing
+    package, and a setting this machine cannot honour (the command line reports it as it
+    does every bad setting, before any work)."""
 
 
 def warp_available() -> bool:

@@ -64,6 +64,10 @@ def run(
     bad = [s for s in stages if s not in STAGES]
     if bad:
         raise ValueError(f"stages are 1, 2, 3, 4 (teaching) and 5 (exploration), got {bad}")
+    if cfg.backend == "mjx-warp":  # before the run directory is touched: nothing to lose
+        from devjax.engine.warp import require_warp
+
+        require_warp()
     rd = RunDir(out, config_mod.to_dict(cfg), force=force, lock=True)
     try:
         if rd.cleared_lock:
