@@ -1,6 +1,6 @@
 """The ``devjax`` command line.
 
-  devjax explore --out DIR [--config CONFIG] [--n N] [--seed S] [--backend auto|cpu|mjx]
+  devjax explore --out DIR [--config CONFIG] [--n N] [--seed S] [--backend auto|cpu|mjx|mjx-warp]
       [--object NAME] [--threads K] [--batch B] [--no-perception] [--quiet] [key=value ...]
   devjax run [CONFIG] [--out DIR] [--stages 1,2,3] [--resume] [--force] [--distributed]
       [--profile] [key=value ...]
@@ -9,7 +9,7 @@
   devjax view RUN_DIR [--web] [--web-port P] [--grpc-port P] [--bind ADDR]
   devjax check RUN_DIR
   devjax bench [rollout|perception|xmeans|svm|planning|acquisition|all]
-      [--backend auto|cpu|mjx] [--worlds N ...] [--results DIR] [--no-write]
+      [--backend auto|cpu|mjx|mjx-warp] [--worlds N ...] [--results DIR] [--no-write]
       [the benchmark's options]
 
 ``--record`` (run, sweep) writes a rerun recording of the run, ``recording.rrd``, which
@@ -293,8 +293,9 @@ def _parser() -> argparse.ArgumentParser:
         "--backend",
         default=None,
         help=f"physics engine, {BACKENDS}: mjx (MuJoCo MJX), mjx-warp (MJX's MuJoCo Warp "
-        "implementation: pip install '.[warp]'), cpu (MuJoCo C) or auto (mjx where JAX "
-        "sees an accelerator, else cpu; the default)",
+        "implementation: pip install '.[warp]'), cpu (MuJoCo C) or auto (where JAX sees "
+        "an accelerator, mjx-warp if Warp is installed, else mjx; cpu without one; the "
+        "default)",
     )
     e.add_argument("--object", default=None, help="stage1.object, a library name (box5)")
     e.add_argument("--threads", type=int, default=None, help="CPU threads (default: all)")

@@ -9,7 +9,10 @@ Three backends run the same world and the same controller (controller.py):
   implementation, one Warp launch over a chunk's worlds per physics step; it needs NVIDIA
   Warp (``pip install '.[warp]'``).
 
-``auto`` picks MJX where JAX sees an accelerator and the CPU engine otherwise.
+``auto`` picks the CPU engine where JAX sees no accelerator. On an accelerator it picks
+``mjx-warp`` where Warp is installed and ``mjx`` otherwise: on one H200, MJX-Warp ran 4.3x
+MJX-JAX's swipes/s at 65,536 worlds with the closer contact patterns to MuJoCo C (98.8 %
+against 96.3 % on 512 swipes; docs/mjx-warp.md).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import jax
 from devjax.engine.chunks import Engine
 from devjax.engine.cpu import CpuEngine
 from devjax.engine.mjx import MjxEngine
-from devjax.engine.warp import require_warp
+from devjax.engine.warp import require_warp, warp_available
 from devjax.world.scene import Scene, WorldConfig
 
 BACKENDS = ("auto", "cpu", "mjx", "mjx-warp")
@@ -44,7 +47,10 @@ def resolve_backend(backend: str) -> tuple[str, str]:
         return backend, "requested"
     acc = accelerator()
     if acc is not None:
-        return "mjx", f"auto: JAX sees an accelerator ({acc}: {jax.devices()[0].device_kind})"
+        seen = f"JAX sees an accelerator ({acc}: {jax.devices()[0].device_kind})"
+        if warp_available():
+            return "mjx-warp", f"auto: {seen} and Warp is installed"
+        return "mjx", f"auto: {seen}; Warp is not installed (pip install '.[warp]': mjx-warp)"
     return "cpu", "auto: no accelerator visible to JAX, MuJoCo C on the CPU is faster there"
 
 
