@@ -190,6 +190,8 @@ DETERMINISTIC = {
 }
 
 
+# 30 s: slow for CI's 20 min. Kill and resume stay in CI (test_pipeline, test_stage3, test_active).
+@pytest.mark.slow
 def test_a_run_killed_mid_stage_resumes_to_the_same_artifacts(run1, tmp_path):
     """SIGKILLed while its Stage I runs (two seconds into the stage: the swipes or the
     clustering), the resumed run clears the dead run's lock and gives the uninterrupted

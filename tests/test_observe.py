@@ -113,6 +113,9 @@ def short(canonical):
     return dataclasses.replace(batch, rollouts=steps3)
 
 
+# 35 s, three observers' compiles: slow for CI's 20 min. The per-world noise keys stay in
+# CI through test_perception_cpu and test_active.
+@pytest.mark.slow
 def test_noisy_observation_is_the_same_whatever_the_chunking(short, world_cfg):
     noisy, obj = CameraConfig(depth_noise=0.01), [get_object("box5")]
     whole, pairs = (

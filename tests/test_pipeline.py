@@ -50,6 +50,8 @@ def test_run_directory_holds_every_artifact(first_run):
     assert any("stage 1: done" in line for line in logs)
 
 
+# 15 s: slow for CI's 20 min. The four-device split stays in CI through test_sharding.py.
+@pytest.mark.slow
 def test_same_config_same_primitives_on_one_device_or_four(first_run, tmp_path):
     """The same config again, with X-means' points split over four devices this time (the
     CPU engine, which JAX's devices do not concern): the same artifacts; and the devices

@@ -123,6 +123,9 @@ def test_channels_shapes_and_merged_zones():
     assert TAIL < T
 
 
+# 41 s of compiles: slow for CI's 20 min. stage1.compare is opt-in; each criterion has its
+# kernel's own tests in CI.
+@pytest.mark.slow
 def test_uncapped_criteria_beside_the_run_and_in_the_report(tiny_run, tmp_path):
     import shutil
 

@@ -203,7 +203,7 @@ class SceneRunner:
       scenes: the scene table (each a tuple of K objects; every scene the same K).
       camera, perception: what the robot perceives the scenes with (the CPU pass,
         perception/observe_cpu.py, on either engine: a step images each world once).
-      backend: ``auto``, ``cpu`` or ``mjx``; batch, nthread, devices: as ``simulate``.
+      backend: ``auto``, ``cpu``, ``mjx`` or ``mjx-warp``; batch, nthread, devices: as ``simulate``.
       settle_steps: control intervals the scene settles after each step.
       key: PRNG key of the depth noise (each step's images draw from ``fold_in``).
       in_hand_offsets: ``hand`` or ``object``, where a held object's step measures its

@@ -102,10 +102,11 @@ def simulate(
     Args:
       world, objects: the world and the object table the swipes' indices refer to.
       swipes: the first pass (N).
-      backend: ``auto``, ``cpu`` or ``mjx``; batch: worlds per engine call and device (None:
-        the engine's default); nthread: the CPU engine's threads (None: every core);
-        devices: how many of JAX's devices the MJX engine and the JAX perception split a
-        call's worlds over (1 by default, None: all; kernels/sharding.py).
+      backend: ``auto``, ``cpu``, ``mjx`` or ``mjx-warp``; batch: worlds per engine call
+        and device (None: the engine's default); nthread: the CPU engine's threads (None:
+        every core); devices: how many of JAX's devices the MJX engines and the JAX
+        perception split a call's worlds over (1 by default, None: all;
+        kernels/sharding.py).
       settle_steps: control intervals the scene settles after each swipe.
       then: ``f(first pass) -> Swipes or None``, a second pass run on the same engine.
       camera: the camera to perceive with (None: no perception, ``seen`` None);
