@@ -66,7 +66,7 @@ def require_warp() -> None:
 class Capacity:
     """MJWarp's buffers, per world: contacts (the pool is this x the chunk's worlds) and
     constraint rows (``njmax``). The defaults hold a Stage I swipe's largest counts with
-    room to spare (docs/scale.md, "MJX's Warp implementation"); the engine doubles them
+    room to spare (docs/mjx-warp.md); the engine doubles them
     when a chunk overflows."""
 
     contacts: int = 48
@@ -103,8 +103,8 @@ def overflow_names(mask: int) -> list[str]:
 
 def fallbacks(cfg: WorldConfig) -> list[str]:
     """What of ``cfg`` MJWarp does not apply, each with what happens instead (empty: it runs
-    the world as the JAX implementation does). Logged by the engine's users and written
-    in docs/scale.md."""
+    the world as the JAX implementation does). ``stages.simulation.simulate`` logs them once a
+    call; docs/mjx-warp.md explains them."""
     out = []
     if cfg.max_contact_points is not None or cfg.max_geom_pairs is not None:
         out.append(

@@ -126,6 +126,11 @@ def simulate(
     t0 = time.perf_counter()
     with make_engine(name, world, objects, batch=batch, nthread=nthread,
                      devices=devices) as engine:  # fmt: skip
+        if name == "mjx-warp" and log is not None:  # what MJWarp does not apply, said once
+            from devjax.engine.warp import fallbacks
+
+            for line in fallbacks(world):
+                log(f"{label}: mjx-warp: {line}")
         chunk_log = ChunkLog(bar, log, label)
         chunk_log.expect(len(swipes))
         passes = [engine.run(swipes, settle_steps=settle_steps, progress=chunk_log)]
