@@ -257,6 +257,11 @@ for s in "${steps[@]}"; do
       --set backend=mjx ;;
     paper-warp) step paper-warp 560 python3 benchmarks/bench_pipeline.py --cold-only \
       --set backend=mjx-warp ;;
+    # Stages I and II at ten times the paper's Stage II executions (affordance, effect and
+    # in-hand trials x 10), the physics on MJX-Warp.
+    stage2-10x-warp) step stage2-10x-warp 560 python3 benchmarks/bench_pipeline.py \
+      --stages 1,2 --cold-only --set backend=mjx-warp --set stage2.affordance_trials=50 \
+      --set stage2.effect_trials=60 --set stage2.in_hand_trials=40 ;;
     *) echo "unknown step $s" >&2 ;;
   esac
 done
