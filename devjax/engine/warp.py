@@ -8,14 +8,15 @@ worlds, which MJX turns into one Warp launch over all of them (its custom batchi
 The engine (engine/mjx.py, ``impl="warp"``) is the MJX engine with that implementation; the
 controller, touch, chunking, sharding and perception are the same code.
 
-Two things differ from the JAX implementation, and both are handled here:
+Besides the model table's one static field (world/mjx_models.py), two things differ from
+the JAX implementation, and both are handled here:
 
 - **Fixed buffers.** MJWarp keeps the contacts of all the worlds of a call in one pool
   (``naconmax``) and each world's constraint rows in a buffer of ``njmax``. Both are sized
   per world (``Capacity``) times the worlds of a chunk. A world that runs out sets a bit of
   its ``overflow`` mask, and its physics is then wrong (contacts dropped). The engine
   reads the mask after every chunk and, if a capacity bit is set, doubles the capacity and
-  runs the chunk again (``CAPACITY_BITS``; the solver's iteration-limit bits are not a
+  runs the chunk again (``capacity_bits``; the solver's iteration-limit bits are not a
   capacity and are normal at this world's 6 iterations).
 - **What it cannot do** (``fallbacks``): each part of the world that MJWarp does not apply,
   with what happens instead. MJWarp raises on a model feature it lacks at ``put_model``;
@@ -23,8 +24,8 @@ Two things differ from the JAX implementation, and both are handled here:
 
 Warp itself is the ``[warp]`` extra (``pip install '.[warp]'``): ``require_warp`` raises a
 clear error where it is missing. It runs on Warp's CPU device too (slowly: tests and
-parity), and on an NVIDIA card, where it compiles its kernels once per process (cached
-under Warp's kernel cache, ``WARP_CACHE_PATH``).
+parity), and on an NVIDIA card, where it compiles its kernels at their first launch (cached
+under Warp's kernel cache, ``WARP_CACHE_PATH``). Measured: docs/mjx-warp.md.
 """
 
 from __future__ import annotations
