@@ -156,6 +156,8 @@ def test_stage2_explored_actively_spends_the_random_budget(explored, tmp_path):
     assert f"in {len(rounds)} rounds" in stage2_run._explored(d, [p["name"] for p in executed])[0]
 
 
+# 17 s (CI's 20 min): explore_stage2 itself stays in CI (the test above).
+@pytest.mark.slow
 def test_the_pipelines_stage2_explored_actively(tmp_path):
     """Stage II of a run with stage2.explore: active: the rounds' executions, then the
     in-hand ones as before, and the report's line."""
@@ -195,6 +197,8 @@ def test_the_study_compares_rules_on_equal_budgets_and_the_same_first_round(expl
     assert check(out)[1]  # the stage's artifacts as it wrote them
 
 
+# 15 s (CI's 20 min): the killed study's resume (in CI) reruns rounds to the same result.
+@pytest.mark.slow
 def test_the_study_is_deterministic_and_its_own_identity(explored, tmp_path):
     out, _ = explored
     again = tmp_path / "again"

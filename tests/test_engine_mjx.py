@@ -139,6 +139,16 @@ def short_world():
     return WorldConfig(duration=0.4)  # 20 control steps: enough to see objects settle
 
 
+def test_objects_of_one_structure_share_one_group(short_world):
+    from devjax.engine import MjxEngine
+    from devjax.world import get_object
+
+    objs = [get_object(n) for n in ("box5", "box14", "flatbox")]
+    assert MjxEngine(short_world, objs, batch=BATCH).n_groups == 1  # one compiled rollout
+
+
+# The rollout costs 40 s of compiles (CI's 20 min); the grouping itself stays in CI (above).
+@pytest.mark.slow
 def test_objects_of_one_structure_share_a_rollout_each_with_its_own_size(short_world):
     from devjax.engine import MjxEngine
     from devjax.world import get_object

@@ -57,6 +57,9 @@ def _static_instances(store, entity: str, column: str) -> int:
     raise AssertionError(f"no static {column} at {entity}")
 
 
+# The recorded run costs 50 s (CI's 20 min): recording is opt-in, and CI keeps its settings
+# and off-switch tests; ``-m slow`` runs these.
+@pytest.mark.slow
 def test_the_complete_stages_are_recorded_without_running_again(recorded):
     out, logs = recorded
     for s in (1, 2, 3):
@@ -68,6 +71,7 @@ def test_the_complete_stages_are_recorded_without_running_again(recorded):
     assert "## Recording" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_the_recording_reads_back_with_every_stage_its_entities_and_timelines(recorded):
     out, _ = recorded
     app = application_id(out)
@@ -126,6 +130,7 @@ def test_the_recording_reads_back_with_every_stage_its_entities_and_timelines(re
         assert "imitation_step" in timelines[plan]
 
 
+@pytest.mark.slow
 def test_the_replay_on_the_cpu_engine_feels_what_the_run_felt(recorded):
     out, _ = recorded
     counts = read_json(out / "recording" / "stage1.json")["counts"]
@@ -139,6 +144,7 @@ def test_recording_off_writes_nothing(run_dir):
     assert "## Recording" not in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_a_resume_reuses_current_parts_and_new_settings_record_again(recorded, tmp_path):
     out, _ = recorded
     shutil.copytree(out, tmp_path, dirs_exist_ok=True)
@@ -156,6 +162,7 @@ def test_a_resume_reuses_current_parts_and_new_settings_record_again(recorded, t
     assert counts["replayed"] == len(np.unique(labels))  # one execution of each cluster
 
 
+@pytest.mark.slow
 def test_view_says_how_without_a_display_or_a_recording(recorded, run_dir, monkeypatch, capsys):
     out, _ = recorded
     monkeypatch.delenv("DISPLAY", raising=False)
