@@ -78,7 +78,11 @@ def test_depth_matches_mj_ray(box_scene):
     assert np.abs(depth.reshape(-1)[both] - ref[both]).max() < 1e-3
 
 
-@pytest.mark.parametrize("noise,tol", [(0.0, SIZE_TOL), (0.01, NOISY_TOL)])
+# The noisy case is 15 s more of compiles (CI's 20 min): slow; the noise's effect on the
+# features stays in CI through test_perception_cpu's wider Gaussian.
+@pytest.mark.parametrize(
+    "noise,tol", [(0.0, SIZE_TOL), pytest.param(0.01, NOISY_TOL, marks=pytest.mark.slow)]
+)
 def test_box_size_and_centre(noise, tol):
     rng = np.random.default_rng(1)
     for size in [(0.05, 0.05, 0.05), (0.08, 0.04, 0.06)]:
@@ -130,6 +134,9 @@ def test_labelling_matches_scipy():
     assert (ours[~mask] == -1).all()
 
 
+# 29 s, its own model's render compile (CI's 20 min): slow. Two-object worlds' perception
+# stays in CI (test_scenes, test_stage3).
+@pytest.mark.slow
 def test_two_separated_objects_give_two_components():
     from devjax.world import world_xml
 
