@@ -341,8 +341,8 @@ class MjxEngine(Engine):
         self.index = WorldIndex.of(self.models[0], cfg)
         try:
             self._table = ModelTable(self.models, impl=impl)
-        except NotImplementedError as e:  # MJWarp names the model feature it lacks
-            raise NotImplementedError(f"backend 'mjx-warp' cannot run this world: {e}") from e
+        except NotImplementedError as e:  # MJX (either implementation) names what it lacks
+            raise NotImplementedError(f"backend {self.name!r} cannot run this world: {e}") from e
         idx = self.index
         self._static = _RolloutStatic(
             ccfg=controller_config(cfg),
